@@ -13,34 +13,27 @@ import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import numpy as np  # noqa: E402
-
-from ddmr_mj.analytic import AnalyticPlant  # noqa: E402
-from ddmr_mj.closed_loop import simulate  # noqa: E402
-from ddmr_mj.controllers import Cascade, PaperKinematicGFTSMC, WheelSpeedGFTSMC  # noqa: E402
-from ddmr_mj.experiment import default_config, start_array  # noqa: E402
-from ddmr_mj.references import sample_reference  # noqa: E402
-from ddmr_mj.robot import MujocoPlant, load_robot  # noqa: E402
+import ddmr_mj as dd  # noqa: E402
+from ddmr_mj.core.config import ExperimentConfig  # noqa: E402
+from ddmr_mj.studies.circle import experiment_starts, run_circle  # noqa: E402
 
 
 def main() -> None:
-    config = default_config()
-    robot = load_robot(config.model)
+    config = ExperimentConfig()
+    robot = dd.load_robot(config.robot.model)
     params, dt = robot.params, robot.timestep
     duration = 2.0
-    t = np.arange(int(duration / dt) + 1) * dt
-    reference = sample_reference("circle", t)
-    starts = start_array(config.starts)
-    disturbance = np.zeros((len(t), 2))
+    reference = dd.sample_reference(config.reference, duration=duration, timestep=dt)
+    starts = experiment_starts(config, reference)
     timings = {}
     for name, plant, contacts in (
-        ("analytic", AnalyticPlant(params, timestep=dt, batch_size=len(starts)), False),
-        ("mujoco", MujocoPlant(robot, batch_size=len(starts)), False),
-        ("mujoco + slip/contact measurement", MujocoPlant(robot, batch_size=len(starts)), True),
+        ("analytic", dd.AnalyticPlant(params, timestep=dt, batch_size=len(starts)), False),
+        ("mujoco", dd.MujocoPlant(robot, batch_size=len(starts)), False),
+        ("mujoco + slip/contact measurement", dd.MujocoPlant(robot, batch_size=len(starts)), True),
     ):
-        cascade = Cascade(params, PaperKinematicGFTSMC(), WheelSpeedGFTSMC(params), period=dt)
+        cascade = dd.Cascade.from_names(params, period=dt)
         begin = time.perf_counter()
-        simulate(plant, cascade, reference, starts, disturbance, torque_limit=1.0, measure_contacts=contacts)
+        dd.simulate(plant, cascade, reference, starts, torque_limit=1.0, measure_contacts=contacts)
         timings[name] = time.perf_counter() - begin
     base = timings["analytic"]
     print(f"{len(starts)} runs x {duration:g} s simulated, dt = {dt * 1e3:g} ms")
@@ -61,9 +54,7 @@ def full_run() -> None:
         circle(["--out", out, "--no-progress", "--renderer", "egl"])
         total = time.perf_counter() - begin
     begin = time.perf_counter()
-    from ddmr_mj.experiment import run_experiment
-
-    run_experiment(default_config())
+    run_circle(ExperimentConfig())
     simulation = time.perf_counter() - begin
     print(f"default circle run: {total:.1f} s wall, of which simulation {simulation:.1f} s ({simulation / total:.0%})")
 

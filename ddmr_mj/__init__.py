@@ -1,0 +1,59 @@
+"""ddmr_mj: the cascaded terminal sliding mode controller of Bosera et al. on a MuJoCo robot and its Lagrange model.
+
+A closed-loop run of any robot::
+
+    import ddmr_mj as dd
+
+    robot = dd.load_robot()  # the paper's robot; or a path, or "pioneer3dx", "turtlebot3_burger"
+    plant = dd.MujocoPlant(robot)  # or dd.AnalyticPlant(robot.params, timestep=robot.timestep)
+    cascade = dd.Cascade.from_names(robot.params, outer="paper", inner="gftsmc", period=plant.timestep)
+    traces = dd.simulate(plant, cascade, dd.sample_reference("circle", duration=10.0, timestep=plant.timestep))
+
+Names are imported on first use, so that ``import ddmr_mj`` does not import ``mujoco`` before a
+program has chosen its GL backend (``MUJOCO_GL``). The layers: :mod:`ddmr_mj.core` (pure NumPy
+models, laws and loop), :mod:`ddmr_mj.mj` (everything that touches MuJoCo),
+:mod:`ddmr_mj.studies` (experiments as functions) and :mod:`ddmr_mj.reports` (files and figures).
+"""
+
+from __future__ import annotations
+
+import importlib
+
+_EXPORTS = {
+    "DdmrError": "ddmr_mj.core.errors",
+    "RobotParams": "ddmr_mj.core.params",
+    "paper_table1": "ddmr_mj.core.params",
+    "AnalyticPlant": "ddmr_mj.core.analytic",
+    "Cascade": "ddmr_mj.core.controllers",
+    "OUTER_LAWS": "ddmr_mj.core.controllers",
+    "INNER_LAWS": "ddmr_mj.core.controllers",
+    "OuterLawConfig": "ddmr_mj.core.controllers",
+    "InnerLawConfig": "ddmr_mj.core.controllers",
+    "REFERENCES": "ddmr_mj.core.references",
+    "sample_reference": "ddmr_mj.core.references",
+    "DisturbanceConfig": "ddmr_mj.core.disturbance",
+    "disturbance_samples": "ddmr_mj.core.disturbance",
+    "simulate": "ddmr_mj.core.closed_loop",
+    "Traces": "ddmr_mj.core.traces",
+    "indices": "ddmr_mj.core.metrics",
+    "ExperimentConfig": "ddmr_mj.core.config",
+    "load_robot": "ddmr_mj.mj.loading",
+    "shipped_robots": "ddmr_mj.mj.loading",
+    "ModelSettings": "ddmr_mj.mj.settings",
+    "MujocoPlant": "ddmr_mj.mj.plant",
+    "RobotModel": "ddmr_mj.mj.robot",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'ddmr_mj' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -12,9 +12,9 @@ def edited_scene(tmp_path):
     """A function that writes a copy of an MJCF scene edited through ``mujoco.MjSpec``; returns its path."""
     import mujoco
 
-    from ddmr_mj.robot import DEFAULT_SCENE
+    from ddmr_mj.mj.loading import resolve_model
 
-    def make(edit, source=DEFAULT_SCENE):
+    def make(edit, source=resolve_model("ddmr")):
         spec = mujoco.MjSpec.from_file(str(source))
         edit(spec)
         path = tmp_path / "edited.xml"

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from ddmr_mj.analytic import AnalyticPlant, body_velocities, coriolis_torque
-from ddmr_mj.errors import DdmrError
-from ddmr_mj.params import paper_table1
+from ddmr_mj.core.analytic import AnalyticPlant, body_velocities, coriolis_torque
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.params import paper_table1
 
 PARAMS = paper_table1()
 

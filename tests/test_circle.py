@@ -1,18 +1,22 @@
-"""The circle experiment end to end: outputs, video, determinism, convergence, bad input."""
+"""The circle experiment: the study and its report directly, one end-to-end run per CLI, bad input."""
 
+import dataclasses
 import json
 
 import numpy as np
 import pytest
 
-from ddmr_mj.analytic import AnalyticPlant
-from ddmr_mj.closed_loop import simulate
-from ddmr_mj.controllers import Cascade, PaperKinematicGFTSMC, WheelSpeedGFTSMC
-from ddmr_mj.disturbance import DisturbanceConfig, disturbance_samples
-from ddmr_mj.params import paper_table1
-from ddmr_mj.references import sample_reference
-from experiments._cli import run_main
+import ddmr_mj as dd
+from ddmr_mj.cli import run_main
+from ddmr_mj.core.config import ExperimentConfig, ReferencesConfig, SmcStepConfig
+from ddmr_mj.core.disturbance import DisturbanceConfig
+from ddmr_mj.core.schema import with_overrides
+from ddmr_mj.reports.circle import report_payload, write_report
+from ddmr_mj.reports.format import json_ready
+from ddmr_mj.studies.circle import run_circle
 from experiments.circle import main
+
+SHORT = ExperimentConfig(duration=0.4, disturbance=DisturbanceConfig(start=0.0))  # the seed acts from t = 0
 
 
 def _run(tmp_path, *flags):
@@ -21,92 +25,105 @@ def _run(tmp_path, *flags):
     return run
 
 
+@pytest.fixture(scope="module")
+def short_result():
+    return run_circle(SHORT)
+
+
 def test_paper_setup_converges_on_the_analytic_plant():
-    params, dt = paper_table1(), 1e-3
-    time = np.arange(0, 10 + dt / 2, dt)
-    gaussian, rho = disturbance_samples(DisturbanceConfig(), time, np.random.default_rng(0))
-    cascade = Cascade(params, PaperKinematicGFTSMC(), WheelSpeedGFTSMC(params), period=dt)
-    traces = simulate(
-        AnalyticPlant(params, timestep=dt, batch_size=2),
-        cascade,
-        sample_reference("circle", time),
-        [[1, -1, 0], [0, 0, 0]],
-        gaussian + rho,
-    )
-    np.testing.assert_allclose(
-        traces.error[0], [[1, 2, np.pi / 6], [2, 1, np.pi / 6]], atol=1e-12
-    )  # the paper's initial errors
+    params = dd.paper_table1()
+    plant = dd.AnalyticPlant(params, timestep=1e-3, batch_size=2)
+    reference = dd.sample_reference("circle", duration=10.0, timestep=plant.timestep)
+    gaussian, rho = dd.disturbance_samples(DisturbanceConfig(), reference.time, np.random.default_rng(0))
+    cascade = dd.Cascade.from_names(params, outer="paper", inner="gftsmc", period=plant.timestep)
+    traces = dd.simulate(plant, cascade, reference, [[1, -1, 0], [0, 0, 0]], gaussian + rho)
+    np.testing.assert_allclose(traces.error[0], [[1, 2, np.pi / 6], [2, 1, np.pi / 6]], atol=1e-12)  # the paper's
     assert np.abs(traces.error[-2000:]).max() < 1e-3  # last 2 s, under disturbance
 
 
-def test_circle_writes_video_figures_and_reports(tmp_path):
+def test_every_combination_is_run_from_every_start(short_result):
+    runs = {(r.plant, r.torque_setting, r.outer, r.inner) for r in short_result.runs}
+    assert runs == {(p, s, "paper", i) for p in ("analytic", "mujoco") for s in ("unlimited", "motor") for i in ("gftsmc", "smc")}
+    # the paper's two starts at rest, then one on the reference moving with it (its own velocity)
+    np.testing.assert_allclose(short_result.starts[:2], [[1, -1, 0, 0, 0], [0, 0, 0, 0, 0]])
+    np.testing.assert_allclose(short_result.starts[2], [2, 1, np.pi / 6, 2, 2])
+    motor = short_result.run(plant="mujoco", torque_setting="motor", outer="paper", inner="gftsmc")
+    assert np.nanmax(np.abs(motor.traces.torque)) <= short_result.torque_limits["motor"] + 1e-12
+
+
+def test_on_reference_start_moves_with_the_chosen_reference():
+    config = with_overrides(SHORT, {"reference.speed": "0.2", "reference.turn_rate": "1", "inner_laws": "gftsmc"})
+    reference = dd.sample_reference(config.reference, duration=config.duration, timestep=1e-3)
+    from ddmr_mj.studies.circle import experiment_starts
+
+    np.testing.assert_allclose(experiment_starts(config, reference)[-1, 3:], [0.2, 1.0])
+
+
+def test_same_seed_same_report(short_result):
+    again = json.dumps(json_ready(report_payload(run_circle(SHORT))))
+    assert json.dumps(json_ready(report_payload(short_result))) == again
+    other = run_circle(dataclasses.replace(SHORT, seed=1, inner_laws=("gftsmc",)))
+    first = short_result.run(plant="analytic", torque_setting="unlimited", outer="paper", inner="gftsmc")
+    second = other.run(plant="analytic", torque_setting="unlimited", outer="paper", inner="gftsmc")
+    assert not np.array_equal(first.traces.pose, second.traces.pose)
+
+
+def test_report_writes_tables_figures_and_json(short_result, tmp_path):
+    payload = write_report(tmp_path, short_result, video=None, command="python -m experiments.circle")
+    names = {p.name for p in tmp_path.iterdir()}
+    assert {"report.md", "report.json", "traces.npz", "fig04_disturbance.png", "fig10_xy_start_0.png", "fig14_xy_start_1.png"} <= names
+    row = payload["runs"][0]
+    assert set(row["indices"]) == {"theta", "x", "y", "right", "left"} and set(row["indices"]["theta"]) == {"ITSE", "IAE", "ITAE"}
+    assert json.loads((tmp_path / "report.json").read_text())["config"]["duration"] == SHORT.duration
+    text = (tmp_path / "report.md").read_text()
+    for expected in ("Table 2", "Table 3", "| paper | GFTSMC | 0.000686 |", "| paper | SMC | 4.081 |", "| ours, analytic | GFTSMC |", "Eq. (35)"):
+        assert expected in text, expected
+    assert "from t = 0 s" in text  # the disturbance is described from the configuration
+
+
+def test_circle_cli_writes_video_and_reruns_from_its_config(tmp_path):
     import imageio_ffmpeg
 
-    run = _run(tmp_path, "--duration", "1.2", "--renderer", "egl", "--width", "320", "--height", "240")
-    names = {p.name for p in run.iterdir()}
-    assert {
-        "circle.mp4",
-        "report.md",
-        "report.json",
-        "traces.npz",
-        "fig04_disturbance.png",
-        "fig10_xy_start_0.png",
-        "fig14_xy_start_1.png",
-    } <= names
+    run = _run(tmp_path / "a", "--duration", "1.0", "--renderer", "egl", "--width", "320", "--height", "240", "--seed", "3")
+    assert {"circle.mp4", "config.json", "report.md", "report.json", "traces.npz"} <= {p.name for p in run.iterdir()}
     reader = imageio_ffmpeg.read_frames(str(run / "circle.mp4"))
     meta = next(reader)
     frames = [np.frombuffer(f, np.uint8).reshape(meta["size"][1], meta["size"][0], 3).astype(int) for f in reader]
-    assert meta["fps"] >= 25 and len(frames) >= 25 * 1.2
+    assert meta["fps"] >= 25 and len(frames) >= 25
     assert np.abs(frames[-1] - frames[0]).mean() > 1.0  # the robots moved
-    report = json.loads((run / "report.json").read_text())
-    row = report["runs"][0]
-    assert set(row) >= {"plant", "inner", "start", "indices", "final_error", "max_abs_torque", "max_wheel_slip"}
-    assert set(row["indices"]) == {"theta", "x", "y", "right", "left"}
-    assert set(row["indices"]["theta"]) == {"ITSE", "IAE", "ITAE"}
-    assert {r["plant"] for r in report["runs"]} == {"analytic", "mujoco"} and {r["inner"] for r in report["runs"]} == {
-        "gftsmc",
-        "smc",
-    }
-    text = (run / "report.md").read_text()
-    for expected in (
-        "Table 2",
-        "Table 3",
-        "| paper | GFTSMC | 0.000686 |",
-        "| paper | SMC | 4.081 |",
-        "| ours, analytic | GFTSMC |",
-        "Eq. (35)",
-        "circle.mp4",
-    ):
-        assert expected in text, expected
-
-
-def test_same_seed_same_report(tmp_path):
-    flags = ("--duration", "0.6", "--renderer", "none", "--disturbance-start", "0")  # the seed acts from t = 0
-    first = _run(tmp_path / "a", *flags, "--seed", "7")
-    second = _run(tmp_path / "b", *flags, "--seed", "7")
-    other = _run(tmp_path / "c", *flags, "--seed", "8")
-    assert (first / "report.json").read_text() == (second / "report.json").read_text()
-    assert (first / "report.json").read_text() != (other / "report.json").read_text()
-    assert json.loads((first / "report.json").read_text())["config"]["seed"] == 7
+    saved = json.loads((run / "config.json").read_text())
+    assert saved["experiment"] == "circle" and saved["config"]["seed"] == 3 and saved["provenance"]["mujoco"]
+    again = _run(tmp_path / "b", "--config", str(run), "--renderer", "none")
+    assert (again / "report.json").read_text() == (run / "report.json").read_text()
 
 
 def test_runs_never_overwrite(tmp_path):
-    main(["--out", str(tmp_path), "--no-progress", "--duration", "0.2", "--renderer", "none", "--inner", "gftsmc"])
-    main(["--out", str(tmp_path), "--no-progress", "--duration", "0.2", "--renderer", "none", "--inner", "gftsmc"])
-    assert len([p for p in tmp_path.iterdir()]) == 2
+    flags = ["--out", str(tmp_path), "--no-progress", "--duration", "0.05", "--renderer", "none", "--inner", "gftsmc"]
+    main(flags)
+    main(flags)
+    assert len(list(tmp_path.iterdir())) == 2
 
 
 @pytest.mark.parametrize(
     "flags, message",
     [
-        (["--outer-p", "3", "--outer-q", "5"], "outer p must exceed outer q"),
-        (["--inner-p", "4"], "inner p must be a positive odd integer, got 4"),
-        (["--inner-q", "2"], "inner q must be a positive odd integer, got 2"),
-        (["--outer-alpha", "0"], "outer alpha must be a positive number, got 0.0"),
-        (["--inner-beta", "-1"], "inner beta must be a positive number, got -1.0"),
-        (["--smc-eta", "0"], "smc eta must be a positive number, got 0.0"),
+        (["--outer.p", "3", "--outer.q", "5"], "outer p must exceed outer q"),
+        (["--inner.p", "4"], "inner p must be a positive odd integer, got 4"),
+        (["--inner.q", "2"], "inner q must be a positive odd integer, got 2"),
+        (["--outer.alpha", "0"], "outer alpha must be a positive number, got 0.0"),
+        (["--inner.beta", "-1"], "inner beta must be a positive number, got -1.0"),
+        (["--inner.eta", "0"], "smc eta must be a positive number, got 0.0"),
+        (["--outer.alpha", "fast"], "outer.alpha must be a number, got 'fast'"),
+        (["--outer.alpha", "nan"], "outer.alpha must be a finite number"),
         (["--reference", "spiral"], "unknown reference 'spiral'; choose one of circle, circle-cw, line, figure8"),
+        (["--outer", "paper,pid"], "unknown outer law 'pid'; choose one of paper, corrected"),
         (["--renderer", "vulkan"], "unknown renderer 'vulkan'; choose one of egl, osmesa, none"),
+        (["--duration", "0"], "duration must be a positive number of seconds, got 0.0"),
+        (["--duration", "-1"], "duration must be a positive number of seconds, got -1.0"),
+        (["--timestep", "0"], "timestep must be a positive number of seconds, got 0.0"),
+        (["--start", "1,2"], "a start is x,y,theta or x,y,theta,v,omega"),
+        (["--model", "nowhere.xml"], "MJCF file not found: nowhere.xml (shipped robots: ddmr, pioneer3dx, turtlebot3_burger)"),
+        (["--config", "missing.json"], "--config missing.json: no such file"),
     ],
 )
 def test_bad_input_is_one_line_and_leaves_no_run_folder(tmp_path, capsys, flags, message):
@@ -117,13 +134,10 @@ def test_bad_input_is_one_line_and_leaves_no_run_folder(tmp_path, capsys, flags,
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
 
 
-@pytest.mark.parametrize("flags", [["--duration", "0"], ["--duration", "-1"], ["--timestep", "0"]])
-def test_non_positive_times_are_refused_by_the_parser(tmp_path, capsys, flags):
-    with pytest.raises(SystemExit) as raised:
-        main(["--out", str(tmp_path / "runs"), *flags])
-    assert raised.value.code == 2
-    assert "must be a positive finite number" in capsys.readouterr().err
-    assert not (tmp_path / "runs").exists()
+def test_config_of_another_experiment_is_refused(tmp_path, capsys):
+    (tmp_path / "config.json").write_text(json.dumps({"experiment": "validate", "config": {}}))
+    assert run_main(main, ["--out", str(tmp_path / "runs"), "--config", str(tmp_path)]) == 2
+    assert "is the configuration of 'validate', not of 'circle'" in capsys.readouterr().err
 
 
 def test_unavailable_renderer_names_the_alternatives(tmp_path):
@@ -131,7 +145,7 @@ def test_unavailable_renderer_names_the_alternatives(tmp_path):
     import subprocess
     import sys
 
-    script = "import os; os.environ.pop('MUJOCO_GL', None); import sys; from experiments._cli import run_main; from experiments.circle import main; sys.exit(run_main(main, sys.argv[1:]))"
+    script = "import os; os.environ.pop('MUJOCO_GL', None); import sys; from ddmr_mj.cli import run_main; from experiments.circle import main; sys.exit(run_main(main, sys.argv[1:]))"
     result = subprocess.run(
         [sys.executable, "-c", script, "--renderer", "osmesa", "--out", str(tmp_path / "runs"), "--duration", "0.2"],
         capture_output=True,
@@ -149,11 +163,11 @@ def test_unavailable_renderer_names_the_alternatives(tmp_path):
 def test_references_experiment_writes_its_report(tmp_path):
     from experiments.references import main as references
 
-    references(["--out", str(tmp_path), "--no-progress", "--duration", "0.3"])
+    references(["--out", str(tmp_path), "--no-progress", "--experiment.duration", "0.3"])
     (run,) = tmp_path.iterdir()
-    assert {p.name for p in run.iterdir()} == {"references.md", "references.json", "references.png"}
+    assert {p.name for p in run.iterdir()} == {"config.json", "references.md", "references.json", "references.png"}
     rows = json.loads((run / "references.json").read_text())["rows"]
-    assert {r["reference"] for r in rows} == {"circle", "circle-cw", "line", "figure8"}
+    assert {r["reference"] for r in rows} == set(ReferencesConfig().references) == {"circle", "circle-cw", "line", "figure8"}
     assert {r["outer"] for r in rows} == {"paper", "corrected"}
 
 
@@ -162,8 +176,10 @@ def test_smc_chattering_scales_with_the_step(tmp_path):
 
     smc_step(["--out", str(tmp_path), "--timesteps", "1e-3,2e-4", "--duration", "0.2"])
     (run,) = tmp_path.iterdir()
+    assert json.loads((run / "config.json").read_text())["config"]["timesteps"] == [1e-3, 2e-4]
     coarse, fine = json.loads((run / "smc_step.json").read_text())["rows"]
     # the limit cycle of e' = -eta sign(e) in discrete time has amplitude eta*dt
+    assert coarse["eta_dt_rad_s"] == pytest.approx(SmcStepConfig().inner.eta * 1e-3)
     assert coarse["smc_max_wheel_error_rad_s"] == pytest.approx(coarse["eta_dt_rad_s"], rel=0.1)
     assert fine["smc_max_wheel_error_rad_s"] == pytest.approx(fine["eta_dt_rad_s"], rel=0.1)
     assert coarse["gftsmc_rms_wheel_error_rad_s"] < 0.01 * coarse["smc_rms_wheel_error_rad_s"]

@@ -1,10 +1,14 @@
 import numpy as np
 import pytest
 
-from ddmr_mj.analytic import AnalyticPlant, coriolis_torque
-from ddmr_mj.controllers import (
+from ddmr_mj.core.analytic import AnalyticPlant, coriolis_torque
+from ddmr_mj.core.controllers import (
+    INNER_LAWS,
+    OUTER_LAWS,
     Cascade,
     CorrectedKinematicGFTSMC,
+    InnerLawConfig,
+    OuterLawConfig,
     PaperKinematicGFTSMC,
     WheelSpeedGFTSMC,
     WheelSpeedSMC,
@@ -12,11 +16,15 @@ from ddmr_mj.controllers import (
     posture_error,
     sig,
 )
-from ddmr_mj.errors import DdmrError
-from ddmr_mj.params import paper_table1
-from ddmr_mj.references import sample_reference
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.params import paper_table1
+from ddmr_mj.core.references import sample_reference
 
 PARAMS = paper_table1()
+
+
+def _gains(config) -> dict:
+    return dict(alpha=config.alpha, beta=config.beta, p=config.p, q=config.q)
 
 
 def test_sig_is_the_signed_real_power():
@@ -27,15 +35,18 @@ def test_sig_is_the_signed_real_power():
     "make, message",
     [
         (
-            lambda: PaperKinematicGFTSMC(p=3, q=5),
+            lambda: OuterLawConfig(p=3, q=5),
             "outer p must exceed outer q for finite-time convergence, got p=3, q=5",
         ),
-        (lambda: PaperKinematicGFTSMC(p=4, q=3), "outer p must be a positive odd integer, got 4"),
-        (lambda: PaperKinematicGFTSMC(alpha=0.0), "outer alpha must be a positive number, got 0.0"),
-        (lambda: CorrectedKinematicGFTSMC(beta=-1.0), "outer beta must be a positive number, got -1.0"),
-        (lambda: WheelSpeedGFTSMC(PARAMS, q=2), "inner q must be a positive odd integer, got 2"),
-        (lambda: WheelSpeedGFTSMC(PARAMS, p=3, q=3), "inner p must exceed inner q"),
-        (lambda: WheelSpeedSMC(PARAMS, eta=0.0), "smc eta must be a positive number, got 0.0"),
+        (lambda: OuterLawConfig(p=4, q=3), "outer p must be a positive odd integer, got 4"),
+        (lambda: OuterLawConfig(alpha=0.0), "outer alpha must be a positive number, got 0.0"),
+        (lambda: OuterLawConfig(beta=-1.0), "outer beta must be a positive number, got -1.0"),
+        (lambda: InnerLawConfig(q=2), "inner q must be a positive odd integer, got 2"),
+        (lambda: InnerLawConfig(p=3, q=3), "inner p must exceed inner q"),
+        (lambda: InnerLawConfig(eta=0.0), "smc eta must be a positive number, got 0.0"),
+        (lambda: InnerLawConfig(coriolis="eq11"), "unknown Coriolis model 'eq11'; choose one of derived, eq10, eq33"),
+        (lambda: OUTER_LAWS["gftsmc"], "unknown outer law 'gftsmc'; choose one of paper, corrected"),
+        (lambda: INNER_LAWS["pid"], "unknown inner law 'pid'; choose one of gftsmc, smc"),
     ],
 )
 def test_gains_that_break_the_method_are_refused(make, message):
@@ -73,9 +84,10 @@ def test_inner_gftsmc_reaches_zero_in_the_time_of_eq35():
     plant = AnalyticPlant(PARAMS, timestep=1e-5)
     plant.reset([0, 0, 0])
     reference = np.array([[30.0, 12.0]])
-    predicted = finite_reaching_time(30.0, alpha=50.0, beta=2.0, p=5, q=3)
+    gains = _gains(InnerLawConfig())
+    predicted = finite_reaching_time(30.0, **gains)
     tolerance = 1e-6  # Eq. (35) from the tolerance to zero is subtracted: that is what is measured
-    predicted_to_tolerance = predicted - finite_reaching_time(tolerance, alpha=50.0, beta=2.0, p=5, q=3)
+    predicted_to_tolerance = predicted - finite_reaching_time(tolerance, **gains)
     steps = int(1.2 * predicted / plant.timestep)
     errors = []
     for _ in range(steps):
@@ -102,7 +114,7 @@ def _unicycle(outer, reference, pose):
 def test_paper_outer_law_reaches_theta_error_zero_in_the_time_of_eq35():
     reference = sample_reference("circle", np.arange(0, 1.0, 1e-5))
     errors = _unicycle(PaperKinematicGFTSMC(), reference, (1.0, -1.0, 0.0))
-    gains = dict(alpha=10.0, beta=1.0, p=5, q=3)
+    gains = _gains(OuterLawConfig())
     reached = 1e-5 * np.argmax(np.abs(errors[:, 2]) < 1e-7)
     assert reached == pytest.approx(
         finite_reaching_time(np.pi / 6, **gains) - finite_reaching_time(1e-7, **gains), rel=2e-3

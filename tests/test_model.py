@@ -6,9 +6,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from ddmr_mj.errors import DdmrError
-from ddmr_mj.params import paper_table1
-from ddmr_mj.robot import DEFAULT_SCENE, MODELS_DIR, ModelSettings, MujocoPlant, load_robot
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.params import paper_table1
+from ddmr_mj.mj.loading import load_robot, models_dir, resolve_model, shipped_robots
+from ddmr_mj.mj.plant import MujocoPlant
+from ddmr_mj.mj.settings import ModelSettings
 
 
 def test_mjcf_matches_table1():
@@ -40,8 +42,10 @@ def test_positive_torque_on_both_wheels_drives_forward():
     assert np.all(plant.wheel_speeds > 0)
 
 
-def test_scene_survives_random_controls_without_warnings():
-    model = mujoco.MjModel.from_xml_path(str(DEFAULT_SCENE))
+@pytest.mark.parametrize("scene", list(shipped_robots().values()), ids=lambda p: p.parent.name)
+def test_scene_survives_random_controls_without_warnings(scene):
+    """Menagerie's smoke test, on every shipped robot's scene as written."""
+    model = mujoco.MjModel.from_xml_path(str(scene))
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
     rng = np.random.default_rng(0)
@@ -125,4 +129,6 @@ def test_robot_without_free_base(edited_scene):
 
 
 def test_models_folder_has_robot_and_readme():
-    assert (MODELS_DIR / "ddmr.xml").is_file() and (MODELS_DIR / "README.md").is_file()
+    for name, scene in shipped_robots().items():
+        assert (scene.parent / f"{name}.xml").is_file() and (scene.parent / "README.md").is_file(), name
+    assert (models_dir() / "README.md").is_file()

@@ -3,8 +3,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from ddmr_mj.errors import DdmrError
-from ddmr_mj.params import RobotParams, paper_table1
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.params import RobotParams, paper_table1
 
 
 def test_table1_derived_quantities_by_hand():

@@ -7,12 +7,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from ddmr_mj.analytic import coriolis_torque
-from ddmr_mj.errors import DdmrError
-from ddmr_mj.robot import MODELS_DIR, load_robot, wheel_space_dynamics
-from ddmr_mj.validation_report import validate
+from ddmr_mj.core.analytic import coriolis_torque
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.mj.analysis import wheel_space_dynamics
+from ddmr_mj.mj.loading import load_robot, models_dir, shipped_robots
+from ddmr_mj.studies.validation import validate
 
-SCENES = sorted(MODELS_DIR.glob("**/scene.xml"))
+SCENES = list(shipped_robots().values())
 
 
 def _readme_settings(scene: pathlib.Path) -> tuple[tuple[str, str], dict[str, float]]:
@@ -52,7 +53,7 @@ def test_projected_dynamics_equal_the_extracted_model(scene):
 
 
 def test_turtlebot_needs_only_wheels_and_gets_torque_motors():
-    scene = MODELS_DIR / "turtlebot3_burger" / "scene.xml"
+    scene = models_dir() / "turtlebot3_burger" / "scene.xml"
     with pytest.raises(DdmrError, match="robot has no joint named 'right_wheel'; pass --wheels"):
         load_robot(scene)
     robot = load_robot(scene, wheels=("wheel_right_joint", "wheel_left_joint"))
@@ -65,7 +66,7 @@ def test_turtlebot_needs_only_wheels_and_gets_torque_motors():
 
 
 def test_pioneer_needs_no_flags_and_has_its_com_behind_the_axle():
-    robot = load_robot(MODELS_DIR / "pioneer3dx" / "scene.xml")
+    robot = load_robot("pioneer3dx")
     assert robot.changes == ()
     assert robot.params.com_offset == pytest.approx(-0.045)
     assert robot.params.wheel_armature == pytest.approx(0.0015)
@@ -92,7 +93,7 @@ def test_tendon_drive_like_stretch_is_replaced_by_motors(edited_scene):
 
 
 def test_bare_robot_file_gets_a_floor():
-    robot = load_robot(MODELS_DIR / "ddmr.xml")
+    robot = load_robot(models_dir() / "ddmr" / "ddmr.xml")
     assert robot.changes == ("the file has no floor: added a ground plane at z = 0",)
 
 
@@ -133,15 +134,15 @@ def test_wheels_that_are_not_coaxial_are_refused(edited_scene):
         (["--model", "README.md"], "is not MJCF: malformed XML"),
         (["--model", "pyproject.toml"], "is not MJCF"),
         (["--wheels", "front,back"], "robot has no joint named 'front'"),
-        (["--wheels", "onlyone"], "--wheels takes RIGHT_JOINT,LEFT_JOINT"),
+        (["--wheels", "onlyone"], "robot.wheels takes 2 values, got 1"),
     ],
 )
 def test_cli_errors_are_one_line_never_a_traceback(tmp_path, capsys, argv, message):
-    from experiments._cli import run_main
+    from ddmr_mj.cli import run_main
     from experiments.validate import main
 
     try:
-        code = run_main(main, ["--out", str(tmp_path), "--no-study", *argv])
+        code = run_main(main, ["--out", str(tmp_path), "--study", "false", *argv])
     except SystemExit as exit_:  # argparse's own usage errors
         code = exit_.code
     assert code == 2

@@ -3,8 +3,10 @@
 import numpy as np
 import pytest
 
-from ddmr_mj.analytic import coriolis_torque
-from ddmr_mj.robot import load_robot, rolling_jacobian, wheel_space_dynamics
+from ddmr_mj.core.analytic import coriolis_torque
+from ddmr_mj.mj.analysis import rolling_jacobian, wheel_space_dynamics
+from ddmr_mj.mj.loading import load_robot
+from ddmr_mj.mj.plant import MujocoPlant
 
 
 @pytest.fixture(scope="module")
@@ -33,8 +35,6 @@ def test_printed_coriolis_terms_are_not_what_mujoco_does(robot):
 
 def test_rolling_jacobian_velocities_do_not_slip_in_mujoco(robot):
     """qvel = G @ wheel speeds leaves every tyre's contact point at rest, as MuJoCo measures it."""
-    from ddmr_mj.robot import MujocoPlant
-
     plant = MujocoPlant(robot)
     pose, speeds = np.array([1.0, 2.0, -0.4]), np.array([10.0, -3.0])
     jacobian, _ = rolling_jacobian(robot, pose, speeds)

@@ -5,9 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from ddmr_mj.analytic import AnalyticPlant
-from ddmr_mj.robot import MujocoPlant, load_robot
-from ddmr_mj.validation import PROFILES, default_torque_scale, gaps, run_open_loop
+from ddmr_mj.core.analytic import AnalyticPlant
+from ddmr_mj.core.open_loop import PROFILES, default_torque_scale, run_open_loop
+from ddmr_mj.mj.loading import load_robot
+from ddmr_mj.mj.plant import MujocoPlant
+from ddmr_mj.studies.validation import gaps
 
 
 @pytest.fixture(scope="module")
@@ -45,9 +47,9 @@ def test_open_loop_paths_agree_within_half_a_percent(runs):
 def test_validate_cli_writes_a_complete_run_folder(tmp_path):
     from experiments.validate import main
 
-    main(["--out", str(tmp_path), "--no-study", "--duration", "1"])
+    main(["--out", str(tmp_path), "--study", "false", "--duration", "1"])
     (run,) = tmp_path.iterdir()
-    assert {p.name for p in run.iterdir()} == {"validation.json", "validation.md", "paths.png", "gaps.png"}
+    assert {p.name for p in run.iterdir()} == {"config.json", "validation.json", "validation.md", "paths.png", "gaps.png"}
     report = json.loads((run / "validation.json").read_text())
     assert set(report["profiles"]) == {p.name for p in PROFILES}
     for row in report["profiles"].values():
@@ -57,7 +59,7 @@ def test_validate_cli_writes_a_complete_run_folder(tmp_path):
 
 
 def test_validate_cli_bad_model_leaves_nothing(tmp_path, capsys):
-    from experiments._cli import run_main
+    from ddmr_mj.cli import run_main
     from experiments.validate import main
 
     assert run_main(main, ["--out", str(tmp_path / "runs"), "--model", str(tmp_path / "missing.xml")]) == 2

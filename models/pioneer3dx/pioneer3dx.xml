@@ -19,7 +19,7 @@
         <!-- Crowned pneumatic tyre: touches the floor near its centre line; modelled as a point
              contact (sphere of the wheel radius). -->
         <default class="tyre">
-          <geom type="sphere" size="0.0975" condim="3" friction="1 0.005 0.0001"/>
+          <geom type="sphere" size="0.0975" condim="3" priority="1" friction="1 0.005 0.0001"/>
         </default>
         <!-- Swivel castor: it turns to follow the motion, so it carries load without side force. -->
         <default class="castor">

@@ -20,7 +20,7 @@
         <geom group="3" solref="-200000 -1000" solimp="0.95 0.99 0.001"/>
         <!-- The URDF's 18 mm-wide cylinder tyre. -->
         <default class="tyre">
-          <geom type="cylinder" size="0.033 0.009" euler="1.5707963 0 0" condim="3" friction="1 0.005 0.0001"/>
+          <geom type="cylinder" size="0.033 0.009" euler="1.5707963 0 0" condim="3" priority="1" friction="1 0.005 0.0001"/>
         </default>
         <!-- Ball castor: the ball rolls in its socket, so it carries load without friction. -->
         <default class="ball_castor">

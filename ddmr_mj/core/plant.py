@@ -13,8 +13,8 @@ from typing import Protocol
 
 import numpy as np
 
-from ddmr_mj.errors import DdmrError
-from ddmr_mj.params import RobotParams
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.params import RobotParams
 
 
 class Plant(Protocol):

@@ -24,17 +24,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from ddmr_mj.errors import DdmrError
-from ddmr_mj.params import RobotParams, apply_2x2
-from ddmr_mj.plant import as_batch, check_timestep, torque_input
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.params import RobotParams, apply_2x2
+from ddmr_mj.core.plant import as_batch, check_timestep, torque_input
+from ddmr_mj.core.registry import Registry
 
-CORIOLIS_MODELS = ("derived", "eq10", "eq33")
-
-
-def check_coriolis_model(name: str) -> str:
-    if name not in CORIOLIS_MODELS:
-        raise DdmrError(f"unknown Coriolis model {name!r}; choose one of {', '.join(CORIOLIS_MODELS)}")
-    return name
+CORIOLIS_MODELS = Registry(
+    "Coriolis model",
+    {
+        "derived": "c (w_r - w_l) (w_l, -w_r), c = R^3 m_c a / (4 L^2): the Lagrangian's",
+        "eq10": "Eqs. (10)-(11) as printed: the same form with V = 2c",
+        "eq33": "Eq. (33) as printed: V (w_r - w_l) (w_r, -w_l), which does work",
+    },
+)
 
 
 def coriolis_torque(params: RobotParams, wheel_speeds: np.ndarray, model: str = "derived") -> np.ndarray:
@@ -49,7 +51,7 @@ def coriolis_torque(params: RobotParams, wheel_speeds: np.ndarray, model: str = 
         coefficient = params.paper_coriolis_coefficient
         torque[..., 0], torque[..., 1] = right, -left
     else:
-        raise DdmrError(f"unknown Coriolis model {model!r}; choose one of {', '.join(CORIOLIS_MODELS)}")
+        CORIOLIS_MODELS.check(model)
     torque *= coefficient * difference[..., None]
     return torque
 
@@ -95,7 +97,7 @@ class AnalyticPlant:
         self.params = params
         self.timestep = check_timestep(timestep)
         self.batch_size = batch_size
-        self.coriolis = check_coriolis_model(coriolis)
+        self.coriolis = CORIOLIS_MODELS.check(coriolis)
         self._state = np.zeros((batch_size, 5))
         self._time = 0.0
         self.diverged_at = np.full(batch_size, np.nan)  # [s], NaN while the state stays finite

@@ -1,8 +1,8 @@
-"""Open-loop validation: the same wheel-torque profiles on the analytic model and on MuJoCo.
+"""Open-loop wheel-torque profiles and the loop that drives a plant with them. Pure NumPy.
 
-Both plants start from the same state, take the same torque at every step (held over the
-MuJoCo timestep) and are compared sample by sample. Everything here works through the
-:class:`~ddmr_mj.plant.Plant` interface; :func:`compare` takes the plants ready-made.
+The validation (:mod:`ddmr_mj.studies.validation`) gives the same profiles to the analytic model
+and to MuJoCo: both start from the same state and take the same torque at every step (held over
+the timestep), through the :class:`~ddmr_mj.core.plant.Plant` interface.
 """
 
 from __future__ import annotations
@@ -12,8 +12,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ddmr_mj.errors import DdmrError
-from ddmr_mj.plant import Plant
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.plant import Plant
+from ddmr_mj.core.traces import Traces
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,17 +69,6 @@ def default_torque_scale(params, com_height: float | None = None) -> float:
     return limit / 3.0
 
 
-@dataclasses.dataclass
-class Traces:
-    """Sampled signals of a batch of runs, each of shape (steps + 1, batch, ...)."""
-
-    time: np.ndarray  # (steps + 1,) [s]
-    pose: np.ndarray  # (steps + 1, batch, 3)
-    wheel_speeds: np.ndarray  # (steps + 1, batch, 2)
-    torque: np.ndarray  # (steps + 1, batch, 2) commanded, the last row repeating the one before
-    slip: np.ndarray | None = None  # (steps + 1, batch, 2) [m/s], MuJoCo only
-
-
 def run_open_loop(
     plant: Plant, profiles: list[Profile], *, duration: float, torque_scale: float, measure_slip: bool = False
 ) -> Traces:
@@ -105,29 +95,4 @@ def run_open_loop(
         if measure_slip:
             slip[k + 1] = plant.wheel_slip()
     torque[-1] = torque[-2]
-    return Traces(time, pose, speeds, torque, slip)
-
-
-def path_length(pose: np.ndarray) -> np.ndarray:
-    """Length of the path of P [m] for pose traces (steps + 1, batch, 3); shape (batch,)."""
-    return np.sum(np.linalg.norm(np.diff(pose[:, :, :2], axis=0), axis=-1), axis=0)
-
-
-def gaps(reference: Traces, other: Traces) -> list[dict]:
-    """Per run: max position gap [m], path length [m], its ratio, max heading and wheel-speed gaps."""
-    position = np.max(np.linalg.norm(reference.pose[:, :, :2] - other.pose[:, :, :2], axis=-1), axis=0)
-    heading = np.max(np.abs(reference.pose[:, :, 2] - other.pose[:, :, 2]), axis=0)
-    speed = np.max(np.abs(reference.wheel_speeds - other.wheel_speeds), axis=(0, 2))
-    length = path_length(reference.pose)
-    rows = []
-    for i in range(position.shape[0]):
-        rows.append(
-            {
-                "max_position_gap_m": float(position[i]),
-                "path_length_m": float(length[i]),
-                "position_gap_fraction": float(position[i] / length[i]) if length[i] > 0 else float("inf"),
-                "max_heading_gap_rad": float(heading[i]),
-                "max_wheel_speed_gap_rad_s": float(speed[i]),
-            }
-        )
-    return rows
+    return Traces(time, pose, speeds, torque, plant.diverged_at.copy(), slip=slip)

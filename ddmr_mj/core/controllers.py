@@ -34,9 +34,11 @@ import math
 
 import numpy as np
 
-from ddmr_mj.analytic import check_coriolis_model, coriolis_torque
-from ddmr_mj.errors import DdmrError
-from ddmr_mj.params import RobotParams, apply_2x2
+from ddmr_mj.core.analytic import CORIOLIS_MODELS, coriolis_torque
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.params import RobotParams, apply_2x2
+from ddmr_mj.core.registry import Registry
+from ddmr_mj.core.schema import setting
 
 
 def sig(x: np.ndarray, exponent: float) -> np.ndarray:
@@ -58,6 +60,56 @@ def _check_exponent(prefix: str, p: int, q: int) -> float:
     if p <= q:
         raise DdmrError(f"{prefix}p must exceed {prefix}q for finite-time convergence, got p={p}, q={q}")
     return q / p
+
+
+@dataclasses.dataclass(frozen=True)
+class OuterLawConfig:
+    """Gains of the outer kinematic laws, Eqs. (13)-(24) (Sec. 4: alpha = 10, beta = 1, q = 3, p = 5)."""
+
+    alpha: float = setting(10.0, "outer alpha, Eqs. (13), (19) [1/s]")
+    beta: float = setting(1.0, "outer beta, Eqs. (13), (19)")
+    p: int = setting(5, "outer p (odd, > q); the exponent is q/p")
+    q: int = setting(3, "outer q (odd)")
+    lateral_gain: float = setting(6.0, "k_y of the corrected outer law [1/m^2] (ours)")
+
+    def __post_init__(self):
+        _check_positive("outer alpha", self.alpha)
+        _check_positive("outer beta", self.beta)
+        _check_exponent("outer ", self.p, self.q)
+        _check_positive("lateral gain", self.lateral_gain)
+
+    @property
+    def exponent(self) -> float:
+        """q/p [-]."""
+        return self.q / self.p
+
+
+@dataclasses.dataclass(frozen=True)
+class InnerLawConfig:
+    """Gains of the inner wheel-speed laws, Eqs. (29)-(40), and the model they invert.
+
+    The paper gives beta = 2, q = 3, p = 5 for the GFTSMC and eta = 50 000 for the SMC; the
+    GFTSMC's alpha is ours (paper-notes 16).
+    """
+
+    alpha: float = setting(50.0, "inner GFTSMC alpha [1/s] (not given in the paper)")
+    beta: float = setting(2.0, "inner GFTSMC beta, Eq. (31)")
+    p: int = setting(5, "inner p (odd, > q)")
+    q: int = setting(3, "inner q (odd)")
+    eta: float = setting(50_000.0, "SMC eta, Eqs. (39)-(40) [rad/s^2]")
+    coriolis: str = setting("derived", "Coriolis term the inner laws invert: derived, eq10 or eq33")
+
+    def __post_init__(self):
+        _check_positive("inner alpha", self.alpha)
+        _check_positive("inner beta", self.beta)
+        _check_exponent("inner ", self.p, self.q)
+        _check_positive("smc eta", self.eta)
+        CORIOLIS_MODELS.check(self.coriolis)
+
+    @property
+    def exponent(self) -> float:
+        """q/p [-]."""
+        return self.q / self.p
 
 
 def posture_error(pose: np.ndarray, reference_pose: np.ndarray) -> np.ndarray:
@@ -88,17 +140,15 @@ class PaperKinematicGFTSMC:
     """The paper's outer kinematic GFTSMC, Eqs. (12)-(24), with the exponent q/p < 1.
 
     Args:
-        alpha, beta: gains of Eqs. (13) and (19) [1/s and units^(1-q/p)/s].
-        p, q: positive odd integers, p > q; the exponent is q/p (paper-notes: (19)-(24) print p/q).
+        config: alpha, beta [1/s and units^(1-q/p)/s] and p, q of Eqs. (13) and (19)
+            (paper-notes 8: (19)-(24) print the exponent p/q).
     """
 
     name = "paper"
 
-    def __init__(self, *, alpha: float = 10.0, beta: float = 1.0, p: int = 5, q: int = 3):
-        self.alpha = _check_positive("outer alpha", alpha)
-        self.beta = _check_positive("outer beta", beta)
-        self.p, self.q = p, q
-        self.exponent = _check_exponent("outer ", p, q)
+    def __init__(self, config: OuterLawConfig = OuterLawConfig()):
+        self.config = config
+        self.alpha, self.beta, self.exponent = config.alpha, config.beta, config.exponent
 
     def __call__(self, pose: np.ndarray, reference_pose: np.ndarray, reference_velocity: np.ndarray) -> OuterCommand:
         """(v, omega) for poses (batch, 3), reference poses (batch, 3), reference (v_d, omega_d) (batch, 2)."""
@@ -123,16 +173,16 @@ class CorrectedKinematicGFTSMC(PaperKinematicGFTSMC):
     for any sign of :math:`\omega_d`; :math:`y_e \to 0` follows while :math:`v_d \ne 0`.
 
     Args:
-        alpha, beta, p, q: as :class:`PaperKinematicGFTSMC`.
-        lateral_gain: k_y [1/m^2]; alpha^2 / (4 v_d^2) makes the linear part of the straight-line lateral
-            mode critically damped (docs/corrected-outer-law.md).
+        config: as :class:`PaperKinematicGFTSMC`, plus ``lateral_gain`` k_y [1/m^2]; alpha^2 / (4 v_d^2)
+            makes the linear part of the straight-line lateral mode critically damped
+            (docs/corrected-outer-law.md).
     """
 
     name = "corrected"
 
-    def __init__(self, *, alpha: float = 10.0, beta: float = 1.0, p: int = 5, q: int = 3, lateral_gain: float = 6.0):
-        super().__init__(alpha=alpha, beta=beta, p=p, q=q)
-        self.lateral_gain = _check_positive("lateral gain", lateral_gain)
+    def __init__(self, config: OuterLawConfig = OuterLawConfig()):
+        super().__init__(config)
+        self.lateral_gain = config.lateral_gain
 
     def __call__(self, pose: np.ndarray, reference_pose: np.ndarray, reference_velocity: np.ndarray) -> OuterCommand:
         error = posture_error(pose, reference_pose)
@@ -147,9 +197,10 @@ class CorrectedKinematicGFTSMC(PaperKinematicGFTSMC):
 class _ModelInversion:
     """tau = M dw_cmd + C(w): the Lagrange model (10)-(11) solved for the torque."""
 
-    def __init__(self, params: RobotParams, coriolis: str):
+    def __init__(self, params: RobotParams, config: InnerLawConfig):
         self.params = params
-        self.coriolis = check_coriolis_model(coriolis)
+        self.config = config
+        self.coriolis = config.coriolis
 
     def torque(self, wheel_speeds: np.ndarray, commanded_acceleration: np.ndarray) -> np.ndarray:
         return apply_2x2(self.params.wheel_space_inertia, commanded_acceleration) + coriolis_torque(
@@ -166,29 +217,15 @@ class WheelSpeedGFTSMC(_ModelInversion):
 
     Args:
         params: the robot, for M and C.
-        alpha: linear gain [1/s]; the paper does not give it (paper-notes).
-        beta: terminal gain [(rad/s)^(1-q/p)/s].
-        p, q: positive odd integers, p > q; exponent q/p (paper-notes: (29)-(34) print both).
-        coriolis: the Coriolis term the controller inverts (see :mod:`ddmr_mj.analytic`).
+        config: alpha [1/s] (not given in the paper, paper-notes 16), beta
+            [(rad/s)^(1-q/p)/s], p, q (paper-notes 13) and the Coriolis term the law inverts.
     """
 
     name = "gftsmc"
 
-    def __init__(
-        self,
-        params: RobotParams,
-        *,
-        alpha: float = 50.0,
-        beta: float = 2.0,
-        p: int = 5,
-        q: int = 3,
-        coriolis: str = "derived",
-    ):
-        super().__init__(params, coriolis)
-        self.alpha = _check_positive("inner alpha", alpha)
-        self.beta = _check_positive("inner beta", beta)
-        self.p, self.q = p, q
-        self.exponent = _check_exponent("inner ", p, q)
+    def __init__(self, params: RobotParams, config: InnerLawConfig = InnerLawConfig()):
+        super().__init__(params, config)
+        self.alpha, self.beta, self.exponent = config.alpha, config.beta, config.exponent
 
     def error_rate(self, error: np.ndarray) -> np.ndarray:
         """The error dynamics the law imposes, e' [rad/s^2]."""
@@ -209,15 +246,14 @@ class WheelSpeedSMC(_ModelInversion):
 
     Args:
         params: the robot.
-        eta: switching gain [rad/s^2].
-        coriolis: the Coriolis term the controller inverts.
+        config: eta [rad/s^2] and the Coriolis term the law inverts.
     """
 
     name = "smc"
 
-    def __init__(self, params: RobotParams, *, eta: float = 50_000.0, coriolis: str = "derived"):
-        super().__init__(params, coriolis)
-        self.eta = _check_positive("smc eta", eta)
+    def __init__(self, params: RobotParams, config: InnerLawConfig = InnerLawConfig()):
+        super().__init__(params, config)
+        self.eta = config.eta
 
     def __call__(self, wheel_speeds, reference_speeds, reference_accelerations) -> np.ndarray:
         error = reference_speeds - wheel_speeds
@@ -227,10 +263,18 @@ class WheelSpeedSMC(_ModelInversion):
         return error
 
 
+OUTER_LAWS: Registry[type[PaperKinematicGFTSMC]] = Registry(
+    "outer law", {law.name: law for law in (PaperKinematicGFTSMC, CorrectedKinematicGFTSMC)}
+)
+INNER_LAWS: Registry[type[_ModelInversion]] = Registry(
+    "inner law", {law.name: law for law in (WheelSpeedGFTSMC, WheelSpeedSMC)}
+)
+
+
 class Cascade:
     """Outer law -> wheel-speed references (Eq. (4)) -> inner law -> wheel torques, for a batch.
 
-    The inner law needs d(w_d)/dt, which the paper does not say how to obtain (paper-notes): we
+    The inner law needs d(w_d)/dt, which the paper does not say how to obtain (paper-notes 18): we
     take the backward difference of the wheel-speed reference over the control period, zero on
     the first step. Call :meth:`reset` before each run.
 
@@ -247,6 +291,20 @@ class Cascade:
         self.inner = inner
         self.period = _check_positive("control period", period)
         self._previous_reference = None
+
+    @classmethod
+    def from_names(
+        cls,
+        params: RobotParams,
+        *,
+        outer: str = "paper",
+        inner: str = "gftsmc",
+        period: float,
+        outer_config: OuterLawConfig = OuterLawConfig(),
+        inner_config: InnerLawConfig = InnerLawConfig(),
+    ) -> Cascade:
+        """The cascade of the named laws (:data:`OUTER_LAWS`, :data:`INNER_LAWS`) with their gains."""
+        return cls(params, OUTER_LAWS[outer](outer_config), INNER_LAWS[inner](params, inner_config), period=period)
 
     def reset(self) -> None:
         self._previous_reference = None

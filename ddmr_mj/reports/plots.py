@@ -1,4 +1,6 @@
-"""Matplotlib figures (Agg backend: no screen needed). Each function writes one PNG and returns its path."""
+"""Matplotlib figures (Agg backend: no screen needed). Each function writes one PNG and returns its path.
+
+Every label is computed from the data and configuration it is given."""
 
 from __future__ import annotations
 
@@ -60,14 +62,16 @@ def _label(plant: str, diverged_at: float) -> str:
     return name if np.isnan(diverged_at) else f"{name} (diverged at {diverged_at:.2f} s)"
 
 
-def disturbance(path, time, gaussian, uncertainty):
+def disturbance(path, time, gaussian, uncertainty, config):
+    """Fig. 4: the Gaussian torque and rho of ``config`` (a DisturbanceConfig) over ``time``."""
     figure, axis = plt.subplots(figsize=(8, 3.2))
-    axis.plot(time, gaussian[:, 0], label="Gaussian, right", lw=0.8)
+    axis.plot(time, gaussian[:, 0], label=f"Gaussian (std {config.std:g} N m), right", lw=0.8)
     axis.plot(time, gaussian[:, 1], label="Gaussian, left", lw=0.8, alpha=0.8)
-    axis.plot(time, uncertainty[:, 0], label="uncertainty rho = 0.1 sin(20 t)", color="k", lw=0.8)
+    rho = f"rho = {config.uncertainty_amplitude:g} sin({config.uncertainty_frequency:g} t)"
+    axis.plot(time, uncertainty[:, 0], label=f"uncertainty {rho}", color="k", lw=0.8)
     axis.set_xlabel("time [s]")
     axis.set_ylabel("torque [N m]")
-    axis.set_title("Fig. 4: random Gaussian disturbance (from t = 5 s) and model uncertainty")
+    axis.set_title(f"Fig. 4: random Gaussian disturbance (from t = {config.start:g} s) and model uncertainty")
     axis.legend(fontsize=8)
     axis.grid(alpha=0.3)
     return save(figure, path)

@@ -10,7 +10,7 @@ Symbols are the paper's (Sec. 2.2, Table 1):
   (``docs/derivation.md``); the paper prints twice that, :math:`V = R^3 m_c a / (2 L^2)`.
 
 This module is pure Python/NumPy. Reading the same dataclass from a compiled MJCF robot lives in
-:mod:`ddmr_mj.robot`, the one module that owns ``MjModel``/``MjData``.
+:mod:`ddmr_mj.mj.extraction`, on the MuJoCo side (:mod:`ddmr_mj.mj` owns ``MjModel``/``MjData``).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from ddmr_mj.errors import DdmrError
+from ddmr_mj.core.errors import DdmrError
 
 
 @dataclasses.dataclass(frozen=True)

@@ -29,3 +29,13 @@ def reaching_time(time: np.ndarray, signal: np.ndarray, *, tolerance: float) -> 
     if outside[-1] == len(time) - 1:
         return float("inf")
     return float(time[outside[-1] + 1])
+
+
+def path_length(pose: np.ndarray) -> np.ndarray:
+    """Length of the path of P [m] for poses (T, B, 3); shape (B,)."""
+    return np.sum(np.linalg.norm(np.diff(pose[:, :, :2], axis=0), axis=-1), axis=0)
+
+
+def position_gap(pose: np.ndarray, other: np.ndarray) -> np.ndarray:
+    """Distance between the two paths at every sample [m], (T, B), for poses (T, B, 3)."""
+    return np.linalg.norm(pose[:, :, :2] - other[:, :, :2], axis=-1)

@@ -1,33 +1,28 @@
-"""The analytic-versus-MuJoCo validation of one robot, its settings study, and the report files.
+"""The analytic-versus-MuJoCo validation of one robot and its settings study.
 
-:func:`validate` runs the open-loop profiles of :mod:`ddmr_mj.validation` on the MuJoCo robot
+:func:`validate` runs the open-loop profiles of :mod:`ddmr_mj.core.open_loop` on the MuJoCo robot
 and on the analytic model built from parameters read off the same compiled MJCF, for every
 Coriolis variant; :func:`structural_check` compares MuJoCo's projected dynamics with the analytic
 terms directly; :func:`settings_study` repeats the comparison under other contact and solver
-settings; :func:`write_report` writes ``validation.json``, ``validation.md`` and the figures.
+settings. :mod:`ddmr_mj.reports.validation` writes the files.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
-import pathlib
 import time
 
 import numpy as np
 
-from ddmr_mj import plots
-from ddmr_mj.analytic import CORIOLIS_MODELS, AnalyticPlant, coriolis_torque
-from ddmr_mj.robot import (
-    DEFAULT_SCENE,
-    DEFAULT_WHEELS,
-    ModelSettings,
-    MujocoPlant,
-    RobotModel,
-    load_robot,
-    wheel_space_dynamics,
-)
-from ddmr_mj.validation import PROFILES, Profile, default_torque_scale, gaps, run_open_loop
+from ddmr_mj.core.analytic import CORIOLIS_MODELS, AnalyticPlant, coriolis_torque
+from ddmr_mj.core.metrics import path_length, position_gap
+from ddmr_mj.core.open_loop import PROFILES, Profile, default_torque_scale, run_open_loop
+from ddmr_mj.core.traces import Traces
+from ddmr_mj.mj.analysis import wheel_space_dynamics
+from ddmr_mj.mj.loading import DEFAULT_ROBOT, DEFAULT_WHEELS, load_robot
+from ddmr_mj.mj.plant import MujocoPlant
+from ddmr_mj.mj.robot import RobotModel
+from ddmr_mj.mj.settings import ModelSettings
 
 STUDY_VARIANTS: tuple[tuple[str, str, ModelSettings], ...] = (
     ("default", "the model file as shipped", ModelSettings()),
@@ -64,8 +59,8 @@ class Validation:
     profiles: list[Profile]
     duration: float
     torque_scale: float
-    mujoco: object  # Traces
-    analytic: dict  # Coriolis model -> Traces
+    mujoco: Traces
+    analytic: dict[str, Traces]  # Coriolis model -> traces
     rows: dict  # Coriolis model -> list of per-profile gap dicts
     wall_time: float  # MuJoCo run [s]
     direction: float  # +1: profiles drive forward, -1: backward
@@ -140,7 +135,7 @@ def structural_check(robot: RobotModel, *, states: int = 20, seed: int = 0, max_
 
 
 def settings_study(
-    path=DEFAULT_SCENE, *, wheels=DEFAULT_WHEELS, duration: float = 5.0, variants=STUDY_VARIANTS
+    path=DEFAULT_ROBOT, *, wheels=DEFAULT_WHEELS, duration: float = 5.0, variants=STUDY_VARIANTS
 ) -> list[dict]:
     """The validation under each variant of the contact and solver settings, one row each."""
     rows = []
@@ -166,107 +161,19 @@ def settings_study(
     return rows
 
 
-def write_report(folder: pathlib.Path, result: Validation, structure: dict, study: list[dict] | None) -> None:
-    """validation.json, validation.md and the figures, into ``folder``."""
-    names = [p.name for p in result.profiles]
-    figures = {
-        "paths": plots.validation_paths(folder / "paths.png", names, result.analytic["derived"], result.mujoco).name,
-        "gaps": plots.validation_gaps(folder / "gaps.png", names, result.analytic["derived"], result.mujoco).name,
-    }
-    robot = result.robot
-    payload = {
-        "model": str(robot.path),
-        "params": dataclasses.asdict(robot.params),
-        "assumptions_broken": list(robot.assumptions),
-        "timestep_s": robot.timestep,
-        "duration_s": result.duration,
-        "torque_scale_Nm": result.torque_scale,
-        "direction": "forward" if result.direction > 0 else "backward (castor first: the COM trails the axle)",
-        "changes_made": list(robot.changes),
-        "other_joints": list(robot.other_joints),
-        "profiles": {
-            p.name: dict(description=p.description, **row) for p, row in zip(result.profiles, result.rows["derived"])
-        },
-        "coriolis_variants": {
-            model: {p.name: row["position_gap_fraction"] for p, row in zip(result.profiles, rows)}
-            for model, rows in result.rows.items()
-        },
-        "structure": structure,
-        "study": study,
-        "figures": figures,
-    }
-    (folder / "validation.json").write_text(json.dumps(_json_safe(payload), indent=2, allow_nan=False))
-    (folder / "validation.md").write_text(_markdown(payload))
-
-
-def _percent(fraction) -> str:
-    return f"{fraction * 100:.3f} %" if fraction is not None and np.isfinite(fraction) else "diverged"
-
-
-def _json_safe(value):
-    """NaN and inf (a blown-up printed model, a zero-length path) become null."""
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
-    return value
-
-
-def _markdown(payload: dict) -> str:
-    lines = [
-        "# Open-loop validation: analytic Lagrange model versus MuJoCo",
-        "",
-        f"Model `{payload['model']}`, timestep {payload['timestep_s'] * 1e3:g} ms, {payload['duration_s']:g} s per profile, "
-        f"torque scale {payload['torque_scale_Nm']:.4g} N m, driving {payload['direction']}. Both plants start at rest at the origin and take the same torque at every step.",
-        "",
-        "| profile | path length [m] | max position gap [mm] | gap / path | max heading gap [mrad] | max wheel-speed gap [rad/s] | max slip [mm/s] |",
-        "|---|---|---|---|---|---|---|",
+def gaps(reference: Traces, other: Traces) -> list[dict]:
+    """Per run: max position gap [m], path length [m], its ratio, max heading and wheel-speed gaps."""
+    position = np.max(position_gap(reference.pose, other.pose), axis=0)
+    heading = np.max(np.abs(reference.pose[:, :, 2] - other.pose[:, :, 2]), axis=0)
+    speed = np.max(np.abs(reference.wheel_speeds - other.wheel_speeds), axis=(0, 2))
+    length = path_length(reference.pose)
+    return [
+        {
+            "max_position_gap_m": float(position[i]),
+            "path_length_m": float(length[i]),
+            "position_gap_fraction": float(position[i] / length[i]) if length[i] > 0 else float("inf"),
+            "max_heading_gap_rad": float(heading[i]),
+            "max_wheel_speed_gap_rad_s": float(speed[i]),
+        }
+        for i in range(position.shape[0])
     ]
-    for name, row in payload["profiles"].items():
-        lines.append(
-            f"| {name} | {row['path_length_m']:.2f} | {row['max_position_gap_m'] * 1e3:.2f} | {_percent(row['position_gap_fraction'])} | "
-            f"{row['max_heading_gap_rad'] * 1e3:.2f} | {row['max_wheel_speed_gap_rad_s']:.3f} | {row['max_wheel_slip_m_s'] * 1e3:.2f} |"
-        )
-    lines += ["", "![paths](paths.png)", "", "![gaps](gaps.png)", ""]
-    structure = payload["structure"]
-    lines += [
-        "## Which Coriolis term does MuJoCo follow?",
-        "",
-        f"MuJoCo's joint-space mass matrix and bias forces, projected onto the wheel coordinates through the rolling-constraint "
-        f"Jacobian at {structure['states']} random states, against the analytic terms (largest relative error):",
-        "",
-        f"- wheel-space inertia M: {structure['max_relative_inertia_error']:.1e}",
-    ]
-    for model, error in structure["max_relative_coriolis_error"].items():
-        lines.append(f"- Coriolis `{model}`: {error:.1e}")
-    lines += ["", "Open-loop position gap / path length with each Coriolis term in the analytic plant:", ""]
-    names = list(payload["profiles"])
-    lines += ["| Coriolis term | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
-    for model, row in payload["coriolis_variants"].items():
-        lines.append(f"| `{model}` | " + " | ".join(_percent(row[n]) for n in names) + " |")
-    if payload["changes_made"] or payload["other_joints"]:
-        lines += ["", "## What the adapter changed, and the other joints", ""] + [
-            f"- {c}" for c in payload["changes_made"] + payload["other_joints"]
-        ]
-    if payload["assumptions_broken"]:
-        lines += ["", "## Assumptions of the analytic model this robot breaks", ""] + [
-            f"- {a}" for a in payload["assumptions_broken"]
-        ]
-    if payload["study"]:
-        lines += [
-            "",
-            "## What makes MuJoCo depart from the analytic model",
-            "",
-            "Each row changes one setting of the shipped model (derived Coriolis term in the analytic plant).",
-            "",
-            "| variant | settings | worst gap / path | worst profile | max heading gap [mrad] | max slip [mm/s] | wall time vs default |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for row in payload["study"]:
-            lines.append(
-                f"| {row['variant']} | {row['settings']} | {row['max_position_gap_fraction'] * 100:.3f} % | {row['worst_profile']} | "
-                f"{row['max_heading_gap_rad'] * 1e3:.2f} | {row['max_wheel_slip_m_s'] * 1e3:.2f} | {row['wall_time_ratio']:.2f} |"
-            )
-    return "\n".join(lines) + "\n"

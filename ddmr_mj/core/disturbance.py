@@ -12,19 +12,29 @@ import dataclasses
 
 import numpy as np
 
-from ddmr_mj.errors import DdmrError
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.schema import setting
 
 
 @dataclasses.dataclass(frozen=True)
 class DisturbanceConfig:
-    std: float = 0.2  # [N m]
-    start: float = 5.0  # [s]
-    period: float = 0.01  # [s]
-    uncertainty_amplitude: float = 0.1  # [N m]
-    uncertainty_frequency: float = 20.0  # [rad/s]
+    """Fig. 4's Gaussian torque and the model uncertainty rho; sizes are ours (paper-notes 24, 25)."""
+
+    std: float = setting(0.2, "Gaussian torque std per wheel [N m]")
+    start: float = setting(5.0, "Gaussian torque from this time on [s]")
+    period: float = setting(0.01, "hold time of each Gaussian draw [s]")
+    uncertainty_amplitude: float = setting(0.1, "amplitude of rho = A sin(w t) on both wheels [N m]")
+    uncertainty_frequency: float = setting(20.0, "frequency w of rho [rad/s]")
+
+    def describe(self) -> str:
+        """The disturbance in words, for figure titles and reports."""
+        return (
+            f"Gaussian torque std {self.std:g} N m from t = {self.start:g} s (held {self.period * 1e3:g} ms), "
+            f"rho = {self.uncertainty_amplitude:g} sin({self.uncertainty_frequency:g} t) N m"
+        )
 
     def __post_init__(self):
-        for name in ("std", "start", "uncertainty_amplitude"):
+        for name in ("std", "start", "uncertainty_amplitude", "uncertainty_frequency"):
             if not getattr(self, name) >= 0:
                 raise DdmrError(f"disturbance {name} must be non-negative, got {getattr(self, name)}")
         if not self.period > 0:

@@ -23,7 +23,7 @@
              as the paper's rolling constraint assumes; a cylinder's line contact scrubs in turns
              (measured in experiments/validate). -->
         <default class="wheel_collision">
-          <geom type="sphere" size="0.05" condim="3" friction="1 0.005 0.0001"
+          <geom type="sphere" size="0.05" condim="3" priority="1" friction="1 0.005 0.0001"
                 solref="-200000 -1000" solimp="0.95 0.99 0.001"/>
         </default>
         <!-- The analytic model has no castor: it may carry load but must transmit no friction. -->

@@ -1,6 +1,6 @@
 """Bring another MJCF robot to the form the project drives: wheel-torque motors on two hinges.
 
-Works on a ``mujoco.MjSpec`` before the final compile (:func:`ddmr_mj.robot.load_robot` calls
+Works on a ``mujoco.MjSpec`` before the final compile (:func:`ddmr_mj.mj.loading.load_robot` calls
 it). It leaves the robot as it is except for what drives the two wheels:
 
 * actuators on a wheel joint that are not torque motors (velocity or position servos) are removed;
@@ -18,7 +18,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ddmr_mj.errors import DdmrError
+from ddmr_mj.core.errors import DdmrError
 
 
 def _is_motor(model: mujoco.MjModel, actuator: int) -> bool:

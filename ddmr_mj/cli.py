@@ -1,0 +1,119 @@
+"""Command-line plumbing shared by every experiment: flags built from the configuration, one-line errors.
+
+Every field of an experiment's configuration is a flag named by its dotted path
+(``--outer.alpha 5``, ``--reference.turn-rate 1``), grouped by section, with the default and
+help text of the dataclass field; the few fields the README uses often have a short flag too
+(``--speed``, ``--start``). ``--config FILE`` starts from a saved ``config.json`` (or a run
+folder holding one) and the flags then override single fields. Importing this module does not
+import ``mujoco``, so :func:`select_renderer` can still choose its GL backend.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import pathlib
+import sys
+import types
+import typing
+
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.schema import from_dict, leaves, with_overrides
+
+RENDERERS = ("egl", "osmesa", "none")
+
+
+def config_parser(prog: str, description: str, config_class) -> argparse.ArgumentParser:
+    """A parser with ``--out``, ``--config`` and one flag per field of ``config_class``."""
+    parser = argparse.ArgumentParser(prog=prog, description=description)
+    run = parser.add_argument_group("run")
+    run.add_argument("--out", default="runs", help="folder that receives the new run folder (default: runs)")
+    run.add_argument("--config", default=None, help="start from this config.json, or the run folder that holds one")
+    groups = {}
+    for leaf in leaves(config_class):
+        section = leaf.path.rpartition(".")[0]
+        if section not in groups:
+            groups[section] = parser.add_argument_group(section or "experiment")
+        names = ["--" + leaf.path.replace("_", "-")] + ([leaf.flag] if leaf.flag else [])
+        groups[section].add_argument(
+            *names,
+            dest=leaf.path,
+            default=None,
+            action="append" if leaf.repeat else "store",
+            metavar=_metavar(leaf.type),
+            help=f"{leaf.help} (default: {_show(leaf.default)})",
+        )
+    return parser
+
+
+def config_from_args(args: argparse.Namespace, config_class, experiment: str):
+    """The configuration: ``--config``'s (or the defaults), with every flag given on top."""
+    config = load_config(args.config, config_class, experiment) if args.config else config_class()
+    given = {leaf.path: getattr(args, leaf.path) for leaf in leaves(config_class)}
+    return with_overrides(config, {path: value for path, value in given.items() if value is not None})
+
+
+def load_config(path: str | os.PathLike, config_class, experiment: str):
+    """Read a ``config.json`` written by a run (or a run folder holding one) back into ``config_class``."""
+    path = pathlib.Path(path)
+    if path.is_dir():
+        path = path / "config.json"
+    if not path.is_file():
+        raise DdmrError(f"--config {path}: no such file")
+    try:
+        saved = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise DdmrError(f"--config {path} is not JSON ({error})") from None
+    if not isinstance(saved, dict) or "config" not in saved:
+        raise DdmrError(f"--config {path} holds no 'config' table (is it a run folder's config.json?)")
+    if saved.get("experiment") != experiment:
+        raise DdmrError(f"--config {path} is the configuration of {saved.get('experiment')!r}, not of {experiment!r}")
+    return from_dict(config_class, saved["config"])
+
+
+def _metavar(kind) -> str:
+    optional = typing.get_origin(kind) in (typing.Union, types.UnionType)
+    inner = [a for a in typing.get_args(kind) if a is not type(None)] if optional else []
+    kind = inner[0] if inner else kind
+    if typing.get_origin(kind) is tuple:
+        return "A,B,..."
+    return {float: "NUMBER", int: "INT", bool: "BOOL", str: "TEXT"}.get(kind, "VALUE")
+
+
+def _show(value) -> str:
+    if dataclasses.is_dataclass(value):
+        return type(value).__name__
+    if isinstance(value, tuple):
+        return ";".join(_show(v) for v in value) if value and isinstance(value[0], tuple) else ",".join(map(_show, value))
+    if isinstance(value, float):
+        return f"{value:g}"
+    return "none" if value is None else str(value)
+
+
+def select_renderer(name: str) -> None:
+    """Fix MuJoCo's GL backend; must run before ``mujoco`` is first imported."""
+    if name not in RENDERERS:
+        raise DdmrError(f"unknown renderer {name!r}; choose one of {', '.join(RENDERERS)}")
+    if "mujoco" in sys.modules and name != "none" and os.environ.get("MUJOCO_GL") != name:
+        raise DdmrError(
+            f"mujoco was already imported with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}; cannot switch to {name!r}"
+        )
+    if name != "none":
+        os.environ["MUJOCO_GL"] = name
+    try:
+        import mujoco  # noqa: F401  (the backend is bound here, at first import)
+    except Exception as error:  # PyOpenGL raises several types when a backend is missing
+        others = ", ".join(f"--renderer {r}" for r in RENDERERS if r != name)
+        raise DdmrError(f"renderer {name!r} is not available here ({' '.join(str(error).split())}); try {others}") from None
+
+
+def run_main(main, argv=None) -> int:
+    """Call ``main(argv)``; a DdmrError becomes 'error: ...' on stderr and exit status 2."""
+    try:
+        main(argv)
+    except DdmrError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    return 0

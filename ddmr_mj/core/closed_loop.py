@@ -1,0 +1,120 @@
+"""Closed-loop simulation of a batch of runs: one cascade, one plant, one reference, many starts.
+
+Works through the :class:`~ddmr_mj.core.plant.Plant` interface, so the analytic model and the
+MuJoCo robot run the identical loop: at each step the cascade reads the plant's pose and wheel
+speeds, its torque is limited to ``torque_limit``, and the plant steps with that torque plus the
+disturbance sample of that step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.params import apply_2x2
+from ddmr_mj.core.plant import Plant, as_batch
+from ddmr_mj.core.references import ReferenceSamples
+from ddmr_mj.core.traces import Traces
+
+_PROGRESS_EVERY = 500  # steps between progress callbacks
+
+
+def start_array(starts) -> np.ndarray:
+    """Starts as a (n, 5) array (x, y, theta, v, omega); a 3-number start is at rest."""
+    rows = [tuple(float(v) for v in start) for start in starts]
+    for row in rows:
+        if len(row) not in (3, 5):
+            raise DdmrError(f"a start is x,y,theta or x,y,theta,v,omega, got {row}")
+    return np.array([row + (0.0, 0.0) * (len(row) == 3) for row in rows], dtype=float).reshape(-1, 5)
+
+
+def simulate(
+    plant: Plant,
+    cascade,
+    reference: ReferenceSamples,
+    starts=None,
+    disturbance: np.ndarray | None = None,
+    *,
+    torque_limit: float = float("inf"),
+    measure_contacts: bool = False,
+    snapshot_every: int | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> Traces:
+    """Run ``cascade`` on ``plant`` from each of ``starts`` along ``reference``.
+
+    Args:
+        plant: a batch of robots; its batch size is the number of starts.
+        cascade: called as ``cascade(pose, wheel_speeds, reference_pose, reference_velocity)``
+            and returning (torque, outer command, wheel-speed reference), like
+            :class:`~ddmr_mj.core.controllers.Cascade`.
+        reference: samples spaced by the plant timestep.
+        starts: (batch, 3) poses (x [m], y [m], theta [rad]) of robots at rest, or (batch, 5)
+            with the initial body velocities (v [m/s], omega [rad/s]) appended. Default: on the
+            reference and moving with it.
+        disturbance: wheel torque added by the plant at each sample, (T, 2) [N m]; default none.
+        torque_limit: symmetric limit on the controller's torque [N m].
+        measure_contacts: record wheel slip and normal force (MuJoCo plants).
+        snapshot_every: record the MuJoCo state every this many steps (for video).
+        progress: called with the number of steps done since the last call.
+    """
+    time = reference.time
+    steps = len(time)
+    disturbance = np.zeros((steps, 2)) if disturbance is None else np.asarray(disturbance, dtype=float)
+    if disturbance.shape != (steps, 2):
+        raise DdmrError(f"disturbance must have shape ({steps}, 2), got {disturbance.shape}")
+    if not np.allclose(np.diff(time), plant.timestep, rtol=1e-9, atol=1e-12):
+        raise DdmrError("reference samples must be spaced by the plant timestep")
+    if not torque_limit > 0:
+        raise DdmrError(f"torque limit must be positive, got {torque_limit}")
+    if starts is None:
+        starts = [np.concatenate([reference.pose[0], reference.velocity[0]])]
+    starts = as_batch(start_array(np.atleast_2d(starts)), plant.batch_size, 5, "starts")
+    plant.reset(starts[:, :3], apply_2x2(plant.params.inverse_kinematics, starts[:, 3:]))
+    cascade.reset()
+    traces = _empty_traces(time, plant.batch_size, disturbance, measure_contacts, snapshot_every)
+    snapshots = []
+    for k in range(steps):
+        pose, speeds = plant.pose, plant.wheel_speeds
+        reference_pose = np.broadcast_to(reference.pose[k], pose.shape)
+        reference_velocity = np.broadcast_to(reference.velocity[k], speeds.shape)
+        torque_command, command, wheel_reference = cascade(pose, speeds, reference_pose, reference_velocity)
+        torque = np.clip(torque_command, -torque_limit, torque_limit)
+        traces.pose[k], traces.wheel_speeds[k] = pose, speeds
+        traces.error[k], traces.command[k], traces.outer_surface[k] = command.error, command.velocity, command.surface
+        traces.wheel_reference[k], traces.torque_command[k], traces.torque[k] = wheel_reference, torque_command, torque
+        if measure_contacts:
+            traces.slip[k], traces.normal_force[k] = plant.wheel_slip(), plant.wheel_normal_force()
+        if snapshot_every and k % snapshot_every == 0:
+            snapshots.append(plant.snapshot())
+        if k + 1 < steps:
+            plant.step(torque, disturbance[k])
+        if progress and (k % _PROGRESS_EVERY == _PROGRESS_EVERY - 1 or k + 1 == steps):
+            progress(k % _PROGRESS_EVERY + 1)
+    traces.diverged_at = plant.diverged_at.copy()
+    if snapshot_every:
+        traces.snapshots = np.array(snapshots)
+    return traces
+
+
+def _empty_traces(time, batch, disturbance, measure_contacts, snapshot_every) -> Traces:
+    def empty(*shape):
+        return np.empty((len(time), batch) + shape)
+
+    return Traces(
+        time=time,
+        pose=empty(3),
+        wheel_speeds=empty(2),
+        torque=empty(2),
+        diverged_at=np.full(batch, np.nan),
+        torque_command=empty(2),
+        error=empty(3),
+        command=empty(2),
+        outer_surface=empty(2),
+        wheel_reference=empty(2),
+        disturbance=disturbance,
+        slip=empty(2) if measure_contacts else None,
+        normal_force=empty(2) if measure_contacts else None,
+        snapshot_every=snapshot_every,
+    )

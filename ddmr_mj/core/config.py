@@ -1,0 +1,149 @@
+"""The configuration of every experiment, nested like the thing it configures. Pure Python.
+
+Defaults live here and in the section classes beside the code they configure
+(:class:`~ddmr_mj.core.references.ReferenceConfig`,
+:class:`~ddmr_mj.core.controllers.OuterLawConfig`, :class:`~ddmr_mj.core.controllers.InnerLawConfig`,
+:class:`~ddmr_mj.core.disturbance.DisturbanceConfig`), and nowhere else: the command lines are
+built from these fields (:mod:`ddmr_mj.cli`), and every run folder saves the configuration it ran
+as ``config.json``, which ``--config`` reads back. The paper's Section 4 values are the defaults;
+each value the paper does not give is marked *ours* and explained in ``docs/paper-notes.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from ddmr_mj.core.analytic import CORIOLIS_MODELS
+from ddmr_mj.core.controllers import INNER_LAWS, OUTER_LAWS, InnerLawConfig, OuterLawConfig
+from ddmr_mj.core.disturbance import DisturbanceConfig
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.references import REFERENCES, ReferenceConfig
+from ddmr_mj.core.schema import setting
+
+# The paper's two starts (Figs. 10 and 14), robot at rest: with the reference start of
+# ReferenceConfig they give the stated initial errors (1, 2, pi/6) and (2, 1, pi/6) (paper-notes 23).
+PAPER_STARTS = ((1.0, -1.0, 0.0), (0.0, 0.0, 0.0))
+PLANTS = ("analytic", "mujoco")
+TORQUE_SETTINGS = ("unlimited", "motor")
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotConfig:
+    """Which MJCF robot, its wheels, and the physics and control step."""
+
+    model: str = setting("ddmr", "MJCF scene or robot file, or a shipped robot's folder name", flag="--model")
+    wheels: tuple[str, str] = setting(("right_wheel", "left_wheel"), "RIGHT_JOINT,LEFT_JOINT hinge names", flag="--wheels")
+    timestep: float | None = setting(None, "physics and control step [s]; none keeps the MJCF's", flag="--timestep")
+
+    def __post_init__(self):
+        if not self.model:
+            raise DdmrError("robot model must name an MJCF file or a shipped robot")
+        if not all(self.wheels):
+            raise DdmrError(f"robot wheels take two joint names RIGHT,LEFT, got {','.join(self.wheels)!r}")
+        if self.timestep is not None and not self.timestep > 0:
+            raise DdmrError(f"timestep must be a positive number of seconds, got {self.timestep}")
+
+
+@dataclasses.dataclass(frozen=True)
+class TorqueLimitConfig:
+    """The wheel-torque limit of the ``motor`` setting (ours: the paper's torques are unlimited)."""
+
+    motor: float | None = setting(None, "motor limit [N m]; none takes grip_fraction of the tyres' grip mu N R at rest", flag="--torque-limit")
+    grip_fraction: float = setting(0.75, "share of the grip at rest the default motor limit takes, with margin for load transfer")
+
+    def __post_init__(self):
+        if self.motor is not None and not self.motor > 0:
+            raise DdmrError(f"motor torque limit must be positive, got {self.motor}")
+        if not 0 < self.grip_fraction <= 1:
+            raise DdmrError(f"grip fraction must be in (0, 1], got {self.grip_fraction}")
+
+
+def _check_names(kind: str, names: tuple[str, ...], registry) -> None:
+    if not names:
+        raise DdmrError(f"give at least one {kind}")
+    for name in names:
+        registry.check(name)
+
+
+@dataclasses.dataclass(frozen=True)
+class ExperimentConfig:
+    """The paper's Section 4 experiment, run on both plants with and without a motor torque limit."""
+
+    robot: RobotConfig = RobotConfig()
+    reference: ReferenceConfig = ReferenceConfig()
+    starts: tuple[tuple[float, ...], ...] = setting(
+        PAPER_STARTS, "robot start X,Y,THETA (at rest) or X,Y,THETA,V,OMEGA; repeat the flag for several", flag="--start", repeat=True
+    )
+    start_on_reference: bool = setting(True, "add a start on the reference, moving with it (ours: only the disturbances act)")
+    duration: float = setting(10.0, "simulated time [s] (ours: the paper's figures show 10 s)", flag="--duration")
+    seed: int = setting(0, "seed of the Gaussian disturbance", flag="--seed")
+    outer_laws: tuple[str, ...] = setting(("paper",), "outer laws to run: paper, corrected", flag="--outer")
+    inner_laws: tuple[str, ...] = setting(("gftsmc", "smc"), "inner laws to run: gftsmc, smc", flag="--inner")
+    outer: OuterLawConfig = OuterLawConfig()
+    inner: InnerLawConfig = InnerLawConfig()
+    disturbance: DisturbanceConfig = DisturbanceConfig()
+    torque_limit: TorqueLimitConfig = TorqueLimitConfig()
+    analytic_coriolis: str = setting("derived", "Coriolis term of the analytic plant: derived, eq10, eq33")
+
+    def __post_init__(self):
+        if not self.duration > 0 or not math.isfinite(self.duration):
+            raise DdmrError(f"duration must be a positive number of seconds, got {self.duration}")
+        if not self.starts and not self.start_on_reference:
+            raise DdmrError("give at least one start pose")
+        for start in self.starts:
+            if len(start) not in (3, 5):
+                raise DdmrError(f"a start is x,y,theta or x,y,theta,v,omega, got {start}")
+        _check_names("outer law", self.outer_laws, OUTER_LAWS)
+        _check_names("inner law", self.inner_laws, INNER_LAWS)
+        CORIOLIS_MODELS.check(self.analytic_coriolis)
+
+
+@dataclasses.dataclass(frozen=True)
+class ReferencesConfig:
+    """The outer laws on several references: the experiment's settings, one reference at a time."""
+
+    experiment: ExperimentConfig = ExperimentConfig(
+        outer_laws=("paper", "corrected"), inner_laws=("gftsmc",), start_on_reference=False
+    )
+    references: tuple[str, ...] = setting(tuple(REFERENCES), "references to run", flag="--references")
+
+    def __post_init__(self):
+        _check_names("reference", self.references, REFERENCES)
+
+
+@dataclasses.dataclass(frozen=True)
+class ValidationConfig:
+    """Open-loop torque profiles on both plants, the structural check and the settings study."""
+
+    robot: RobotConfig = RobotConfig()
+    duration: float = setting(5.0, "length of each torque profile [s]", flag="--duration")
+    torque_scale: float | None = setting(
+        None, "profile torque scale [N m]; none takes a third of the friction and tipping limits", flag="--torque-scale"
+    )
+    study: bool = setting(True, "run the study of contact and solver settings")
+
+    def __post_init__(self):
+        if not self.duration > 0:
+            raise DdmrError(f"duration must be a positive number of seconds, got {self.duration}")
+        if self.torque_scale is not None and not self.torque_scale > 0:
+            raise DdmrError(f"torque scale must be positive, got {self.torque_scale}")
+
+
+@dataclasses.dataclass(frozen=True)
+class SmcStepConfig:
+    """The SMC's chattering against the control step, on the analytic plant (the paper gives no step)."""
+
+    robot: RobotConfig = RobotConfig()
+    reference: ReferenceConfig = ReferenceConfig()
+    outer: OuterLawConfig = OuterLawConfig()
+    inner: InnerLawConfig = InnerLawConfig()
+    disturbance: DisturbanceConfig = DisturbanceConfig()
+    timesteps: tuple[float, ...] = setting((1e-3, 1e-4, 1e-5), "control and integration steps [s]", flag="--timesteps")
+    duration: float = setting(0.5, "simulated time per step [s]", flag="--duration")
+
+    def __post_init__(self):
+        if not self.timesteps or not all(step > 0 for step in self.timesteps):
+            raise DdmrError(f"timesteps must be positive numbers of seconds, got {self.timesteps}")
+        if not self.duration > 0:
+            raise DdmrError(f"duration must be a positive number of seconds, got {self.duration}")

@@ -1,0 +1,131 @@
+"""Reference trajectories, sampled on the simulation's time grid. Pure NumPy.
+
+Each reference is a unicycle motion (x_d, y_d, theta_d) with its velocities (v_d, omega_d), so
+the outer loop's feed-forward is consistent with the reference pose. All start from the same
+reference pose, by default (2 m, 1 m, pi/6): with the robot at rest at (1, -1, 0) or (0, 0, 0)
+that gives the paper's initial errors (1, 2, pi/6) and (2, 1, pi/6) (paper-notes).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.registry import Registry
+from ddmr_mj.core.schema import setting
+
+PAPER_REFERENCE_START = (2.0, 1.0, float(np.pi / 6))
+
+
+@dataclasses.dataclass(frozen=True)
+class ReferenceConfig:
+    """Which reference, how fast, and where it starts (Sec. 4: v_d = 2 m/s, omega_d = 2 rad/s)."""
+
+    name: str = setting("circle", "reference: circle (the paper's), circle-cw, line, figure8", flag="--reference")
+    speed: float = setting(2.0, "v_d [m/s] (the figure-eight's speed at its start)", flag="--speed")
+    turn_rate: float = setting(2.0, "|omega_d| of the circles [rad/s]; radius = speed / turn rate", flag="--turn-rate")
+    start: tuple[float, float, float] = setting(
+        PAPER_REFERENCE_START, "reference pose at t = 0: x [m], y [m], theta [rad] (ours, paper-notes 23)"
+    )
+
+    def __post_init__(self):
+        REFERENCES.check(self.name)
+        if not self.speed > 0:
+            raise DdmrError(f"reference speed must be positive, got {self.speed}")
+        if not self.turn_rate > 0:
+            raise DdmrError(f"reference turn rate must be positive, got {self.turn_rate}")
+
+
+@dataclasses.dataclass(frozen=True)
+class ReferenceSamples:
+    time: np.ndarray  # (T,) [s]
+    pose: np.ndarray  # (T, 3): x_d [m], y_d [m], theta_d [rad] (unwrapped)
+    velocity: np.ndarray  # (T, 2): v_d [m/s], omega_d [rad/s]
+
+
+def sample_reference(
+    name: str | ReferenceConfig = "circle",
+    time: np.ndarray | None = None,
+    *,
+    duration: float | None = None,
+    timestep: float | None = None,
+    speed: float = 2.0,
+    turn_rate: float = 2.0,
+    start=PAPER_REFERENCE_START,
+) -> ReferenceSamples:
+    """Sample a reference at ``time`` [s], or every ``timestep`` [s] from 0 to ``duration`` [s].
+
+    Args:
+        name: one of :data:`REFERENCES`, or a :class:`ReferenceConfig` (which then gives speed,
+            turn rate and start).
+        speed: v_d [m/s] (circle, line; the figure-eight's speed at its start).
+        turn_rate: |omega_d| of the circles [rad/s]; radius = speed / turn_rate.
+        start: reference pose at t = 0 (x [m], y [m], theta [rad]).
+    """
+    config = name if isinstance(name, ReferenceConfig) else ReferenceConfig(name, speed, turn_rate, tuple(float(v) for v in start))
+    return REFERENCES[config.name](config, sample_times(time, duration, timestep))
+
+
+def sample_times(time, duration, timestep) -> np.ndarray:
+    """``time`` as an array, or the grid 0, timestep, ..., duration [s]."""
+    if time is not None:
+        if duration is not None or timestep is not None:
+            raise DdmrError("give either the sample times or a duration and a timestep, not both")
+        return np.asarray(time, dtype=float)
+    if duration is None or timestep is None:
+        raise DdmrError("give the sample times, or a duration and a timestep")
+    for label, value in (("duration", duration), ("timestep", timestep)):
+        if not isinstance(value, (int, float)) or not np.isfinite(value) or value <= 0:
+            raise DdmrError(f"{label} must be a positive number of seconds, got {value!r}")
+    return np.arange(int(round(duration / timestep)) + 1) * float(timestep)
+
+
+def _circle(config: ReferenceConfig, time: np.ndarray, omega: float) -> ReferenceSamples:
+    x0, y0, theta0 = config.start
+    radius = config.speed / omega  # signed
+    theta = theta0 + omega * time
+    x = x0 + radius * (np.sin(theta) - np.sin(theta0))
+    y = y0 - radius * (np.cos(theta) - np.cos(theta0))
+    velocity = np.stack([np.full_like(time, config.speed), np.full_like(time, omega)], axis=-1)
+    return ReferenceSamples(time, np.stack([x, y, theta], axis=-1), velocity)
+
+
+def _line(config: ReferenceConfig, time: np.ndarray) -> ReferenceSamples:
+    x0, y0, theta0 = config.start
+    x = x0 + config.speed * time * np.cos(theta0)
+    y = y0 + config.speed * time * np.sin(theta0)
+    pose = np.stack([x, y, np.full_like(time, theta0)], axis=-1)
+    return ReferenceSamples(time, pose, np.stack([np.full_like(time, config.speed), np.zeros_like(time)], axis=-1))
+
+
+def _figure_eight(config: ReferenceConfig, time: np.ndarray) -> ReferenceSamples:
+    x0, y0, theta0 = config.start
+    # Figure-eight (lemniscate of Gerono) in a frame turned so that it starts heading theta0:
+    # (a sin(w t), (a/2) sin(2 w t)); it starts at pi/4 in its own frame, with speed a w sqrt(2).
+    amplitude = 1.5
+    rate = config.speed / (amplitude * np.sqrt(2.0))
+    phase = rate * time
+    local = np.stack([amplitude * np.sin(phase), 0.5 * amplitude * np.sin(2 * phase)], axis=-1)
+    d1 = np.stack([amplitude * rate * np.cos(phase), amplitude * rate * np.cos(2 * phase)], axis=-1)
+    d2 = np.stack([-amplitude * rate**2 * np.sin(phase), -2 * amplitude * rate**2 * np.sin(2 * phase)], axis=-1)
+    turn = theta0 - np.pi / 4
+    rotation = np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]])
+    xy = np.array([x0, y0]) + local @ rotation.T
+    heading = np.unwrap(np.arctan2(d1[:, 1], d1[:, 0])) + turn
+    heading += theta0 - heading[0] if heading.size else 0.0
+    v = np.hypot(d1[:, 0], d1[:, 1])
+    omega = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / v**2
+    return ReferenceSamples(time, np.column_stack([xy, heading]), np.stack([v, omega], axis=-1))
+
+
+REFERENCES = Registry(
+    "reference",
+    {
+        "circle": lambda config, time: _circle(config, time, config.turn_rate),
+        "circle-cw": lambda config, time: _circle(config, time, -config.turn_rate),
+        "line": _line,
+        "figure8": _figure_eight,
+    },
+)

@@ -1,0 +1,39 @@
+"""The one record of a simulated batch, open or closed loop. Pure NumPy.
+
+Arrays are sampled on the plant's time grid and shaped (T, batch, ...): T samples, one robot
+per batch row. Sample k holds the state at ``time[k]`` and the input applied from there to
+``time[k + 1]`` (the last input row repeats or is never applied). Closed-loop fields are ``None``
+for an open-loop run; contact fields are ``None`` where the plant does not measure them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+@dataclasses.dataclass
+class Traces:
+    time: np.ndarray  # (T,) [s]
+    pose: np.ndarray  # (T, B, 3): x [m], y [m], theta [rad] of P
+    wheel_speeds: np.ndarray  # (T, B, 2) [rad/s]
+    torque: np.ndarray  # (T, B, 2) wheel torque given to the plant [N m] (after any limit)
+    diverged_at: np.ndarray  # (B,) [s], NaN where the run did not diverge
+    # closed loop
+    torque_command: np.ndarray | None = None  # (T, B, 2) controller output before the limit [N m]
+    error: np.ndarray | None = None  # (T, B, 3) posture error (12): x_e [m], y_e [m], theta_e [rad]
+    command: np.ndarray | None = None  # (T, B, 2) outer command v [m/s], omega [rad/s]
+    outer_surface: np.ndarray | None = None  # (T, B, 2) the outer sliding variables
+    wheel_reference: np.ndarray | None = None  # (T, B, 2) wheel-speed reference [rad/s]
+    disturbance: np.ndarray | None = None  # (T, 2) disturbance torque [N m], the same for every robot
+    # measured by plants that have contacts (MuJoCo)
+    slip: np.ndarray | None = None  # (T, B, 2) tyre slip speed [m/s]
+    normal_force: np.ndarray | None = None  # (T, B, 2) floor normal force on each wheel [N]
+    snapshots: np.ndarray | None = None  # (frames, B, nq) MuJoCo qpos every ``snapshot_every`` steps
+    snapshot_every: int | None = None
+
+    @property
+    def wheel_speed_error(self) -> np.ndarray:
+        """e = w_d - w [rad/s], (T, B, 2) (closed loop only)."""
+        return self.wheel_reference - self.wheel_speeds

@@ -1,0 +1,130 @@
+"""What MuJoCo says about a robot that the analytic model takes for granted: grip and rolling.
+
+* :func:`wheel_contacts` reads each wheel's floor contact off ``data.contact`` (the parameters
+  MuJoCo actually uses, after mixing or priority), and :func:`grip_torque` gives mu N R from them;
+* :func:`rolling_jacobian` and :func:`wheel_space_dynamics` project MuJoCo's joint-space dynamics
+  onto the wheel coordinates through the rolling constraints, to compare with Eqs. (10)-(11).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.mj.plant import MujocoPlant
+from ddmr_mj.mj.robot import RobotModel
+
+_UP = np.array([0.0, 0.0, 1.0])
+_SETTLE_TIME = 0.2  # [s] for the contacts of a robot put down at rest
+
+
+@dataclasses.dataclass(frozen=True)
+class WheelContact:
+    """The floor contact of one wheel as MuJoCo resolved it."""
+
+    friction: np.ndarray  # (5,) sliding, sliding, torsional, rolling, rolling [-]
+    solref: np.ndarray  # (2,)
+    solimp: np.ndarray  # (5,)
+    condim: int
+    normal_force: float  # [N]
+
+
+def wheel_contacts(robot: RobotModel, data: mujoco.MjData) -> tuple[WheelContact, WheelContact]:
+    """The (right, left) wheels' floor contacts in ``data`` (after ``mj_forward`` or a step).
+
+    A tyre that touches in several points (a cylinder's line contact) gets its first contact's
+    parameters and the sum of the normal forces.
+    """
+    found = []
+    wrench = np.zeros(6)
+    for wheel in robot.wheels:
+        first, normal = None, 0.0
+        for index in range(data.ncon):
+            contact = data.contact[index]
+            if contact.geom1 in wheel.collision_geoms or contact.geom2 in wheel.collision_geoms:
+                mujoco.mj_contactForce(robot.model, data, index, wrench)
+                normal += float(wrench[0])
+                if first is None:
+                    first = contact
+        if first is None:
+            raise DdmrError(f"wheel {wheel.joint_name!r} does not touch the floor at rest")
+        found.append(WheelContact(first.friction.copy(), first.solref.copy(), first.solimp.copy(), int(first.dim), normal))
+    return found[0], found[1]
+
+
+def settled(robot: RobotModel) -> mujoco.MjData:
+    """The robot put down at rest at the origin and stepped until its contacts carry its weight."""
+    plant = MujocoPlant(robot)
+    plant.reset(np.zeros(3))
+    data = plant.datas[0]
+    for _ in range(int(round(_SETTLE_TIME / robot.timestep))):
+        mujoco.mj_step(robot.model, data)
+    return data
+
+
+def grip_torque(robot: RobotModel) -> np.ndarray:
+    """mu N R of each wheel at rest [N m], shape (2,): the most torque the tyre can transmit.
+
+    mu is the sliding friction of the contact MuJoCo resolved, N its normal force.
+    """
+    contacts = wheel_contacts(robot, settled(robot))
+    return np.array([c.friction[0] * c.normal_force for c in contacts]) * robot.params.wheel_radius
+
+
+def tyre_friction(robot: RobotModel) -> float:
+    """The smaller sliding friction coefficient of the two wheels' floor contacts [-]."""
+    return float(min(c.friction[0] for c in wheel_contacts(robot, settled(robot))))
+
+
+def rolling_jacobian(robot: RobotModel, pose: np.ndarray, wheel_speeds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """G and dG/dt @ omega for the robot level at ``pose`` rolling without slip at ``wheel_speeds``.
+
+    Generalized velocities under the rolling constraints are qvel = G @ (w_r, w_l); G has shape
+    (nv, 2). The second return value, shape (nv,), is the velocity-product acceleration
+    dG/dt @ (w_r, w_l).
+    """
+    model, params = robot.model, robot.params
+    theta = float(pose[2])
+    heading = np.array([np.cos(theta), np.sin(theta), 0.0])
+    lateral = np.cross(_UP, heading)
+    _, rotation = robot.base_orientation(theta)
+    offset = rotation @ robot.axle_midpoint  # P relative to the base origin, world frame
+    offset[2] = 0.0
+    spin_axis = rotation.T @ _UP  # the yaw axis in the base frame (free-joint angular velocity is local)
+    kinematics = params.forward_kinematics  # rows: v, omega
+    base_dof = robot.base_dof_address
+    jacobian = np.zeros((model.nv, 2))
+    for column in range(2):
+        linear, angular = kinematics[:, column]
+        jacobian[base_dof : base_dof + 3, column] = linear * heading - angular * np.cross(_UP, offset)
+        jacobian[base_dof + 3 : base_dof + 6, column] = angular * spin_axis
+    for column, wheel in enumerate(robot.wheels):
+        jacobian[wheel.dof, column] = wheel.sign
+    linear, angular = kinematics @ np.asarray(wheel_speeds, dtype=float)
+    drift = np.zeros(model.nv)
+    drift[base_dof : base_dof + 3] = linear * angular * lateral + angular**2 * offset
+    return jacobian, drift
+
+
+def wheel_space_dynamics(robot: RobotModel, pose, wheel_speeds) -> tuple[np.ndarray, np.ndarray]:
+    """MuJoCo's dynamics projected onto the wheel coordinates through the rolling constraints.
+
+    Returns (M [kg m^2], shape (2, 2); C [N m], shape (2,)) such that M @ dw + C = tau holds for
+    the compiled model's joint-space mass matrix and bias forces (gravity excluded) with the
+    robot level at ``pose`` and rolling at ``wheel_speeds`` [rad/s]. Contact forces drop out:
+    they do no work on velocities that satisfy the constraints.
+    """
+    model = robot.model
+    plant = MujocoPlant(robot)
+    data = plant.datas[0]
+    plant.reset(pose)
+    gravity_only = data.qfrc_bias.copy()
+    plant.reset(pose, wheel_speeds)
+    mass_matrix = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, mass_matrix)
+    bias = data.qfrc_bias - gravity_only
+    jacobian, drift = rolling_jacobian(robot, pose, wheel_speeds)
+    return jacobian.T @ mass_matrix @ jacobian, jacobian.T @ (mass_matrix @ drift + bias)

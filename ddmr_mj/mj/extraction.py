@@ -1,0 +1,149 @@
+"""The analytic model's parameters read off a compiled robot, and the assumptions it breaks.
+
+The chassis is every body rigidly attached to the base except the wheels' subtrees; its mass,
+COM and yaw inertia are composed from MuJoCo's body inertias in the home pose. Each wheel's
+mass and inertias come from its subtree, its radius from its collision geometry, its rotor
+inertia from the joint's ``armature``. Whatever the analytic model cannot represent (a COM off
+the centre line, unequal wheels, a cylinder tyre, castor friction, joint damping or friction
+loss, other joints) is listed as one sentence each, with its size.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.params import RobotParams
+
+if TYPE_CHECKING:
+    from ddmr_mj.mj.robot import RobotModel
+
+_UP = np.array([0.0, 0.0, 1.0])
+
+
+def ancestors(model: mujoco.MjModel, body_id: int) -> list[int]:
+    chain = []
+    while body_id != 0:
+        chain.append(body_id)
+        body_id = int(model.body_parentid[body_id])
+    return chain
+
+
+def subtree(model: mujoco.MjModel, root: int) -> list[int]:
+    return [b for b in range(model.nbody) if root in ancestors(model, b)]
+
+
+def composite(model, data, bodies):
+    """Mass [kg], COM (world) [m] and inertia about the COM (world axes) [kg m^2] of ``bodies``."""
+    mass = sum(model.body_mass[b] for b in bodies)
+    if mass <= 0:
+        return 0.0, np.zeros(3), np.zeros((3, 3))
+    com = sum(model.body_mass[b] * data.xipos[b] for b in bodies) / mass
+    inertia = np.zeros((3, 3))
+    for b in bodies:
+        rotation = data.ximat[b].reshape(3, 3)
+        offset = data.xipos[b] - com
+        inertia += rotation @ np.diag(model.body_inertia[b]) @ rotation.T
+        inertia += model.body_mass[b] * (offset @ offset * np.eye(3) - np.outer(offset, offset))
+    return float(mass), com, inertia
+
+
+def read_params(robot: RobotModel, data: mujoco.MjData, base_rotation, base_position, half_track: float):
+    """(:class:`RobotParams`, assumptions broken) of ``robot`` in the home pose held by ``data``."""
+    model = robot.model
+    wheel_subtrees = {w.body_id: subtree(model, w.body_id) for w in robot.wheels}
+    excluded = {b for tree in wheel_subtrees.values() for b in tree}
+    chassis_bodies = [b for b in subtree(model, robot.base_body_id) if b not in excluded]
+    chassis_mass, chassis_com, chassis_inertia = composite(model, data, chassis_bodies)
+    if chassis_mass <= 0:
+        raise DdmrError("robot chassis has no mass")
+    heading_world = base_rotation @ robot.heading
+    offset = chassis_com - (base_position + base_rotation @ robot.axle_midpoint)
+    assumptions = []
+    lateral = float(offset @ np.cross(_UP, heading_world))
+    if abs(lateral) > 1e-6:
+        assumptions.append(f"chassis COM is {lateral * 1e3:+.2f} mm off the symmetry axis (the model assumes 0)")
+    wheels = [_wheel_properties(model, data, wheel, wheel_subtrees[wheel.body_id], assumptions) for wheel in robot.wheels]
+    assumptions += _unequal_wheels(wheels)
+    assumptions += _contact_assumptions(robot, chassis_bodies)
+    (m_r, iw_r, im_r, r_r, arm_r), (m_l, iw_l, im_l, r_l, arm_l) = wheels
+    params = RobotParams(
+        chassis_mass=chassis_mass,
+        wheel_mass=0.5 * (m_r + m_l),
+        chassis_yaw_inertia=float(_UP @ chassis_inertia @ _UP),
+        wheel_axle_inertia=0.5 * (iw_r + iw_l),
+        wheel_diameter_inertia=0.5 * (im_r + im_l),
+        wheel_radius=0.5 * (r_r + r_l),
+        half_track=float(half_track),
+        com_offset=float(offset @ heading_world),
+        wheel_armature=0.5 * (arm_r + arm_l),
+    )
+    return params, tuple(assumptions)
+
+
+def _wheel_properties(model, data, wheel, bodies, assumptions: list[str]) -> tuple[float, float, float, float, float]:
+    """(mass [kg], axle inertia, diameter inertia [kg m^2], radius [m], armature [kg m^2]) of one wheel."""
+    mass, com, inertia = composite(model, data, bodies)
+    axis = data.xaxis[wheel.joint_id]
+    anchor = data.xanchor[wheel.joint_id]
+    off_axis = np.linalg.norm(np.cross(com - anchor, axis))
+    if off_axis > 1e-6:
+        assumptions.append(f"wheel {wheel.joint_name!r} COM is {off_axis * 1e3:.2f} mm off its axle")
+    along_axis = float((com - anchor) @ axis)
+    if abs(along_axis) > 1e-6:
+        assumptions.append(
+            f"wheel {wheel.joint_name!r} COM is {along_axis * 1e3:+.2f} mm along its axle from the joint (the model puts it at +-L)"
+        )
+    damping, friction = float(model.dof_damping[wheel.dof]), float(model.dof_frictionloss[wheel.dof])
+    if damping > 0:
+        assumptions.append(f"wheel joint {wheel.joint_name!r} has damping {damping:g} N m s/rad (the model has none)")
+    if friction > 0:
+        assumptions.append(f"wheel joint {wheel.joint_name!r} has friction loss {friction:g} N m (the model has none)")
+    return (
+        mass,
+        float(axis @ inertia @ axis),
+        float(_UP @ inertia @ _UP),
+        wheel.radius,
+        float(model.dof_armature[wheel.dof]),
+    )
+
+
+def _unequal_wheels(wheels) -> list[str]:
+    notes = []
+    (m_r, iw_r, _, r_r, arm_r), (m_l, iw_l, _, r_l, arm_l) = wheels
+    for label, right, left in (
+        ("mass", m_r, m_l),
+        ("axle inertia", iw_r, iw_l),
+        ("radius", r_r, r_l),
+        ("armature", arm_r, arm_l),
+    ):
+        if abs(right - left) > 1e-9 * max(abs(right), 1):
+            notes.append(f"wheels differ in {label}: right {right:.6g}, left {left:.6g} (the model uses their mean)")
+    return notes
+
+
+def _contact_assumptions(robot: RobotModel, chassis_bodies) -> list[str]:
+    """Cylinder tyres, chassis bodies on their own joints, castors with friction."""
+    model, notes = robot.model, []
+    for wheel in robot.wheels:
+        for geom in wheel.collision_geoms:
+            if model.geom_type[geom] != mujoco.mjtGeom.mjGEOM_SPHERE:
+                kind = mujoco.mjtGeom(model.geom_type[geom]).name.removeprefix("mjGEOM_").lower()
+                size = f" {2 * model.geom_size[geom, 1] * 1e3:.0f} mm wide" if kind == "cylinder" else ""
+                notes.append(
+                    f"wheel {wheel.joint_name!r} collides as a{size} {kind}, whose contact patch scrubs in turns (the model assumes a point contact)"
+                )
+                break
+    for body in chassis_bodies:
+        if body != robot.base_body_id and model.body_jntnum[body]:
+            notes.append(f"body {model.body(body).name!r} moves on its own joint; counted as rigid chassis mass")
+    for geom in range(model.ngeom):
+        if model.geom_bodyid[geom] in chassis_bodies and (model.geom_contype[geom] or model.geom_conaffinity[geom]):
+            if model.geom_condim[geom] > 1 and model.geom_friction[geom, 0] > 0:
+                notes.append(
+                    f"castor/contact geom {model.geom(geom).name!r} has friction {model.geom_friction[geom, 0]:g} (the model assumes none)"
+                )
+    return notes

@@ -1,0 +1,191 @@
+"""A batch of MuJoCo robots behind the :class:`~ddmr_mj.core.plant.Plant` interface.
+
+Each robot of the batch has its own ``MjData`` on the shared ``MjModel``; the plant reads the
+pose of P and the wheel speeds off them in the conventions of :mod:`ddmr_mj.mj.robot`, and
+measures what the analytic model cannot (tyre slip, normal forces, applied torque).
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.plant import as_batch, torque_input
+from ddmr_mj.mj.robot import RobotModel
+
+_INSTABILITY_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+)
+
+
+class MujocoPlant:
+    """A batch of MuJoCo robots behind the :class:`~ddmr_mj.core.plant.Plant` interface.
+
+    Args:
+        robot: the compiled robot.
+        batch_size: number of independent ``MjData``.
+    """
+
+    def __init__(self, robot: RobotModel, *, batch_size: int = 1):
+        if not isinstance(batch_size, int) or batch_size < 1:
+            raise DdmrError(f"batch_size must be a positive integer, got {batch_size!r}")
+        self.robot = robot
+        self.model = robot.model
+        self.params = robot.params
+        self.timestep = robot.timestep
+        self.batch_size = batch_size
+        self.datas = [mujoco.MjData(self.model) for _ in range(batch_size)]
+        self._dofs = np.array([w.dof for w in robot.wheels])
+        self._actuators = np.array([w.actuator_id for w in robot.wheels])
+        self._signs = np.array([w.sign for w in robot.wheels])
+        self._gears = self.model.actuator_gear[self._actuators, 0] * self.model.actuator_gainprm[self._actuators, 0]
+        self._yaw = np.zeros(batch_size)
+        self._velocity = np.zeros(6)
+        self.diverged_at = np.full(batch_size, np.nan)  # time [s] MuJoCo flagged an unstable state
+        self._time = 0.0
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s] (each MjData's own clock restarts if MuJoCo resets it)."""
+        return self._time
+
+    def _base_frame(self, data) -> tuple[np.ndarray, np.ndarray]:
+        """Base position [m] and rotation matrix from qpos (xpos/xmat lag one step behind mj_step)."""
+        q = self.robot.base_qpos_address
+        rotation = np.empty(9)
+        mujoco.mju_quat2Mat(rotation, data.qpos[q + 3 : q + 7])
+        return data.qpos[q : q + 3], rotation.reshape(3, 3)
+
+    def _measured_yaw(self, data) -> float:
+        heading = self._base_frame(data)[1] @ self.robot.heading
+        return float(np.arctan2(heading[1], heading[0]))
+
+    @property
+    def pose(self) -> np.ndarray:
+        """(x [m], y [m], theta [rad], unwrapped) of P, shape (batch, 3)."""
+        pose = np.empty((self.batch_size, 3))
+        for i, data in enumerate(self.datas):
+            position, rotation = self._base_frame(data)
+            pose[i, :2] = (position + rotation @ self.robot.axle_midpoint)[:2]
+            pose[i, 2] = self._yaw[i]
+        pose[~np.isnan(self.diverged_at)] = np.nan
+        return pose
+
+    @property
+    def wheel_speeds(self) -> np.ndarray:
+        """(right, left) wheel speeds [rad/s], positive forward, shape (batch, 2)."""
+        speeds = np.array([data.qvel[self._dofs] * self._signs for data in self.datas])
+        speeds[~np.isnan(self.diverged_at)] = np.nan
+        return speeds
+
+    def reset(self, pose, wheel_speeds=None) -> None:
+        """Put every robot at rest-height with P at ``pose`` and the given wheel speeds.
+
+        The chassis gets the rigid-body velocity that rolling without slip implies.
+        """
+        poses = as_batch(pose, self.batch_size, 3, "pose")
+        speeds = as_batch(np.zeros(2) if wheel_speeds is None else wheel_speeds, self.batch_size, 2, "wheel_speeds")
+        velocities = speeds @ self.params.forward_kinematics.T
+        for i, data in enumerate(self.datas):
+            mujoco.mj_resetData(self.model, data)
+            data.qpos[:] = self.robot.home_qpos
+            quat, rotation = self.robot.base_orientation(poses[i, 2])
+            offset = rotation @ self.robot.axle_midpoint
+            q = self.robot.base_qpos_address
+            data.qpos[q : q + 3] = [poses[i, 0] - offset[0], poses[i, 1] - offset[1], self.robot.base_height]
+            data.qpos[q + 3 : q + 7] = quat
+            linear, angular = velocities[i]
+            heading = np.array([np.cos(poses[i, 2]), np.sin(poses[i, 2]), 0.0])
+            omega = np.array([0.0, 0.0, angular])
+            base_velocity = linear * heading - np.cross(omega, offset)  # base origin, world frame
+            dof = self.robot.base_dof_address
+            data.qvel[dof : dof + 3] = base_velocity
+            data.qvel[dof + 3 : dof + 6] = rotation.T @ omega  # free-joint angular velocity is in the base frame
+            data.qvel[self._dofs] = speeds[i] * self._signs
+            mujoco.mj_forward(self.model, data)
+            self._yaw[i] = poses[i, 2]
+        self.diverged_at[:] = np.nan
+        self._time = 0.0
+
+    def step(self, wheel_torque, disturbance_torque=None) -> None:
+        """One physics step under wheel torque [N m] (clipped by ``ctrlrange``) plus disturbance.
+
+        A robot whose state MuJoCo flags as unstable stops there: its ``diverged_at`` is set, its
+        pose and wheel speeds read NaN from then on, and its torque input is ignored.
+        """
+        live = np.isnan(self.diverged_at)
+        torque = torque_input(wheel_torque, self.diverged_at, "wheel_torque")
+        disturbance = None
+        if disturbance_torque is not None:
+            disturbance = as_batch(disturbance_torque, self.batch_size, 2, "disturbance_torque")
+        for i, data in enumerate(self.datas):
+            if not live[i]:
+                continue
+            data.ctrl[self._actuators] = torque[i] * self._signs / self._gears
+            if disturbance is not None:
+                data.qfrc_applied[self._dofs] = disturbance[i] * self._signs
+            mujoco.mj_step(self.model, data)
+            if any(data.warning[w].number for w in _INSTABILITY_WARNINGS):  # MuJoCo reset this data
+                self.diverged_at[i] = self._time + self.timestep
+                continue
+            yaw = self._measured_yaw(data)
+            self._yaw[i] += (yaw - self._yaw[i] + np.pi) % (2 * np.pi) - np.pi
+        self._time += self.timestep
+
+    def snapshot(self) -> np.ndarray:
+        """qpos of every robot of the batch, shape (batch, nq): enough to render a frame."""
+        return np.array([data.qpos.copy() for data in self.datas])
+
+    def applied_torque(self) -> np.ndarray:
+        """Wheel torque the actuators delivered in the last step [N m], shape (batch, 2)."""
+        gear = self.model.actuator_gear[self._actuators, 0]  # joint torque = gear * actuator force
+        return np.array([data.actuator_force[self._actuators] * gear * self._signs for data in self.datas])
+
+    def wheel_slip(self) -> np.ndarray:
+        """Speed of each tyre's material point at the ground below its axle [m/s], shape (batch, 2).
+
+        Zero under the analytic model's rolling constraint; its forward part is wheel spin or
+        skid, its lateral part side slip.
+        """
+        slip = np.empty((self.batch_size, 2))
+        for i, data in enumerate(self.datas):
+            mujoco.mj_kinematics(self.model, data)  # bring xpos and cvel up to the stepped state
+            mujoco.mj_comPos(self.model, data)
+            mujoco.mj_comVel(self.model, data)
+            for j, wheel in enumerate(self.robot.wheels):
+                mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_XBODY, wheel.body_id, self._velocity, 0)
+                # material point straight below the axle: v + w x (0, 0, -R), horizontal part
+                wx, wy, _, vx, vy, _ = self._velocity
+                slip[i, j] = math.hypot(vx - wheel.radius * wy, vy + wheel.radius * wx)
+        slip[~np.isnan(self.diverged_at)] = np.nan
+        return slip
+
+    def wheel_normal_force(self) -> np.ndarray:
+        """Floor normal force on each wheel [N], shape (batch, 2)."""
+        force = np.zeros((self.batch_size, 2))
+        wrench = np.zeros(6)
+        geom_to_wheel = {g: j for j, w in enumerate(self.robot.wheels) for g in w.collision_geoms}
+        for i, data in enumerate(self.datas):
+            for c in range(data.ncon):
+                contact = data.contact[c]
+                for geom in (contact.geom1, contact.geom2):
+                    if geom in geom_to_wheel:
+                        mujoco.mj_contactForce(self.model, data, c, wrench)
+                        force[i, geom_to_wheel[geom]] += wrench[0]
+        force[~np.isnan(self.diverged_at)] = np.nan
+        return force
+
+    def torque_limit(self) -> np.ndarray:
+        """Actuator torque limit of each wheel [N m] (inf if unlimited), shape (2,)."""
+        limits = []
+        for actuator, gear in zip(self._actuators, self._gears):
+            if self.model.actuator_ctrllimited[actuator]:
+                limits.append(float(np.max(np.abs(self.model.actuator_ctrlrange[actuator])) * abs(gear)))
+            else:
+                limits.append(float("inf"))
+        return np.array(limits)

@@ -1,0 +1,410 @@
+"""The circle experiment's files: report.json, report.md, traces.npz and the paper's figures beside ours.
+
+Every number and sentence is computed from the :class:`~ddmr_mj.studies.circle.CircleResult`
+and its configuration; the computing lives in :mod:`ddmr_mj.studies.circle`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+
+import numpy as np
+
+from ddmr_mj.core.config import PLANTS
+from ddmr_mj.core.metrics import cumulative_indices
+from ddmr_mj.core.schema import to_dict
+from ddmr_mj.reports import plots
+from ddmr_mj.reports.format import number, pose, table, write_json
+from ddmr_mj.studies.circle import (
+    INDEX_NAMES,
+    PAPER_TABLE2,
+    PAPER_TABLE3,
+    CircleResult,
+    claim_check,
+    closed_loop_gaps,
+    find_row,
+    inner_surface,
+    reaching_times,
+    summarize,
+)
+
+_TRACE_FIELDS = (
+    "pose",
+    "wheel_speeds",
+    "error",
+    "command",
+    "outer_surface",
+    "wheel_reference",
+    "torque_command",
+    "torque",
+    "slip",
+    "normal_force",
+    "diverged_at",
+)
+
+
+def report_payload(result: CircleResult) -> dict:
+    """Everything report.json holds: deterministic for a given configuration and seed."""
+    rows = summarize(result)
+    return {
+        "config": to_dict(result.config),
+        "timestep_s": result.timestep,
+        "torque_limits_Nm": result.torque_limits,
+        "grip_torque_Nm": result.grip,
+        "tyre_friction": result.friction,
+        "starts": result.start_rows,
+        "params": dataclasses.asdict(result.robot.params),
+        "assumptions_broken": list(result.robot.assumptions),
+        "runs": rows,
+        "claim_check": claim_check(rows, result, result.config.outer_laws[0]),
+        "reaching_times": reaching_times(result),
+        "closed_loop_gaps": closed_loop_gaps(result),
+    }
+
+
+def write_traces(path: pathlib.Path, result: CircleResult) -> None:
+    arrays = {
+        "time": result.reference.time,
+        "reference_pose": result.reference.pose,
+        "reference_velocity": result.reference.velocity,
+        "disturbance_gaussian": result.gaussian,
+        "disturbance_uncertainty": result.uncertainty,
+        "starts": result.starts,
+    }
+    for run in result.runs:
+        prefix = f"{run.plant}/{run.torque_setting}/{run.outer}/{run.inner}/"
+        for field in _TRACE_FIELDS:
+            value = getattr(run.traces, field)
+            if value is not None:
+                arrays[prefix + field] = value
+    np.savez_compressed(path, **arrays)
+
+
+def write_report(folder: pathlib.Path, result: CircleResult, *, video: str | None, command: str) -> dict:
+    """report.json, traces.npz, the figures and report.md, into ``folder``; returns the payload."""
+    payload = report_payload(result)
+    write_json(folder / "report.json", payload)
+    write_traces(folder / "traces.npz", result)
+    figures = write_figures(folder, result)
+    (folder / "report.md").write_text(markdown(result, payload, figures, video=video, command=command))
+    return payload
+
+
+# --- figures ---------------------------------------------------------------------------------
+
+
+def write_figures(folder: pathlib.Path, result: CircleResult) -> dict[str, str]:
+    """Figs. 4-14 of the paper on both plants, and ours (grip, closed-loop gap); key -> file name."""
+    time = result.reference.time
+    figures = {
+        "fig04": plots.disturbance(
+            folder / "fig04_disturbance.png", time, result.gaussian, result.uncertainty, result.config.disturbance
+        )
+    }
+    figures.update(_index_figures(folder, result))
+    for inner in result.config.inner_laws:
+        figures.update(_inner_figures(folder, result, inner))
+    figures.update(_path_figures(folder, result))
+    figures.update(_contact_figures(folder, result))
+    return {key: path.name for key, path in figures.items()}
+
+
+def _pair(result: CircleResult, inner: str, setting: str = "unlimited"):
+    outer = result.config.outer_laws[0]
+    return [result.run(plant=p, torque_setting=setting, outer=outer, inner=inner) for p in PLANTS]
+
+
+def _index_figures(folder, result: CircleResult, start: int = 0) -> dict:
+    """Figs. 5 and 6: the running indices of the wheel-speed errors."""
+    time, figures = result.reference.time, {}
+    for number_, inner in (("05", "gftsmc"), ("06", "smc")):
+        if inner not in result.config.inner_laws:
+            continue
+        panels = [
+            (
+                f"{name} of wheel error",
+                (lambda run, name=name: cumulative_indices(time, run.traces.wheel_speed_error[:, start])[name]),
+                ["right", "left"],
+            )
+            for name in INDEX_NAMES
+        ]
+        title = f"Fig. {int(number_)}: performance indices of the inner {inner.upper()}, start {pose(result.start_rows[start])}"
+        figures[f"fig{number_}"] = plots.time_series(
+            folder / f"fig{number_}_performance_index_{inner}.png", title, time, panels, _pair(result, inner), start
+        )
+    return figures
+
+
+def _inner_figures(folder, result: CircleResult, inner: str, start: int = 0) -> dict:
+    """Figs. 7, 8, 9, 11 and 12/13 for one inner law, on both plants."""
+    time, runs, outer = result.reference.time, _pair(result, inner), result.config.outer_laws[0]
+    tag = "" if inner == "gftsmc" else f"_{inner}"
+    name = inner.upper()
+
+    def columns(field, column):
+        return lambda r: np.column_stack([r.traces.wheel_reference[:, start, column], getattr(r.traces, field)[:, start, column]])
+
+    specs = {
+        "fig07": ("tracking_errors", f"Fig. 7: tracking errors, outer {outer}, inner {name}, start {pose(result.start_rows[start])}", [
+            ("x_e [m]", lambda r: r.traces.error[:, start, :1], ["x_e"]),
+            ("y_e [m]", lambda r: r.traces.error[:, start, 1:2], ["y_e"]),
+            ("theta_e [rad]", lambda r: r.traces.error[:, start, 2:], ["theta_e"]),
+        ]),
+        "fig08": ("wheel_speeds", f"Fig. 8: wheel-speed tracking, inner {name}", [
+            ("right [rad/s]", columns("wheel_speeds", 0), ["reference", "actual"]),
+            ("left [rad/s]", columns("wheel_speeds", 1), ["reference", "actual"]),
+        ]),
+        "fig09": ("control_signals", f"Fig. 9: outer-loop control signals, inner {name}", [
+            ("v [m/s]", lambda r: r.traces.command[:, start, :1], ["v"]),
+            ("omega [rad/s]", lambda r: r.traces.command[:, start, 1:], ["omega"]),
+        ]),
+        "fig11": ("wheel_speed_errors", f"Fig. 11: wheel-speed errors, inner {name}", [
+            ("e [rad/s]", lambda r: r.traces.wheel_speed_error[:, start], ["right", "left"]),
+        ]),
+    }  # fmt: skip
+    figures = {
+        f"{key}{tag}": plots.time_series(folder / f"{key}_{stem}{tag}.png", title, time, panels, runs, start)
+        for key, (stem, title, panels) in specs.items()
+    }
+    surface = "fig12" if inner == "gftsmc" else "fig13"
+    figures[surface] = plots.time_series(
+        folder / f"{surface}_sliding_surface_{inner}.png",
+        f"Fig. {surface[3:]}: inner sliding variable, {name}",
+        time,
+        [("s", lambda r: inner_surface(result, r)[:, start], ["right", "left"])],
+        runs,
+        start,
+    )
+    return figures
+
+
+def _path_figures(folder, result: CircleResult) -> dict:
+    """Figs. 10 and 14 (XY paths from the paper's starts, unlimited torque) and one per start under the motor limit."""
+    outer, figures = result.config.outer_laws[0], {}
+    reference_xy = result.reference.pose[:, :2]
+
+    def every_run(setting):
+        return [
+            result.run(plant=p, torque_setting=setting, outer=outer, inner=i) for i in result.config.inner_laws for p in PLANTS
+        ]
+
+    for number_, index in (("10", 0), ("14", 1)):
+        if index < len(result.starts):
+            title = f"Fig. {number_}: XY path from {pose(result.start_rows[index])}, unlimited torque"
+            figures[f"fig{number_}"] = plots.xy_paths(
+                folder / f"fig{number_}_xy_start_{index}.png", title, reference_xy, every_run("unlimited"), index
+            )
+    motor = every_run("motor")
+    for index, start in enumerate(result.start_rows):
+        title = f"XY path from {pose(start)}, motor torque limit {result.torque_limits['motor']:.3g} N m"
+        figures[f"xy_motor_{index}"] = plots.xy_paths(
+            folder / f"xy_motor_start_{index}.png", title, reference_xy, motor, index
+        )
+    return figures
+
+
+def _contact_figures(folder, result: CircleResult) -> dict:
+    time, outer, inners = result.reference.time, result.config.outer_laws[0], result.config.inner_laws
+    mujoco_runs = [result.run(plant="mujoco", torque_setting=s, outer=outer, inner=inners[0]) for s in result.torque_limits]
+    pairs = [
+        (f"{i.upper()}, {s} torque", *[result.run(plant=p, torque_setting=s, outer=outer, inner=i) for p in PLANTS])
+        for s in result.torque_limits
+        for i in inners
+    ]
+    labels = [pose(s) for s in result.start_rows]
+    radius = result.robot.params.wheel_radius
+    return {
+        "grip": plots.grip(folder / "grip.png", time, mujoco_runs, labels, radius, result.friction),
+        "gap": plots.closed_loop_gap(folder / "closed_loop_gap.png", time, pairs, labels),
+    }
+
+
+# --- report.md -------------------------------------------------------------------------------
+
+
+def markdown(result: CircleResult, payload: dict, figures: dict[str, str], *, video: str | None, command: str) -> str:
+    config = result.config
+    lines = [
+        f"# Cascaded GFTSMC / SMC on a differential-drive robot: {config.reference.name} reference",
+        "",
+        f"Reproduce with `{command}` (or `--config` with this folder's `config.json`). Outer law `{config.outer_laws[0]}`; "
+        f"timestep {result.timestep * 1e3:g} ms; {config.duration:g} s; seed {config.seed}; {config.disturbance.describe()}. "
+        "Two torque settings: **unlimited** (as the paper ran it) and "
+        f"**motor** (|tau| <= {result.torque_limits['motor']:.3g} N m per wheel, within the tyres' grip of "
+        f"{float(np.min(result.grip)):.3g} N m at rest).",
+        "",
+    ]
+    if video:
+        lines += [f"Video of the MuJoCo runs: [{video}]({video}).", ""]
+    lines += ["## Findings", "", *_findings(result, payload), ""]
+    lines += _tables(result, payload["runs"])
+    lines += _claim_lines(payload["claim_check"])
+    lines += _reaching_lines(payload["reaching_times"])
+    lines += _parting_lines(result, payload)
+    lines += ["## Figures", ""] + [line for key, name in figures.items() for line in (f"![{key}]({name})", "")]
+    lines += ["## Where our numbers differ from the paper's, and why", "", *_differences(result, payload), ""]
+    return "\n".join(lines) + "\n"
+
+
+def _tables(result: CircleResult, rows: list[dict]) -> list[str]:
+    config, outer, start0 = result.config, result.config.outer_laws[0], result.start_rows[0]
+    sources = [
+        ("ours, analytic", "analytic", "unlimited"),
+        ("ours, MuJoCo", "mujoco", "unlimited"),
+        ("ours, MuJoCo, motor limit", "mujoco", "motor"),
+        ("ours, analytic, motor limit", "analytic", "motor"),
+    ]
+
+    def one(title, names, paper_table):
+        header = ["source", "inner"] + [f"{n} {i}" for n in names for i in INDEX_NAMES]
+        body = []
+        for inner in config.inner_laws:
+            body.append(["paper", inner.upper()] + [number(paper_table[inner][n][k]) for n in names for k in range(3)])
+            for label, plant, setting in sources:
+                row = find_row(rows, plant=plant, torque_setting=setting, outer=outer, inner=inner, start=start0)
+                body.append([label, inner.upper()] + [number(row["indices"][n][i]) for n in names for i in INDEX_NAMES])
+        return [f"### {title}", "", *table(header, body), ""]
+
+    return [
+        f"## Tables 2 and 3, start {pose(start0)} (the paper's Figs. 7 and 10)",
+        "",
+        "Indices over the whole run of the posture errors (12) and the wheel-speed errors. '—' marks a run MuJoCo flagged "
+        "unstable (its state is gone from then on).",
+        "",
+        *one("Table 2: outer loop (theta_e [rad], x_e [m], y_e [m])", ("theta", "x", "y"), PAPER_TABLE2),
+        *one("Table 3: inner loop (wheel-speed error [rad/s])", ("right", "left"), PAPER_TABLE3),
+    ]
+
+
+def _claim_lines(checks: list[dict]) -> list[str]:
+    if not checks:
+        return []
+    body = []
+    for check in checks:
+        lost = "; ".join(f"{name} ({', '.join(i)})" for name, i in check["smc_lower_on"].items()) or "none"
+        compared = check["compared"]
+        cell = f"{check['gftsmc_lower']} of {compared}" if compared else "not comparable (a run went unstable)"
+        body.append([check["plant"], check["torque_setting"], pose(check["start"]), cell, lost if compared else "—"])
+    return [
+        "### Does GFTSMC beat SMC on every index?",
+        "",
+        *table(["plant", "torque", "start", "GFTSMC lower", "SMC lower on"], body),
+        "",
+        "What decides the comparison (mechanisms; the table says where each applies in this run):",
+        "",
+        "- Without a torque limit SMC's eta sign(e) term (Eq. (40)) chatters with an amplitude of about eta dt in wheel speed, which "
+        "every index integrates; that is where GFTSMC, which has no switching term, comes out lower.",
+        "- With a torque limit the chattering is capped by the limit, while the switching term keeps rejecting the disturbance at full "
+        "authority; the GFTSMC of Eq. (34) rejects it only through alpha e + beta sig(e)^(q/p). Where only the disturbances act (a run "
+        "that starts on the reference) this favours SMC.",
+        "- Where a run does not converge under the limit (see the XY figures) its indices compare two failures and say little about "
+        "either law.",
+        "",
+    ]
+
+
+def _reaching_lines(rows: list[dict]) -> list[str]:
+    body = [
+        [
+            pose(r["start"]), r["signal"], f"{r['initial_error']:.4g}", f"{r['tolerance']:g}",
+            f"{r['predicted_to_zero_s']:.3f}", f"{r['predicted_to_tolerance_s']:.3f}", number(r["measured_to_tolerance_s"], 3),
+        ]
+        for r in rows
+    ]  # fmt: skip
+    header = ["start", "signal", "initial error", "tolerance", "Eq. (35) to zero [s]", "Eq. (35) to tolerance [s]", "measured [s]"]
+    return [
+        "## Finite reaching time, Eq. (35)",
+        "",
+        "On the undisturbed analytic plant with the paper's outer law and the GFTSMC (unlimited torque). 'to tolerance' is "
+        "Eq. (35) from the initial error minus Eq. (35) from the tolerance, which is what the measurement can see.",
+        "",
+        *table(header, body),
+        "",
+    ]
+
+
+def _parting_lines(result: CircleResult, payload: dict) -> list[str]:
+    outer, body = result.config.outer_laws[0], []
+    for row in payload["runs"]:
+        if row["plant"] != "mujoco" or row["outer"] != outer:
+            continue
+        keys = dict(torque_setting=row["torque_setting"], outer=outer, inner=row["inner"], start=row["start"])
+        gap = find_row(payload["closed_loop_gaps"], **keys)
+        command, applied = row["max_abs_torque_command"], row["max_abs_torque"]
+        body.append([
+            row["torque_setting"], row["inner"].upper(), pose(row["start"]),
+            f"{number(command[0], 3)}, {number(command[1], 3)}", f"{number(applied[0], 3)}, {number(applied[1], 3)}",
+            number(row["max_wheel_slip"], 3), f"{number(100 * row['time_over_grip_fraction'], 3)} %",
+            number(row["diverged_at"], 4), number(gap["max_position_gap_m"], 3), number(gap["path_length_m"], 3),
+        ])  # fmt: skip
+    header = [
+        "setting", "inner", "start", "max |command| r, l [N m]", "max applied r, l [N m]", "max slip [m/s]",
+        "time over grip", "MuJoCo unstable at [s]", "max closed-loop gap [m]", "path length [m]",
+    ]  # fmt: skip
+    return [
+        "## Where MuJoCo and the analytic model part ways",
+        "",
+        *table(header, body),
+        "",
+        "'time over grip': share of samples where a wheel's applied torque exceeded mu N R, what friction can carry at its "
+        f"measured normal force N (mu = {result.friction:g}, the tyre contacts' friction).",
+        "",
+    ]
+
+
+def _findings(result: CircleResult, payload: dict) -> list[str]:
+    rows, outer = payload["runs"], result.config.outer_laws[0]
+    out = []
+    for row in rows:
+        if row["plant"] == "analytic" and row["torque_setting"] == "unlimited" and row["outer"] == outer:
+            final = row["final_error"]
+            out.append(
+                f"- Analytic plant, unlimited torque, {row['inner'].upper()} from {pose(row['start'])}: final error "
+                f"x_e {number(final['x'], 2)} m, y_e {number(final['y'], 2)} m, theta_e {number(final['theta'], 2)} rad; "
+                f"peak torque {number(max(row['max_abs_torque']), 3)} N m."
+            )
+    out.append(
+        f"- The tyres carry mu N R = {float(np.min(result.grip)):.3g} N m per wheel at rest (measured in MuJoCo). Every "
+        "MuJoCo run that asks for far more spins its wheels (see the table below)."
+    )
+    for row in rows:
+        if row["plant"] == "mujoco" and row["outer"] == outer:
+            final = row["final_error"]
+            state = (
+                f"unstable at t = {row['diverged_at']:.3f} s"
+                if np.isfinite(row["diverged_at"])
+                else f"final error x_e {number(final['x'], 2)} m, y_e {number(final['y'], 2)} m"
+            )
+            out.append(
+                f"- MuJoCo, {row['torque_setting']} torque, {row['inner'].upper()} from {pose(row['start'])}: {state}; "
+                f"max slip {number(row['max_wheel_slip'], 3)} m/s."
+            )
+    return out
+
+
+def _differences(result: CircleResult, payload: dict) -> list[str]:
+    """Why our numbers differ from the paper's; every figure quoted is this run's."""
+    config = result.config
+    analytic = [r for r in payload["runs"] if r["plant"] == "analytic" and r["torque_setting"] == "unlimited"]
+    peak = np.nanmax([v for r in analytic for v in r["max_abs_torque_command"]] or [np.nan])
+    first = result.runs[0].traces
+    initial_error = float(np.hypot(*first.error[0, 0, :2]))
+    initial_wheel_error = float(np.max(np.abs(first.wheel_speed_error[0, 0])))
+    eta = config.inner.eta
+    return [
+        "- **Inner alpha, disturbance size and sampling, where rho enters, the circle's placement** are not in the paper; ours "
+        "are in `docs/paper-notes.md`. Different choices move every index, so agreement to the paper's digits is not expected.",
+        f"- **SMC chattering is a property of the step.** Eq. (40) with eta = {eta:g} rad/s^2 changes a wheel's speed by "
+        f"eta*dt = {eta * result.timestep:g} rad/s per control step, so the wheel-speed error chatters with about that "
+        "amplitude; small SMC indices need eta*dt far below the errors being measured.",
+        f"- **Initial wheel-speed errors.** From {pose(result.start_rows[0])} at rest the posture error is {initial_error:.3g} m "
+        f"and the outer law asks at once for wheel speeds {initial_wheel_error:.3g} rad/s away from the robot's, so the inner "
+        "indices are dominated by the first fraction of a second (Fig. 8).",
+        f"- **Torques against grip.** On the analytic plant the cascade commanded up to {number(peak, 3)} N m per wheel; the "
+        f"tyres transmit about {float(np.min(result.grip)):.3g} N m (mu N R at rest). The analytic model assumes pure rolling, "
+        "so it does whatever is asked; MuJoCo's tyres slip where the demand exceeds the grip (table above), and with no limit "
+        "the wheels may spin up until MuJoCo flags the state unstable.",
+        f"- **Exponent.** We use q/p = {config.outer.q}/{config.outer.p} everywhere (finite time needs an exponent below 1); "
+        "the paper prints p/q in Eqs. (19)-(34).",
+    ]

@@ -1,0 +1,132 @@
+"""Each experiment from configuration to finished run folder: check, run the study, write its files.
+
+These are what the command lines call. Every check that can fail (the robot file, the renderer,
+the video size) runs before any long computation; the run folder appears only when complete
+(:func:`~ddmr_mj.reports.rundir.new_run_dir`) and holds ``config.json`` with the configuration
+and versions that produced it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import pathlib
+
+import mujoco
+import numpy as np
+
+from ddmr_mj.core.config import ExperimentConfig, ReferencesConfig, SmcStepConfig, ValidationConfig
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.mj.loading import load_robot
+from ddmr_mj.reports import circle, references, smc_step, validation
+from ddmr_mj.reports.rundir import new_run_dir, write_config
+from ddmr_mj.reports.video import write_video
+from ddmr_mj.studies.circle import CircleResult, robot_settings, run_circle, total_steps
+from ddmr_mj.studies.references import references_steps, run_references
+from ddmr_mj.studies.smc_step import smc_step_study
+from ddmr_mj.studies.validation import settings_study, structural_check, validate
+
+
+@contextlib.contextmanager
+def _progress(total: int, enabled: bool):
+    from tqdm import tqdm
+
+    with tqdm(total=total, unit="step", disable=not enabled, desc="simulating") as bar:
+        yield bar.update
+
+
+@contextlib.contextmanager
+def _quiet_mujoco_warnings():
+    """Collect MuJoCo's warnings instead of printing them over the progress bar; runs flag instability themselves."""
+    warnings: list[str] = []
+    mujoco.set_mju_user_warning(warnings.append)
+    try:
+        yield warnings
+    finally:
+        mujoco.set_mju_user_warning(None)
+
+
+def run_circle_experiment(
+    config: ExperimentConfig,
+    *,
+    out,
+    command: str,
+    renderer: str = "egl",
+    fps: float = 25.0,
+    size: tuple[int, int] = (640, 480),
+    video_setting: str = "motor",
+    progress: bool = True,
+) -> pathlib.Path:
+    """The circle experiment into a new run folder under ``out``; returns the folder."""
+    robot = load_robot(config.robot.model, wheels=config.robot.wheels, settings=robot_settings(config))
+    stride = _video_stride(robot, fps, size) if renderer != "none" else None
+    with new_run_dir(out, config.reference.name) as run, _quiet_mujoco_warnings() as warnings:
+        write_config(run.work, "circle", config)
+        with _progress(total_steps(config, robot.timestep), progress) as update:
+            result = run_circle(config, progress=update, snapshot_every=stride)
+        video = None
+        if stride is not None:
+            video = _write_circle_video(run.work, result, video_setting, stride, fps, size).name
+        circle.write_report(run.work, result, video=video, command=command)
+    if warnings:
+        print(f"MuJoCo warned {len(warnings)} times (runs it flagged unstable are marked in the report)")
+    return run.final
+
+
+def _video_stride(robot, fps: float, size: tuple[int, int]) -> int:
+    """Physics steps per frame; fails here, before any run, if the video cannot be made."""
+    from ddmr_mj.mj.render import make_renderer
+
+    width, height = size
+    if width < 16 or height < 16:
+        raise DdmrError(f"video size must be at least 16x16 px, got {width}x{height}")
+    if not fps >= 25:
+        raise DdmrError(f"--fps must be at least 25, got {fps:g}")
+    buffer = robot.model.vis.global_
+    if buffer.offwidth < width or buffer.offheight < height:
+        raise DdmrError(f"the scene's offscreen buffer is {buffer.offwidth}x{buffer.offheight}; --width/--height {width}x{height} do not fit")
+    make_renderer(robot.model, width, height).close()
+    return max(1, int(1.0 / (fps * robot.timestep)))
+
+
+def _write_circle_video(folder, result: CircleResult, setting: str, stride: int, fps: float, size) -> pathlib.Path:
+    from ddmr_mj.mj.render import render_frames
+
+    config = result.config
+    shown = result.run(plant="mujoco", torque_setting=setting, outer=config.outer_laws[0], inner=config.inner_laws[0])
+    snapshots = shown.traces.snapshots
+    frame_times = np.arange(len(snapshots)) * stride * result.timestep
+    valid = ~(frame_times[:, None] >= np.nan_to_num(shown.diverged_at, nan=np.inf)[None, :])
+    frames = render_frames(
+        result.robot, snapshots, reference_xy=result.reference.pose[:, :2], valid=valid, width=size[0], height=size[1]
+    )
+    return write_video(folder / f"{config.reference.name}.mp4", frames, fps=1.0 / (stride * result.timestep))
+
+
+def run_validation_experiment(config: ValidationConfig, *, out) -> tuple[pathlib.Path, dict]:
+    """Open-loop validation, structural check and (if configured) the settings study; returns (folder, payload)."""
+    robot = load_robot(config.robot.model, wheels=config.robot.wheels)
+    with new_run_dir(out, "validate") as run:
+        write_config(run.work, "validate", config)
+        result = validate(robot, duration=config.duration, torque_scale=config.torque_scale)
+        structure = structural_check(robot)
+        study = settings_study(config.robot.model, wheels=config.robot.wheels, duration=config.duration) if config.study else None
+        payload = validation.write_report(run.work, result, structure, study)
+    return run.final, payload
+
+
+def run_references_experiment(config: ReferencesConfig, *, out, progress: bool = True) -> pathlib.Path:
+    robot = load_robot(config.experiment.robot.model, wheels=config.experiment.robot.wheels, settings=robot_settings(config.experiment))
+    with new_run_dir(out, "references") as run, _quiet_mujoco_warnings():
+        write_config(run.work, "references", config)
+        with _progress(references_steps(config, robot.timestep), progress) as update:
+            results = run_references(config, progress=update)
+        references.write_references_report(run.work, results)
+    return run.final
+
+
+def run_smc_step_experiment(config: SmcStepConfig, *, out) -> pathlib.Path:
+    rows = smc_step_study(config)
+    with new_run_dir(out, "smc_step") as run:
+        write_config(run.work, "smc_step", config)
+        smc_step.write_smc_step_report(run.work, config, rows)
+    return run.final

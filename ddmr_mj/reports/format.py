@@ -1,0 +1,56 @@
+"""The one set of helpers that turn results into text: JSON values and numbers for tables."""
+
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+
+import numpy as np
+
+MISSING = "—"
+
+
+def json_ready(value):
+    """``value`` with NumPy scalars and arrays as Python values, tuples as lists, NaN and inf as None."""
+    if isinstance(value, dict):
+        return {str(k): json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [json_ready(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+def write_json(path: pathlib.Path, payload) -> pathlib.Path:
+    """``payload`` as indented JSON (strict: no NaN) at ``path``."""
+    path.write_text(json.dumps(json_ready(payload), indent=2, allow_nan=False) + "\n")
+    return path
+
+
+def number(value, digits: int = 4) -> str:
+    """``value`` to ``digits`` significant digits; a dash for None, NaN or inf."""
+    if value is None or not math.isfinite(float(value)):
+        return MISSING
+    return f"{float(value):.{digits}g}"
+
+
+def percent(fraction, decimals: int = 3) -> str:
+    """A fraction as a percentage; "diverged" where it is missing or not finite."""
+    if fraction is None or not math.isfinite(float(fraction)):
+        return "diverged"
+    return f"{float(fraction) * 100:.{decimals}f} %"
+
+
+def pose(start) -> str:
+    """A start pose as the reports print it: (x, y, theta[, v, omega]) to 4 digits."""
+    return "(" + ", ".join(f"{float(v):.4g}" for v in start) + ")"
+
+
+def table(header: list[str], rows: list[list[str]]) -> list[str]:
+    """A Markdown table's lines."""
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]

@@ -1,0 +1,89 @@
+"""Run folders that are never overwritten and never left half-written, each with the configuration it ran."""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import datetime
+import pathlib
+import shutil
+
+from ddmr_mj.core.errors import DdmrError
+
+
+@dataclasses.dataclass(frozen=True)
+class RunDir:
+    work: pathlib.Path  # where files are written while the run is going
+    final: pathlib.Path  # where the folder appears once the run succeeded
+
+
+@contextlib.contextmanager
+def new_run_dir(out: str | pathlib.Path, prefix: str):
+    """Yield a :class:`RunDir` for a fresh folder ``out/<prefix>-<timestamp>[-n]``.
+
+    The work happens in a hidden ``.partial`` sibling that is renamed into place at the end and
+    removed on any error, so a failed run leaves nothing behind and an earlier run is never touched.
+    """
+    out = pathlib.Path(out)
+    if out.exists() and not out.is_dir():
+        raise DdmrError(f"--out {out} exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    name, n = f"{prefix}-{stamp}", 1
+    while (out / name).exists() or (out / f".{name}.partial").exists():
+        n += 1
+        name = f"{prefix}-{stamp}-{n}"
+    run = RunDir(work=out / f".{name}.partial", final=out / name)
+    run.work.mkdir()
+    try:
+        yield run
+    except BaseException:
+        shutil.rmtree(run.work, ignore_errors=True)
+        raise
+    run.work.rename(run.final)
+
+
+def provenance() -> dict:
+    """Versions of the package, MuJoCo, NumPy and Python, and the git commit of the checkout (if any)."""
+    import importlib.metadata
+    import platform
+    import subprocess
+
+    import mujoco
+    import numpy
+
+    try:
+        version = importlib.metadata.version("ddmr-mj")
+    except importlib.metadata.PackageNotFoundError:
+        version = None
+    here = pathlib.Path(__file__).resolve().parent
+    commit = dirty = None
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10, check=True
+        ).stdout.strip()
+        status = subprocess.run(
+            ["git", "status", "--porcelain"], cwd=here, capture_output=True, text=True, timeout=10, check=True
+        ).stdout
+        dirty = bool(status.strip())
+    except (OSError, subprocess.SubprocessError):
+        pass  # not a git checkout (an installed package): the version says what ran
+    return {
+        "ddmr_mj": version,
+        "mujoco": mujoco.__version__,
+        "numpy": numpy.__version__,
+        "python": platform.python_version(),
+        "git_commit": commit,
+        "git_dirty": dirty,
+    }
+
+
+def write_config(folder: pathlib.Path, experiment: str, config) -> pathlib.Path:
+    """``config.json``: the experiment's name, its whole configuration, and :func:`provenance`.
+
+    ``python -m experiments.<experiment> --config <folder>`` reruns exactly this configuration.
+    """
+    from ddmr_mj.core.schema import to_dict
+    from ddmr_mj.reports.format import write_json
+
+    return write_json(folder / "config.json", {"experiment": experiment, "config": to_dict(config), "provenance": provenance()})

@@ -1,0 +1,119 @@
+"""The validation's files: validation.json, validation.md, paths.png and gaps.png."""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+
+from ddmr_mj.reports import plots
+from ddmr_mj.reports.format import percent, write_json
+from ddmr_mj.studies.validation import Validation
+
+
+def write_report(folder: pathlib.Path, result: Validation, structure: dict, study: list[dict] | None) -> dict:
+    """validation.json, validation.md and the figures, into ``folder``."""
+    names = [p.name for p in result.profiles]
+    figures = {
+        "paths": plots.validation_paths(folder / "paths.png", names, result.analytic["derived"], result.mujoco).name,
+        "gaps": plots.validation_gaps(folder / "gaps.png", names, result.analytic["derived"], result.mujoco).name,
+    }
+    robot = result.robot
+    payload = {
+        "model": str(robot.path),
+        "params": dataclasses.asdict(robot.params),
+        "assumptions_broken": list(robot.assumptions),
+        "timestep_s": robot.timestep,
+        "duration_s": result.duration,
+        "torque_scale_Nm": result.torque_scale,
+        "direction": "forward" if result.direction > 0 else "backward (castor first: the COM trails the axle)",
+        "changes_made": list(robot.changes),
+        "other_joints": list(robot.other_joints),
+        "profiles": {
+            p.name: dict(description=p.description, **row) for p, row in zip(result.profiles, result.rows["derived"])
+        },
+        "coriolis_variants": {
+            model: {p.name: row["position_gap_fraction"] for p, row in zip(result.profiles, rows)}
+            for model, rows in result.rows.items()
+        },
+        "structure": structure,
+        "study": study,
+        "figures": figures,
+    }
+    write_json(folder / "validation.json", payload)
+    (folder / "validation.md").write_text(_markdown(payload))
+    return payload
+
+
+def _markdown(payload: dict) -> str:
+    lines = [
+        "# Open-loop validation: analytic Lagrange model versus MuJoCo",
+        "",
+        f"Model `{payload['model']}`, timestep {payload['timestep_s'] * 1e3:g} ms, {payload['duration_s']:g} s per profile, "
+        f"torque scale {payload['torque_scale_Nm']:.4g} N m, driving {payload['direction']}. Both plants start at rest at the origin and take the same torque at every step.",
+        "",
+        "| profile | path length [m] | max position gap [mm] | gap / path | max heading gap [mrad] | max wheel-speed gap [rad/s] | max slip [mm/s] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, row in payload["profiles"].items():
+        lines.append(
+            f"| {name} | {row['path_length_m']:.2f} | {row['max_position_gap_m'] * 1e3:.2f} | {percent(row['position_gap_fraction'])} | "
+            f"{row['max_heading_gap_rad'] * 1e3:.2f} | {row['max_wheel_speed_gap_rad_s']:.3f} | {row['max_wheel_slip_m_s'] * 1e3:.2f} |"
+        )
+    lines += ["", "![paths](paths.png)", "", "![gaps](gaps.png)", ""]
+    lines += _structure_lines(payload)
+    lines += _robot_lines(payload)
+    if payload["study"]:
+        lines += _study_lines(payload["study"])
+    return "\n".join(lines) + "\n"
+
+
+def _structure_lines(payload: dict) -> list[str]:
+    structure = payload["structure"]
+    lines = [
+        "## Which Coriolis term does MuJoCo follow?",
+        "",
+        f"MuJoCo's joint-space mass matrix and bias forces, projected onto the wheel coordinates through the rolling-constraint "
+        f"Jacobian at {structure['states']} random states, against the analytic terms (largest relative error):",
+        "",
+        f"- wheel-space inertia M: {structure['max_relative_inertia_error']:.1e}",
+    ]
+    for model, error in structure["max_relative_coriolis_error"].items():
+        lines.append(f"- Coriolis `{model}`: {error:.1e}")
+    lines += ["", "Open-loop position gap / path length with each Coriolis term in the analytic plant:", ""]
+    names = list(payload["profiles"])
+    lines += ["| Coriolis term | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    for model, row in payload["coriolis_variants"].items():
+        lines.append(f"| `{model}` | " + " | ".join(percent(row[n]) for n in names) + " |")
+    return lines
+
+
+def _robot_lines(payload: dict) -> list[str]:
+    lines = []
+    if payload["changes_made"] or payload["other_joints"]:
+        lines += ["", "## What the adapter changed, and the other joints", ""] + [
+            f"- {c}" for c in payload["changes_made"] + payload["other_joints"]
+        ]
+    if payload["assumptions_broken"]:
+        lines += ["", "## Assumptions of the analytic model this robot breaks", ""] + [
+            f"- {a}" for a in payload["assumptions_broken"]
+        ]
+    return lines
+
+
+def _study_lines(study: list[dict]) -> list[str]:
+    lines = [
+        "",
+        "## What makes MuJoCo depart from the analytic model",
+        "",
+        "Each row changes one setting of the shipped model (derived Coriolis term in the analytic plant). Contact "
+        "settings are those of the wheel and castor geoms, which reach the floor contact through their contact priority.",
+        "",
+        "| variant | settings | worst gap / path | worst profile | max heading gap [mrad] | max slip [mm/s] | wall time vs default |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row in study:
+        lines.append(
+            f"| {row['variant']} | {row['settings']} | {percent(row['max_position_gap_fraction'])} | {row['worst_profile']} | "
+            f"{row['max_heading_gap_rad'] * 1e3:.2f} | {row['max_wheel_slip_m_s'] * 1e3:.2f} | {row['wall_time_ratio']:.2f} |"
+        )
+    return lines

@@ -1,0 +1,320 @@
+"""The paper's experiment (Sec. 4) on both plants: runs, indices and the rows of the report.
+
+:func:`run_circle` runs every combination of torque setting (``unlimited`` as the paper ran it,
+``motor`` within the tyres' grip), outer law, inner law and plant over the starts of an
+:class:`~ddmr_mj.core.config.ExperimentConfig`, and returns a :class:`CircleResult`; the
+functions below it turn that into the rows of ``report.json``. Nothing here writes a file.
+The same configuration gives the same numbers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+
+from ddmr_mj.core.analytic import AnalyticPlant
+from ddmr_mj.core.closed_loop import simulate, start_array
+from ddmr_mj.core.config import PLANTS, ExperimentConfig
+from ddmr_mj.core.controllers import INNER_LAWS, Cascade, finite_reaching_time
+from ddmr_mj.core.disturbance import disturbance_samples
+from ddmr_mj.core.metrics import indices, path_length, position_gap, reaching_time
+from ddmr_mj.core.references import ReferenceSamples, sample_reference
+from ddmr_mj.core.traces import Traces
+from ddmr_mj.mj.analysis import grip_torque, tyre_friction
+from ddmr_mj.mj.loading import load_robot
+from ddmr_mj.mj.plant import MujocoPlant
+from ddmr_mj.mj.robot import RobotModel
+from ddmr_mj.mj.settings import ModelSettings
+
+# Table 2 and Table 3 of the paper (its "GFTSMC-GTFSMC" and "GFTSMC-SMC" columns): ITSE, IAE, ITAE.
+PAPER_TABLE2 = {
+    "gftsmc": {
+        "theta": (0.000686, 0.05354, 0.01489),
+        "x": (0.001383, 0.07725, 0.01114),
+        "y": (0.01594, 0.2469, 0.03027),
+    },
+    "smc": {"theta": (0.007078, 0.05745, 0.02279), "x": (0.1022, 0.6755, 0.3016), "y": (0.1242, 0.7078, 0.3148)},
+}
+PAPER_TABLE3 = {
+    "gftsmc": {"right": (0.1146, 0.2323, 1.712), "left": (0.1146, 0.2296, 1.712)},
+    "smc": {"right": (4.081, 2.512, 12.53), "left": (4.06, 2.639, 12.53)},
+}
+INDEX_NAMES = ("ITSE", "IAE", "ITAE")
+REACHING_TOLERANCE = {"theta": 1e-3, "right": 1e-2, "left": 1e-2}  # [rad], [rad/s]
+
+
+@dataclasses.dataclass
+class Run:
+    """One batch of closed-loop runs (one per start) sharing plant, laws and torque setting."""
+
+    plant: str
+    torque_setting: str  # "unlimited" (as the paper ran it) or "motor"
+    torque_limit: float  # [N m]
+    outer: str
+    inner: str
+    traces: Traces
+
+    @property
+    def diverged_at(self) -> np.ndarray:
+        return self.traces.diverged_at
+
+
+@dataclasses.dataclass
+class CircleResult:
+    config: ExperimentConfig
+    robot: RobotModel
+    timestep: float  # [s]
+    starts: np.ndarray  # (n, 5): x, y, theta, v, omega of every start, the on-reference one last
+    reference: ReferenceSamples
+    gaussian: np.ndarray  # (T, 2) Gaussian disturbance [N m]
+    uncertainty: np.ndarray  # (T, 2) rho [N m]
+    runs: list[Run]
+    nominal: Traces | None  # analytic, paper outer law, GFTSMC, no disturbance: for Eq. (35)
+    torque_limits: dict[str, float]  # setting -> wheel torque limit [N m]
+    grip: np.ndarray  # mu N R of each wheel at rest [N m]
+    friction: float  # tyre-floor sliding friction of the contacts [-]
+
+    def run(self, *, plant: str, torque_setting: str, outer: str, inner: str) -> Run:
+        for run in self.runs:
+            if (run.plant, run.torque_setting, run.outer, run.inner) == (plant, torque_setting, outer, inner):
+                return run
+        raise KeyError((plant, torque_setting, outer, inner))
+
+    @property
+    def start_rows(self) -> list[list[float]]:
+        """The starts as the report lists them: 3 numbers at rest, 5 when moving."""
+        return [[float(v) for v in (s if s[3:].any() else s[:3])] for s in self.starts]
+
+
+def experiment_starts(config: ExperimentConfig, reference: ReferenceSamples) -> np.ndarray:
+    """(n, 5) starts: the configured ones, then (if asked) one on the reference, moving with it."""
+    starts = start_array(config.starts)
+    if config.start_on_reference:
+        on_reference = np.concatenate([reference.pose[0], reference.velocity[0]])
+        starts = np.vstack([starts, on_reference])
+    return starts
+
+
+def robot_settings(config: ExperimentConfig) -> ModelSettings:
+    return ModelSettings(timestep=config.robot.timestep) if config.robot.timestep is not None else ModelSettings()
+
+
+def torque_limits(config: ExperimentConfig, robot: RobotModel) -> dict[str, float]:
+    """The wheel-torque limit of each setting [N m]: none, and the motor's (configured, or a share of mu N R)."""
+    motor = config.torque_limit.motor
+    if motor is None:
+        motor = config.torque_limit.grip_fraction * float(np.min(grip_torque(robot)))
+    return {"unlimited": float("inf"), "motor": motor}
+
+
+def total_steps(config: ExperimentConfig, timestep: float) -> int:
+    """Robot-steps :func:`run_circle` simulates (for a progress bar)."""
+    runs = 2 * len(config.outer_laws) * len(config.inner_laws) * len(PLANTS)
+    runs += "gftsmc" in config.inner_laws  # the undisturbed run for Eq. (35)
+    return runs * (int(round(config.duration / timestep)) + 1)
+
+
+def run_circle(
+    config: ExperimentConfig, *, progress: Callable[[int], None] | None = None, snapshot_every: int | None = None
+) -> CircleResult:
+    """Every combination of torque setting x outer law x inner law x plant, batched over the starts."""
+    settings = robot_settings(config)
+    robot = load_robot(config.robot.model, wheels=config.robot.wheels, settings=settings)
+    limits = torque_limits(config, robot)
+    robots = {
+        name: load_robot(
+            config.robot.model, wheels=config.robot.wheels, settings=dataclasses.replace(settings, torque_limit=limit)
+        )
+        for name, limit in limits.items()
+    }
+    params, timestep = robot.params, robot.timestep
+    reference = sample_reference(config.reference, duration=config.duration, timestep=timestep)
+    gaussian, uncertainty = disturbance_samples(config.disturbance, reference.time, np.random.default_rng(config.seed))
+    starts = experiment_starts(config, reference)
+    runs = []
+    for setting, limit in limits.items():
+        for outer in config.outer_laws:
+            for inner in config.inner_laws:
+                for plant_name in PLANTS:
+                    if plant_name == "analytic":
+                        plant = AnalyticPlant(
+                            params, timestep=timestep, batch_size=len(starts), coriolis=config.analytic_coriolis
+                        )
+                    else:
+                        plant = MujocoPlant(robots[setting], batch_size=len(starts))
+                    is_mujoco = plant_name == "mujoco"
+                    traces = simulate(
+                        plant,
+                        make_cascade(config, params, outer, inner, timestep),
+                        reference,
+                        starts,
+                        gaussian + uncertainty,
+                        torque_limit=limit,
+                        measure_contacts=is_mujoco,
+                        snapshot_every=snapshot_every if is_mujoco else None,
+                        progress=progress,
+                    )
+                    runs.append(Run(plant_name, setting, limit, outer, inner, traces))
+    nominal = None
+    if "gftsmc" in config.inner_laws:
+        # Eq. (35) is a statement about the paper's law on the undisturbed loop: check it on one.
+        plant = AnalyticPlant(params, timestep=timestep, batch_size=len(starts), coriolis=config.analytic_coriolis)
+        nominal = simulate(plant, make_cascade(config, params, "paper", "gftsmc", timestep), reference, starts, progress=progress)
+    return CircleResult(
+        config, robot, timestep, starts, reference, gaussian, uncertainty, runs, nominal, limits,
+        grip_torque(robot), tyre_friction(robot),
+    )  # fmt: skip
+
+
+def make_cascade(config: ExperimentConfig, params, outer: str, inner: str, timestep: float) -> Cascade:
+    return Cascade.from_names(
+        params, outer=outer, inner=inner, period=timestep, outer_config=config.outer, inner_config=config.inner
+    )
+
+
+def inner_surface(result: CircleResult, run: Run) -> np.ndarray:
+    """The inner sliding variable (31) or (37) from measured e and its backward difference, (T, B, 2)."""
+    error = run.traces.wheel_speed_error
+    rate = np.concatenate([np.zeros_like(error[:1]), np.diff(error, axis=0) / result.timestep])
+    return INNER_LAWS[run.inner](result.robot.params, result.config.inner).surface(error, rate)
+
+
+def summarize(result: CircleResult) -> list[dict]:
+    """The rows of report.json's "runs": one per plant x setting x outer x inner x start."""
+    time = result.reference.time
+    rows = []
+    for run in result.runs:
+        traces = run.traces
+        wheel_error = traces.wheel_speed_error
+        for i, start in enumerate(result.start_rows):
+            error = traces.error[:, i]
+            signals = {"theta": error[:, 2], "x": error[:, 0], "y": error[:, 1]}
+            signals.update(right=wheel_error[:, i, 0], left=wheel_error[:, i, 1])
+            row = {
+                "plant": run.plant,
+                "torque_setting": run.torque_setting,
+                "torque_limit_Nm": run.torque_limit,
+                "outer": run.outer,
+                "inner": run.inner,
+                "start": start,
+                "indices": {name: indices(time, s) for name, s in signals.items()},
+                "final_error": {"x": error[-1, 0], "y": error[-1, 1], "theta": error[-1, 2]},
+                "max_abs_torque": list(np.nanmax(np.abs(traces.torque[:, i]), axis=0)),
+                "max_abs_torque_command": list(np.nanmax(np.abs(traces.torque_command[:, i]), axis=0)),
+                "max_wheel_slip": np.nanmax(traces.slip[:, i]) if traces.slip is not None else 0.0,
+                "diverged_at": run.diverged_at[i],
+            }
+            if traces.normal_force is not None:
+                row["time_over_grip_fraction"] = time_over_grip(result, traces, i)
+            rows.append(row)
+    return rows
+
+
+def time_over_grip(result: CircleResult, traces: Traces, index: int) -> float | None:
+    """Share of live samples where a wheel's applied torque exceeded mu N R at its measured N."""
+    capacity = result.friction * traces.normal_force[:, index] * result.robot.params.wheel_radius
+    live = np.all(np.isfinite(capacity), axis=-1)  # samples before MuJoCo flagged the run
+    over = np.any(np.abs(traces.torque[live, index]) > capacity[live], axis=-1)
+    return float(np.mean(over)) if over.size else None
+
+
+def reaching_times(result: CircleResult) -> list[dict]:
+    """Eq. (35) predicted against measured, on the undisturbed analytic run (paper outer law, GFTSMC).
+
+    For each of theta_e (outer loop) and the two wheel-speed errors (inner loop): the initial
+    error, the predicted time to reach zero (Eq. (35)), the predicted time to fall below the
+    tolerance (Eq. (35) from x(0) minus Eq. (35) from the tolerance), and the measured time after
+    which the error stays below the tolerance.
+    """
+    config, traces = result.config, result.nominal
+    if traces is None:
+        return []
+    time = traces.time
+    window = time < max(config.disturbance.start, time[1]) if config.disturbance.std > 0 else np.ones_like(time, bool)
+    outer, inner = config.outer, config.inner
+    gains = {
+        "theta": dict(alpha=outer.alpha, beta=outer.beta, p=outer.p, q=outer.q),
+        "right": dict(alpha=inner.alpha, beta=inner.beta, p=inner.p, q=inner.q),
+    }
+    gains["left"] = gains["right"]
+    wheel_error = traces.wheel_speed_error
+    rows = []
+    for i, start in enumerate(result.start_rows):
+        signals = {"theta": traces.error[:, i, 2], "right": wheel_error[:, i, 0], "left": wheel_error[:, i, 1]}
+        for name, signal in signals.items():
+            tolerance, initial = REACHING_TOLERANCE[name], float(signal[0])
+            to_zero = finite_reaching_time(initial, **gains[name])
+            to_tolerance = (
+                max(to_zero - finite_reaching_time(tolerance, **gains[name]), 0.0) if abs(initial) > tolerance else 0.0
+            )
+            rows.append(
+                {
+                    "start": start,
+                    "signal": name,
+                    "initial_error": initial,
+                    "tolerance": tolerance,
+                    "predicted_to_zero_s": to_zero,
+                    "predicted_to_tolerance_s": to_tolerance,
+                    "measured_to_tolerance_s": reaching_time(time[window], signal[window], tolerance=tolerance),
+                }
+            )
+    return rows
+
+
+def closed_loop_gaps(result: CircleResult) -> list[dict]:
+    """Max analytic-vs-MuJoCo position gap of each closed-loop run [m], and the path length [m]."""
+    rows = []
+    for run in result.runs:
+        if run.plant != "analytic":
+            continue
+        other = result.run(plant="mujoco", torque_setting=run.torque_setting, outer=run.outer, inner=run.inner)
+        gap = position_gap(run.traces.pose, other.traces.pose)
+        length = path_length(run.traces.pose)
+        for i, start in enumerate(result.start_rows):
+            rows.append(
+                {
+                    "torque_setting": run.torque_setting,
+                    "outer": run.outer,
+                    "inner": run.inner,
+                    "start": start,
+                    "max_position_gap_m": np.nanmax(gap[:, i]) if np.isnan(other.diverged_at[i]) else None,
+                    "path_length_m": length[i],
+                    "mujoco_diverged_at": other.diverged_at[i],
+                }
+            )
+    return rows
+
+
+def claim_check(rows: list[dict], result: CircleResult, outer: str) -> list[dict]:
+    """Index by index, per plant, torque setting and start: is GFTSMC's lower than SMC's?"""
+    if not {"gftsmc", "smc"} <= set(result.config.inner_laws):
+        return []
+    checks = []
+    for plant in PLANTS:
+        for setting in result.torque_limits:
+            for start in result.start_rows:
+                keys = dict(plant=plant, torque_setting=setting, outer=outer, start=start)
+                g, s = find_row(rows, inner="gftsmc", **keys), find_row(rows, inner="smc", **keys)
+                wins, losses, compared = 0, {}, 0
+                for name in ("theta", "x", "y", "right", "left"):
+                    for index in INDEX_NAMES:
+                        a, b = g["indices"][name][index], s["indices"][name][index]
+                        if not (np.isfinite(a) and np.isfinite(b)):
+                            continue
+                        compared += 1
+                        if a < b:
+                            wins += 1
+                        else:
+                            losses.setdefault(name, []).append(index)
+                checks.append({**keys, "gftsmc_lower": wins, "compared": compared, "smc_lower_on": losses})
+    return checks
+
+
+def find_row(rows: list[dict], **keys) -> dict | None:
+    """The first row whose fields equal ``keys``."""
+    for row in rows:
+        if all(row[k] == v for k, v in keys.items()):
+            return row
+    return None
