@@ -86,7 +86,9 @@ def _show(value) -> str:
     if dataclasses.is_dataclass(value):
         return type(value).__name__
     if isinstance(value, tuple):
-        return ";".join(_show(v) for v in value) if value and isinstance(value[0], tuple) else ",".join(map(_show, value))
+        return (
+            ";".join(_show(v) for v in value) if value and isinstance(value[0], tuple) else ",".join(map(_show, value))
+        )
     if isinstance(value, float):
         return f"{value:g}"
     return "none" if value is None else str(value)
@@ -106,7 +108,9 @@ def select_renderer(name: str) -> None:
         import mujoco  # noqa: F401  (the backend is bound here, at first import)
     except Exception as error:  # PyOpenGL raises several types when a backend is missing
         others = ", ".join(f"--renderer {r}" for r in RENDERERS if r != name)
-        raise DdmrError(f"renderer {name!r} is not available here ({' '.join(str(error).split())}); try {others}") from None
+        raise DdmrError(
+            f"renderer {name!r} is not available here ({' '.join(str(error).split())}); try {others}"
+        ) from None
 
 
 def run_main(main, argv=None) -> int:

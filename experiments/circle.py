@@ -23,7 +23,10 @@ def parser():
     video.add_argument("--width", type=int, default=640, help="width [px] (default: 640)")
     video.add_argument("--height", type=int, default=480, help="height [px] (default: 480)")
     video.add_argument(
-        "--video-setting", choices=TORQUE_SETTINGS, default="motor", help="torque setting the video shows (default: motor)"
+        "--video-setting",
+        choices=TORQUE_SETTINGS,
+        default="motor",
+        help="torque setting the video shows (default: motor)",
     )
     video.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p

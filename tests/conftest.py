@@ -14,8 +14,8 @@ def edited_scene(tmp_path):
 
     from ddmr_mj.mj.loading import resolve_model
 
-    def make(edit, source=resolve_model("ddmr")):
-        spec = mujoco.MjSpec.from_file(str(source))
+    def make(edit, source="ddmr"):
+        spec = mujoco.MjSpec.from_file(str(resolve_model(source)))
         edit(spec)
         path = tmp_path / "edited.xml"
         path.write_text(spec.to_xml())

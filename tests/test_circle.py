@@ -43,7 +43,9 @@ def test_paper_setup_converges_on_the_analytic_plant():
 
 def test_every_combination_is_run_from_every_start(short_result):
     runs = {(r.plant, r.torque_setting, r.outer, r.inner) for r in short_result.runs}
-    assert runs == {(p, s, "paper", i) for p in ("analytic", "mujoco") for s in ("unlimited", "motor") for i in ("gftsmc", "smc")}
+    assert runs == {
+        (p, s, "paper", i) for p in ("analytic", "mujoco") for s in ("unlimited", "motor") for i in ("gftsmc", "smc")
+    }
     # the paper's two starts at rest, then one on the reference moving with it (its own velocity)
     np.testing.assert_allclose(short_result.starts[:2], [[1, -1, 0, 0, 0], [0, 0, 0, 0, 0]])
     np.testing.assert_allclose(short_result.starts[2], [2, 1, np.pi / 6, 2, 2])
@@ -71,12 +73,30 @@ def test_same_seed_same_report(short_result):
 def test_report_writes_tables_figures_and_json(short_result, tmp_path):
     payload = write_report(tmp_path, short_result, video=None, command="python -m experiments.circle")
     names = {p.name for p in tmp_path.iterdir()}
-    assert {"report.md", "report.json", "traces.npz", "fig04_disturbance.png", "fig10_xy_start_0.png", "fig14_xy_start_1.png"} <= names
+    assert {
+        "report.md",
+        "report.json",
+        "traces.npz",
+        "fig04_disturbance.png",
+        "fig10_xy_start_0.png",
+        "fig14_xy_start_1.png",
+    } <= names
     row = payload["runs"][0]
-    assert set(row["indices"]) == {"theta", "x", "y", "right", "left"} and set(row["indices"]["theta"]) == {"ITSE", "IAE", "ITAE"}
+    assert set(row["indices"]) == {"theta", "x", "y", "right", "left"} and set(row["indices"]["theta"]) == {
+        "ITSE",
+        "IAE",
+        "ITAE",
+    }
     assert json.loads((tmp_path / "report.json").read_text())["config"]["duration"] == SHORT.duration
     text = (tmp_path / "report.md").read_text()
-    for expected in ("Table 2", "Table 3", "| paper | GFTSMC | 0.000686 |", "| paper | SMC | 4.081 |", "| ours, analytic | GFTSMC |", "Eq. (35)"):
+    for expected in (
+        "Table 2",
+        "Table 3",
+        "| paper | GFTSMC | 0.000686 |",
+        "| paper | SMC | 4.081 |",
+        "| ours, analytic | GFTSMC |",
+        "Eq. (35)",
+    ):
         assert expected in text, expected
     assert "from t = 0 s" in text  # the disturbance is described from the configuration
 
@@ -84,7 +104,9 @@ def test_report_writes_tables_figures_and_json(short_result, tmp_path):
 def test_circle_cli_writes_video_and_reruns_from_its_config(tmp_path):
     import imageio_ffmpeg
 
-    run = _run(tmp_path / "a", "--duration", "1.0", "--renderer", "egl", "--width", "320", "--height", "240", "--seed", "3")
+    run = _run(
+        tmp_path / "a", "--duration", "1.0", "--renderer", "egl", "--width", "320", "--height", "240", "--seed", "3"
+    )
     assert {"circle.mp4", "config.json", "report.md", "report.json", "traces.npz"} <= {p.name for p in run.iterdir()}
     reader = imageio_ffmpeg.read_frames(str(run / "circle.mp4"))
     meta = next(reader)
@@ -122,7 +144,10 @@ def test_runs_never_overwrite(tmp_path):
         (["--duration", "-1"], "duration must be a positive number of seconds, got -1.0"),
         (["--timestep", "0"], "timestep must be a positive number of seconds, got 0.0"),
         (["--start", "1,2"], "a start is x,y,theta or x,y,theta,v,omega"),
-        (["--model", "nowhere.xml"], "MJCF file not found: nowhere.xml (shipped robots: ddmr, pioneer3dx, turtlebot3_burger)"),
+        (
+            ["--model", "nowhere.xml"],
+            "MJCF file not found: nowhere.xml (shipped robots: ddmr, pioneer3dx, turtlebot3_burger)",
+        ),
         (["--config", "missing.json"], "--config missing.json: no such file"),
     ],
 )
@@ -167,7 +192,11 @@ def test_references_experiment_writes_its_report(tmp_path):
     (run,) = tmp_path.iterdir()
     assert {p.name for p in run.iterdir()} == {"config.json", "references.md", "references.json", "references.png"}
     rows = json.loads((run / "references.json").read_text())["rows"]
-    assert {r["reference"] for r in rows} == set(ReferencesConfig().references) == {"circle", "circle-cw", "line", "figure8"}
+    assert (
+        {r["reference"] for r in rows}
+        == set(ReferencesConfig().references)
+        == {"circle", "circle-cw", "line", "figure8"}
+    )
     assert {r["outer"] for r in rows} == {"paper", "corrected"}
 
 

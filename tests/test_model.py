@@ -8,7 +8,7 @@ import pytest
 
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import paper_table1
-from ddmr_mj.mj.loading import load_robot, models_dir, resolve_model, shipped_robots
+from ddmr_mj.mj.loading import load_robot, models_dir, shipped_robots
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.settings import ModelSettings
 
@@ -132,3 +132,23 @@ def test_models_folder_has_robot_and_readme():
     for name, scene in shipped_robots().items():
         assert (scene.parent / f"{name}.xml").is_file() and (scene.parent / "README.md").is_file(), name
     assert (models_dir() / "README.md").is_file()
+
+
+def test_mujoco_batch_equals_single_runs():
+    """A batch of N robots gives, robot by robot, exactly the numbers of N single runs."""
+    robot = load_robot()
+    rng = np.random.default_rng(2)
+    poses, speeds = rng.uniform([-1, -1, -np.pi], [1, 1, np.pi], (4, 3)), rng.uniform(-10, 10, (4, 2))
+    torques = rng.uniform(-0.5, 0.5, (50, 4, 2))
+    batch = MujocoPlant(robot, batch_size=4)
+    batch.reset(poses, speeds)
+    for torque in torques:
+        batch.step(torque, 0.1 * torque)
+    for i in range(4):
+        single = MujocoPlant(robot)
+        single.reset(poses[i], speeds[i])
+        for torque in torques:
+            single.step(torque[i], 0.1 * torque[i])
+        np.testing.assert_array_equal(single.pose[0], batch.pose[i])
+        np.testing.assert_array_equal(single.wheel_speeds[0], batch.wheel_speeds[i])
+        np.testing.assert_array_equal(single.snapshot()[0], batch.snapshot()[i])

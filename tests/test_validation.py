@@ -49,7 +49,13 @@ def test_validate_cli_writes_a_complete_run_folder(tmp_path):
 
     main(["--out", str(tmp_path), "--study", "false", "--duration", "1"])
     (run,) = tmp_path.iterdir()
-    assert {p.name for p in run.iterdir()} == {"config.json", "validation.json", "validation.md", "paths.png", "gaps.png"}
+    assert {p.name for p in run.iterdir()} == {
+        "config.json",
+        "validation.json",
+        "validation.md",
+        "paths.png",
+        "gaps.png",
+    }
     report = json.loads((run / "validation.json").read_text())
     assert set(report["profiles"]) == {p.name for p in PROFILES}
     for row in report["profiles"].values():

@@ -61,16 +61,7 @@ def simulate(
     """
     time = reference.time
     steps = len(time)
-    disturbance = np.zeros((steps, 2)) if disturbance is None else np.asarray(disturbance, dtype=float)
-    if disturbance.shape != (steps, 2):
-        raise DdmrError(f"disturbance must have shape ({steps}, 2), got {disturbance.shape}")
-    if not np.allclose(np.diff(time), plant.timestep, rtol=1e-9, atol=1e-12):
-        raise DdmrError("reference samples must be spaced by the plant timestep")
-    if not torque_limit > 0:
-        raise DdmrError(f"torque limit must be positive, got {torque_limit}")
-    if starts is None:
-        starts = [np.concatenate([reference.pose[0], reference.velocity[0]])]
-    starts = as_batch(start_array(np.atleast_2d(starts)), plant.batch_size, 5, "starts")
+    starts, disturbance = _check_inputs(plant, reference, starts, disturbance, torque_limit)
     plant.reset(starts[:, :3], apply_2x2(plant.params.inverse_kinematics, starts[:, 3:]))
     cascade.reset()
     traces = _empty_traces(time, plant.batch_size, disturbance, measure_contacts, snapshot_every)
@@ -96,6 +87,21 @@ def simulate(
     if snapshot_every:
         traces.snapshots = np.array(snapshots)
     return traces
+
+
+def _check_inputs(plant: Plant, reference: ReferenceSamples, starts, disturbance, torque_limit: float):
+    """(starts (batch, 5), disturbance (T, 2)) with their defaults; one-line errors for what does not fit."""
+    steps = len(reference.time)
+    disturbance = np.zeros((steps, 2)) if disturbance is None else np.asarray(disturbance, dtype=float)
+    if disturbance.shape != (steps, 2):
+        raise DdmrError(f"disturbance must have shape ({steps}, 2), got {disturbance.shape}")
+    if not np.allclose(np.diff(reference.time), plant.timestep, rtol=1e-9, atol=1e-12):
+        raise DdmrError("reference samples must be spaced by the plant timestep")
+    if not torque_limit > 0:
+        raise DdmrError(f"torque limit must be positive, got {torque_limit}")
+    if starts is None:
+        starts = [np.concatenate([reference.pose[0], reference.velocity[0]])]
+    return as_batch(start_array(np.atleast_2d(starts)), plant.batch_size, 5, "starts"), disturbance
 
 
 def _empty_traces(time, batch, disturbance, measure_contacts, snapshot_every) -> Traces:

@@ -33,7 +33,9 @@ class RobotConfig:
     """Which MJCF robot, its wheels, and the physics and control step."""
 
     model: str = setting("ddmr", "MJCF scene or robot file, or a shipped robot's folder name", flag="--model")
-    wheels: tuple[str, str] = setting(("right_wheel", "left_wheel"), "RIGHT_JOINT,LEFT_JOINT hinge names", flag="--wheels")
+    wheels: tuple[str, str] = setting(
+        ("right_wheel", "left_wheel"), "RIGHT_JOINT,LEFT_JOINT hinge names", flag="--wheels"
+    )
     timestep: float | None = setting(None, "physics and control step [s]; none keeps the MJCF's", flag="--timestep")
 
     def __post_init__(self):
@@ -49,8 +51,12 @@ class RobotConfig:
 class TorqueLimitConfig:
     """The wheel-torque limit of the ``motor`` setting (ours: the paper's torques are unlimited)."""
 
-    motor: float | None = setting(None, "motor limit [N m]; none takes grip_fraction of the tyres' grip mu N R at rest", flag="--torque-limit")
-    grip_fraction: float = setting(0.75, "share of the grip at rest the default motor limit takes, with margin for load transfer")
+    motor: float | None = setting(
+        None, "motor limit [N m]; none takes grip_fraction of the tyres' grip mu N R at rest", flag="--torque-limit"
+    )
+    grip_fraction: float = setting(
+        0.75, "share of the grip at rest the default motor limit takes, with margin for load transfer"
+    )
 
     def __post_init__(self):
         if self.motor is not None and not self.motor > 0:
@@ -73,9 +79,14 @@ class ExperimentConfig:
     robot: RobotConfig = RobotConfig()
     reference: ReferenceConfig = ReferenceConfig()
     starts: tuple[tuple[float, ...], ...] = setting(
-        PAPER_STARTS, "robot start X,Y,THETA (at rest) or X,Y,THETA,V,OMEGA; repeat the flag for several", flag="--start", repeat=True
+        PAPER_STARTS,
+        "robot start X,Y,THETA (at rest) or X,Y,THETA,V,OMEGA; repeat the flag for several",
+        flag="--start",
+        repeat=True,
     )
-    start_on_reference: bool = setting(True, "add a start on the reference, moving with it (ours: only the disturbances act)")
+    start_on_reference: bool = setting(
+        True, "add a start on the reference, moving with it (ours: only the disturbances act)"
+    )
     duration: float = setting(10.0, "simulated time [s] (ours: the paper's figures show 10 s)", flag="--duration")
     seed: int = setting(0, "seed of the Gaussian disturbance", flag="--seed")
     outer_laws: tuple[str, ...] = setting(("paper",), "outer laws to run: paper, corrected", flag="--outer")

@@ -64,7 +64,11 @@ def sample_reference(
         turn_rate: |omega_d| of the circles [rad/s]; radius = speed / turn_rate.
         start: reference pose at t = 0 (x [m], y [m], theta [rad]).
     """
-    config = name if isinstance(name, ReferenceConfig) else ReferenceConfig(name, speed, turn_rate, tuple(float(v) for v in start))
+    config = (
+        name
+        if isinstance(name, ReferenceConfig)
+        else ReferenceConfig(name, speed, turn_rate, tuple(float(v) for v in start))
+    )
     return REFERENCES[config.name](config, sample_times(time, duration, timestep))
 
 

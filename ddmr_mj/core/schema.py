@@ -66,7 +66,14 @@ def leaves(cls, prefix: str = "") -> Iterator[Leaf]:
             yield from leaves(kind, path + ".")
         else:
             meta = field.metadata
-            yield Leaf(path, kind, getattr(defaults, field.name), meta.get("help", ""), meta.get("flag"), meta.get("repeat", False))
+            yield Leaf(
+                path,
+                kind,
+                getattr(defaults, field.name),
+                meta.get("help", ""),
+                meta.get("flag"),
+                meta.get("repeat", False),
+            )
 
 
 def to_dict(config) -> dict:

@@ -51,7 +51,9 @@ def wheel_contacts(robot: RobotModel, data: mujoco.MjData) -> tuple[WheelContact
                     first = contact
         if first is None:
             raise DdmrError(f"wheel {wheel.joint_name!r} does not touch the floor at rest")
-        found.append(WheelContact(first.friction.copy(), first.solref.copy(), first.solimp.copy(), int(first.dim), normal))
+        found.append(
+            WheelContact(first.friction.copy(), first.solref.copy(), first.solimp.copy(), int(first.dim), normal)
+        )
     return found[0], found[1]
 
 

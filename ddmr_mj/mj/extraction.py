@@ -66,7 +66,9 @@ def read_params(robot: RobotModel, data: mujoco.MjData, base_rotation, base_posi
     lateral = float(offset @ np.cross(_UP, heading_world))
     if abs(lateral) > 1e-6:
         assumptions.append(f"chassis COM is {lateral * 1e3:+.2f} mm off the symmetry axis (the model assumes 0)")
-    wheels = [_wheel_properties(model, data, wheel, wheel_subtrees[wheel.body_id], assumptions) for wheel in robot.wheels]
+    wheels = [
+        _wheel_properties(model, data, wheel, wheel_subtrees[wheel.body_id], assumptions) for wheel in robot.wheels
+    ]
     assumptions += _unequal_wheels(wheels)
     assumptions += _contact_assumptions(robot, chassis_bodies)
     (m_r, iw_r, im_r, r_r, arm_r), (m_l, iw_l, im_l, r_l, arm_l) = wheels

@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.plant import as_batch, torque_input
 from ddmr_mj.mj.robot import RobotModel
 
@@ -90,7 +91,7 @@ class MujocoPlant:
         """
         poses = as_batch(pose, self.batch_size, 3, "pose")
         speeds = as_batch(np.zeros(2) if wheel_speeds is None else wheel_speeds, self.batch_size, 2, "wheel_speeds")
-        velocities = speeds @ self.params.forward_kinematics.T
+        velocities = apply_2x2(self.params.forward_kinematics, speeds)  # exact whatever the batch size
         for i, data in enumerate(self.datas):
             mujoco.mj_resetData(self.model, data)
             data.qpos[:] = self.robot.home_qpos

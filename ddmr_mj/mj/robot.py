@@ -148,7 +148,9 @@ def _axle(data: mujoco.MjData, joints, base_rotation, base_position) -> _Axle:
     return _Axle(anchors, axes, up, heading / np.linalg.norm(heading), midpoint, 0.5 * float(track))
 
 
-def _resolve_wheel(model: mujoco.MjModel, data: mujoco.MjData, joint_id: int, name: str, axle: _Axle, side: str) -> Wheel:
+def _resolve_wheel(
+    model: mujoco.MjModel, data: mujoco.MjData, joint_id: int, name: str, axle: _Axle, side: str
+) -> Wheel:
     forward = np.cross(axle.axes[side], axle.up)
     body_id = int(model.jnt_bodyid[joint_id])
     geoms = _collision_geoms(model, body_id)

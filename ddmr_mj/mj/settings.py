@@ -28,7 +28,9 @@ INTEGRATORS = Registry(
         "rk4": mujoco.mjtIntegrator.mjINT_RK4,
     },
 )
-WHEEL_SHAPES = Registry("wheel shape", {"sphere": mujoco.mjtGeom.mjGEOM_SPHERE, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER})
+WHEEL_SHAPES = Registry(
+    "wheel shape", {"sphere": mujoco.mjtGeom.mjGEOM_SPHERE, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER}
+)
 _UP = np.array([0.0, 0.0, 1.0])
 
 
@@ -186,7 +188,9 @@ def raise_contact_priority(spec: mujoco.MjSpec, wheels: tuple[str, str]) -> list
     Returns one sentence per geom whose priority changed (none for the shipped robots, whose
     files set it).
     """
-    world_priority = max((g.priority for g in spec.geoms if g.parent.name == "world" and _spec_is_collision(g)), default=0)
+    world_priority = max(
+        (g.priority for g in spec.geoms if g.parent.name == "world" and _spec_is_collision(g)), default=0
+    )
     changes = []
     wheel_geoms, castor_geoms = spec_contact_geoms(spec, wheels)
     for geom in wheel_geoms + castor_geoms:

@@ -143,7 +143,9 @@ def _inner_figures(folder, result: CircleResult, inner: str, start: int = 0) -> 
     name = inner.upper()
 
     def columns(field, column):
-        return lambda r: np.column_stack([r.traces.wheel_reference[:, start, column], getattr(r.traces, field)[:, start, column]])
+        return lambda r: np.column_stack(
+            [r.traces.wheel_reference[:, start, column], getattr(r.traces, field)[:, start, column]]
+        )
 
     specs = {
         "fig07": ("tracking_errors", f"Fig. 7: tracking errors, outer {outer}, inner {name}, start {pose(result.start_rows[start])}", [
@@ -186,7 +188,9 @@ def _path_figures(folder, result: CircleResult) -> dict:
 
     def every_run(setting):
         return [
-            result.run(plant=p, torque_setting=setting, outer=outer, inner=i) for i in result.config.inner_laws for p in PLANTS
+            result.run(plant=p, torque_setting=setting, outer=outer, inner=i)
+            for i in result.config.inner_laws
+            for p in PLANTS
         ]
 
     for number_, index in (("10", 0), ("14", 1)):
@@ -206,7 +210,9 @@ def _path_figures(folder, result: CircleResult) -> dict:
 
 def _contact_figures(folder, result: CircleResult) -> dict:
     time, outer, inners = result.reference.time, result.config.outer_laws[0], result.config.inner_laws
-    mujoco_runs = [result.run(plant="mujoco", torque_setting=s, outer=outer, inner=inners[0]) for s in result.torque_limits]
+    mujoco_runs = [
+        result.run(plant="mujoco", torque_setting=s, outer=outer, inner=inners[0]) for s in result.torque_limits
+    ]
     pairs = [
         (f"{i.upper()}, {s} torque", *[result.run(plant=p, torque_setting=s, outer=outer, inner=i) for p in PLANTS])
         for s in result.torque_limits
@@ -312,7 +318,15 @@ def _reaching_lines(rows: list[dict]) -> list[str]:
         ]
         for r in rows
     ]  # fmt: skip
-    header = ["start", "signal", "initial error", "tolerance", "Eq. (35) to zero [s]", "Eq. (35) to tolerance [s]", "measured [s]"]
+    header = [
+        "start",
+        "signal",
+        "initial error",
+        "tolerance",
+        "Eq. (35) to zero [s]",
+        "Eq. (35) to tolerance [s]",
+        "measured [s]",
+    ]
     return [
         "## Finite reaching time, Eq. (35)",
         "",

@@ -83,7 +83,9 @@ def _video_stride(robot, fps: float, size: tuple[int, int]) -> int:
         raise DdmrError(f"--fps must be at least 25, got {fps:g}")
     buffer = robot.model.vis.global_
     if buffer.offwidth < width or buffer.offheight < height:
-        raise DdmrError(f"the scene's offscreen buffer is {buffer.offwidth}x{buffer.offheight}; --width/--height {width}x{height} do not fit")
+        raise DdmrError(
+            f"the scene's offscreen buffer is {buffer.offwidth}x{buffer.offheight}; --width/--height {width}x{height} do not fit"
+        )
     make_renderer(robot.model, width, height).close()
     return max(1, int(1.0 / (fps * robot.timestep)))
 
@@ -109,13 +111,19 @@ def run_validation_experiment(config: ValidationConfig, *, out) -> tuple[pathlib
         write_config(run.work, "validate", config)
         result = validate(robot, duration=config.duration, torque_scale=config.torque_scale)
         structure = structural_check(robot)
-        study = settings_study(config.robot.model, wheels=config.robot.wheels, duration=config.duration) if config.study else None
+        study = (
+            settings_study(config.robot.model, wheels=config.robot.wheels, duration=config.duration)
+            if config.study
+            else None
+        )
         payload = validation.write_report(run.work, result, structure, study)
     return run.final, payload
 
 
 def run_references_experiment(config: ReferencesConfig, *, out, progress: bool = True) -> pathlib.Path:
-    robot = load_robot(config.experiment.robot.model, wheels=config.experiment.robot.wheels, settings=robot_settings(config.experiment))
+    robot = load_robot(
+        config.experiment.robot.model, wheels=config.experiment.robot.wheels, settings=robot_settings(config.experiment)
+    )
     with new_run_dir(out, "references") as run, _quiet_mujoco_warnings():
         write_config(run.work, "references", config)
         with _progress(references_steps(config, robot.timestep), progress) as update:

@@ -12,6 +12,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ddmr_mj.core.metrics import position_gap  # noqa: E402
+
 PLANT_STYLE = {"analytic": dict(color="tab:blue", linestyle="-"), "mujoco": dict(color="tab:red", linestyle="--")}
 
 
@@ -39,9 +41,9 @@ def validation_paths(path, names, analytic, mujoco_traces):
 def validation_gaps(path, names, analytic, mujoco_traces):
     figure, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     time = analytic.time
+    position = position_gap(analytic.pose, mujoco_traces.pose)
     for i, name in enumerate(names):
-        position = np.linalg.norm(analytic.pose[:, i, :2] - mujoco_traces.pose[:, i, :2], axis=-1)
-        axes[0].plot(time, position * 1e3, label=name)
+        axes[0].plot(time, position[:, i] * 1e3, label=name)
         axes[1].plot(time, analytic.pose[:, i, 2] - mujoco_traces.pose[:, i, 2], label=name)
         axes[2].plot(
             time, np.max(np.abs(analytic.wheel_speeds[:, i] - mujoco_traces.wheel_speeds[:, i]), axis=-1), label=name
@@ -167,11 +169,11 @@ def grip(path, time, runs, starts, wheel_radius, friction):
 def closed_loop_gap(path, time, pairs, starts):
     figure, axis = plt.subplots(figsize=(8, 3.6))
     for n, (label, analytic, mujoco_run) in enumerate(pairs):
+        gap = position_gap(analytic.traces.pose, mujoco_run.traces.pose)
         for i, start in enumerate(starts):
-            gap = np.linalg.norm(analytic.traces.pose[:, i, :2] - mujoco_run.traces.pose[:, i, :2], axis=-1)
             axis.semilogy(
                 time,
-                gap + 1e-9,
+                gap[:, i] + 1e-9,
                 lw=0.8,
                 color=f"C{i}",
                 linestyle=["-", "--", ":", "-."][n % 4],

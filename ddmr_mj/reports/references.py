@@ -51,6 +51,12 @@ def _panels(result: CircleResult) -> list:
         for plant, setting, style in _SHOWN:
             run = result.run(plant=plant, torque_setting=setting, outer=outer, inner=config.inner_laws[0])
             for i in range(len(result.starts)):
-                curves.append((f"{plant}, {setting} torque, start {i}", run.traces.pose[:, i, :2], dict(style, alpha=1.0 - 0.4 * i)))
+                curves.append(
+                    (
+                        f"{plant}, {setting} torque, start {i}",
+                        run.traces.pose[:, i, :2],
+                        dict(style, alpha=1.0 - 0.4 * i),
+                    )
+                )
         row.append((f"{config.reference.name}: {outer} outer law", result.reference.pose[:, :2], curves))
     return row

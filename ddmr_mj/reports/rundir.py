@@ -86,4 +86,6 @@ def write_config(folder: pathlib.Path, experiment: str, config) -> pathlib.Path:
     from ddmr_mj.core.schema import to_dict
     from ddmr_mj.reports.format import write_json
 
-    return write_json(folder / "config.json", {"experiment": experiment, "config": to_dict(config), "provenance": provenance()})
+    return write_json(
+        folder / "config.json", {"experiment": experiment, "config": to_dict(config), "provenance": provenance()}
+    )

@@ -161,7 +161,9 @@ def run_circle(
     if "gftsmc" in config.inner_laws:
         # Eq. (35) is a statement about the paper's law on the undisturbed loop: check it on one.
         plant = AnalyticPlant(params, timestep=timestep, batch_size=len(starts), coriolis=config.analytic_coriolis)
-        nominal = simulate(plant, make_cascade(config, params, "paper", "gftsmc", timestep), reference, starts, progress=progress)
+        nominal = simulate(
+            plant, make_cascade(config, params, "paper", "gftsmc", timestep), reference, starts, progress=progress
+        )
     return CircleResult(
         config, robot, timestep, starts, reference, gaussian, uncertainty, runs, nominal, limits,
         grip_torque(robot), tyre_friction(robot),

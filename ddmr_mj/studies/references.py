@@ -14,7 +14,10 @@ from ddmr_mj.studies.circle import CircleResult, run_circle, total_steps
 def reference_configs(config: ReferencesConfig):
     """One experiment configuration per reference."""
     base = config.experiment
-    return [dataclasses.replace(base, reference=dataclasses.replace(base.reference, name=name)) for name in config.references]
+    return [
+        dataclasses.replace(base, reference=dataclasses.replace(base.reference, name=name))
+        for name in config.references
+    ]
 
 
 def references_steps(config: ReferencesConfig, timestep: float) -> int:

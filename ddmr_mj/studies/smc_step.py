@@ -31,7 +31,12 @@ def smc_step_study(config: SmcStepConfig) -> list[dict]:
         row = {"timestep_s": timestep, "eta_dt_rad_s": config.inner.eta * timestep}
         for inner in ("smc", "gftsmc"):
             cascade = Cascade.from_names(
-                params, outer="paper", inner=inner, period=timestep, outer_config=config.outer, inner_config=config.inner
+                params,
+                outer="paper",
+                inner=inner,
+                period=timestep,
+                outer_config=config.outer,
+                inner_config=config.inner,
             )
             plant = AnalyticPlant(params, timestep=timestep)
             traces = simulate(plant, cascade, reference, disturbance=rho)

@@ -4,7 +4,7 @@
 
   Joint names are the URDF's (wheel_right_joint, wheel_left_joint), so the project needs
   `--wheels wheel_right_joint,wheel_left_joint`. The wheels are driven by velocity servos, as the
-  Dynamixel XL430 runs in velocity mode; ddmr_mj.adapter replaces them with torque motors.
+  Dynamixel XL430 runs in velocity mode; ddmr_mj.mj.adapter replaces them with torque motors.
 -->
 <mujoco model="turtlebot3_burger">
   <compiler angle="radian" autolimits="true"/>

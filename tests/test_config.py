@@ -1,0 +1,77 @@
+"""The configuration: one source of defaults, strict reading, dotted overrides, and a CLI built from it."""
+
+import dataclasses
+import json
+
+import pytest
+
+from ddmr_mj.cli import config_from_args, config_parser
+from ddmr_mj.core.config import ExperimentConfig, ReferencesConfig, SmcStepConfig, ValidationConfig
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.schema import from_dict, leaves, to_dict, with_overrides
+
+CLASSES = (ExperimentConfig, ReferencesConfig, SmcStepConfig, ValidationConfig)
+
+
+@pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)
+def test_json_round_trip_is_exact(cls):
+    config = cls()
+    assert from_dict(cls, json.loads(json.dumps(to_dict(config)))) == config
+
+
+def test_dotted_overrides_reach_nested_fields_and_parse_text():
+    config = with_overrides(
+        ExperimentConfig(),
+        {
+            "outer.alpha": "5",
+            "reference.name": "line",
+            "starts": "1,2,0;0,0,0.5,1,0",
+            "torque_limit.motor": "none",
+            "seed": 4,
+        },
+    )
+    assert config.outer.alpha == 5.0 and config.reference.name == "line" and config.seed == 4
+    assert config.starts == ((1.0, 2.0, 0.0), (0.0, 0.0, 0.5, 1.0, 0.0)) and config.torque_limit.motor is None
+    assert ExperimentConfig().outer.alpha == 10.0  # the defaults are untouched
+
+
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        ({"outer.alpah": "5"}, "unknown config field 'outer.alpah'; outer has alpha, beta, p, q, lateral_gain"),
+        ({"outer": "5"}, "config field 'outer' is a section; name one of its fields"),
+        ({"seed.x": "5"}, "config field 'seed' has no field 'x'"),
+        ({"seed": "1.5"}, "seed must be a whole number, got '1.5'"),
+        ({"outer.p": 5.0}, "outer.p must be a whole number, got 5.0"),
+        ({"duration": "inf"}, "duration must be a finite number"),
+        ({"start_on_reference": "maybe"}, "start_on_reference must be true or false"),
+        ({"robot.wheels": "a,b,c"}, "robot.wheels takes 2 values, got 3"),
+    ],
+)
+def test_bad_overrides_name_the_field(overrides, message):
+    with pytest.raises(DdmrError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        with_overrides(ExperimentConfig(), overrides)
+
+
+def test_unknown_fields_in_a_file_are_refused():
+    data = to_dict(ExperimentConfig())
+    data["disturbance"]["sdt"] = 0.1
+    with pytest.raises(DdmrError, match="unknown config field 'disturbance.sdt'; disturbance has std, start"):
+        from_dict(ExperimentConfig, data)
+
+
+def test_every_field_is_a_flag_with_its_default_in_the_help():
+    parser = config_parser("prog", "test", ExperimentConfig)
+    text = parser.format_help()
+    for leaf in leaves(ExperimentConfig):
+        assert "--" + leaf.path.replace("_", "-") in text, leaf.path
+    assert "--outer.alpha" in text and "(default: 10)" in text and "--speed" in text
+
+
+def test_flags_override_a_saved_config(tmp_path):
+    saved = dataclasses.replace(ExperimentConfig(), seed=9, duration=3.0)
+    (tmp_path / "config.json").write_text(json.dumps({"experiment": "circle", "config": to_dict(saved)}))
+    parser = config_parser("prog", "test", ExperimentConfig)
+    args = parser.parse_args(["--config", str(tmp_path), "--duration", "2", "--start", "1,1,0", "--start", "0,0,0"])
+    config = config_from_args(args, ExperimentConfig, "circle")
+    assert (config.seed, config.duration, config.starts) == (9, 2.0, ((1.0, 1.0, 0.0), (0.0, 0.0, 0.0)))
