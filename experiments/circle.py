@@ -26,7 +26,7 @@ def parser():
         "--video-setting",
         choices=TORQUE_SETTINGS,
         default="motor",
-        help="torque setting the video shows (default: motor)",
+        help="torque setting of the paper cascade's runs the video shows when no feasible cascade runs (default: motor)",
     )
     video.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p

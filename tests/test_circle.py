@@ -8,7 +8,7 @@ import pytest
 
 import ddmr_mj as dd
 from ddmr_mj.cli import run_main
-from ddmr_mj.core.config import ExperimentConfig, ReferencesConfig, SmcStepConfig
+from ddmr_mj.core.config import ExperimentConfig, FeasibleConfig, ReferencesConfig, SmcStepConfig
 from ddmr_mj.core.disturbance import DisturbanceConfig
 from ddmr_mj.core.schema import with_overrides
 from ddmr_mj.reports.circle import report_payload, write_report
@@ -16,7 +16,8 @@ from ddmr_mj.reports.format import json_ready
 from ddmr_mj.studies.circle import run_circle
 from experiments.circle import main
 
-SHORT = ExperimentConfig(duration=0.4, disturbance=DisturbanceConfig(start=0.0))  # the seed acts from t = 0
+# the seed acts from t = 0
+SHORT = ExperimentConfig(duration=0.4, disturbance=DisturbanceConfig(start=0.0), feasible=FeasibleConfig(duration=0.4))
 
 
 def _run(tmp_path, *flags):
@@ -120,7 +121,19 @@ def test_circle_cli_writes_video_and_reruns_from_its_config(tmp_path):
 
 
 def test_runs_never_overwrite(tmp_path):
-    flags = ["--out", str(tmp_path), "--no-progress", "--duration", "0.05", "--renderer", "none", "--inner", "gftsmc"]
+    flags = [
+        "--out",
+        str(tmp_path),
+        "--no-progress",
+        "--duration",
+        "0.05",
+        "--renderer",
+        "none",
+        "--inner",
+        "gftsmc",
+        "--feasible",
+        "",
+    ]
     main(flags)
     main(flags)
     assert len(list(tmp_path.iterdir())) == 2

@@ -18,6 +18,7 @@ from ddmr_mj.core.analytic import CORIOLIS_MODELS
 from ddmr_mj.core.controllers import INNER_LAWS, OUTER_LAWS, InnerLawConfig, OuterLawConfig
 from ddmr_mj.core.disturbance import DisturbanceConfig
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.feasible import FEASIBLE_LAWS
 from ddmr_mj.core.references import REFERENCES, ReferenceConfig
 from ddmr_mj.core.schema import setting
 
@@ -65,11 +66,35 @@ class TorqueLimitConfig:
             raise DdmrError(f"grip fraction must be in (0, 1], got {self.grip_fraction}")
 
 
-def _check_names(kind: str, names: tuple[str, ...], registry) -> None:
-    if not names:
+def _check_names(kind: str, names: tuple[str, ...], registry, *, allow_none: bool = False) -> None:
+    if not names and not allow_none:
         raise DdmrError(f"give at least one {kind}")
     for name in names:
         registry.check(name)
+
+
+@dataclasses.dataclass(frozen=True)
+class FeasibleConfig:
+    """The traction-feasible cascades (ours: docs/feasible-cascade.md), run under the motor limit.
+
+    Their gains and limits are derived from the robot (motor limit, grip, friction, inertias), not
+    set here; a reference the limits cannot follow at full speed runs slowed by the factor they allow.
+    """
+
+    laws: tuple[str, ...] = setting(
+        ("gftsmc", "smc", "kanayama"),
+        "feasible cascades to run: gftsmc, smc (bounded inner laws), kanayama (the baseline); empty for none",
+        flag="--feasible",
+    )
+    duration: float = setting(20.0, "simulated time of the feasible runs [s] (they converge within it)")
+    position_tolerance: float = setting(0.01, "converged: position error below this [m] ...")
+    heading_tolerance: float = setting(0.01, "... and heading error below this [rad], to the end of the run")
+
+    def __post_init__(self):
+        _check_names("feasible cascade", self.laws, FEASIBLE_LAWS, allow_none=True)
+        for name in ("duration", "position_tolerance", "heading_tolerance"):
+            if not getattr(self, name) > 0:
+                raise DdmrError(f"feasible {name.replace('_', ' ')} must be positive, got {getattr(self, name)}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,6 +120,7 @@ class ExperimentConfig:
     inner: InnerLawConfig = InnerLawConfig()
     disturbance: DisturbanceConfig = DisturbanceConfig()
     torque_limit: TorqueLimitConfig = TorqueLimitConfig()
+    feasible: FeasibleConfig = FeasibleConfig()
     analytic_coriolis: str = setting("derived", "Coriolis term of the analytic plant: derived, eq10, eq33")
 
     def __post_init__(self):
@@ -115,7 +141,10 @@ class ReferencesConfig:
     """The outer laws on several references: the experiment's settings, one reference at a time."""
 
     experiment: ExperimentConfig = ExperimentConfig(
-        outer_laws=("paper", "corrected"), inner_laws=("gftsmc",), start_on_reference=False
+        outer_laws=("paper", "corrected"),
+        inner_laws=("gftsmc",),
+        start_on_reference=False,
+        feasible=FeasibleConfig(laws=()),
     )
     references: tuple[str, ...] = setting(tuple(REFERENCES), "references to run", flag="--references")
 

@@ -39,3 +39,26 @@ def path_length(pose: np.ndarray) -> np.ndarray:
 def position_gap(pose: np.ndarray, other: np.ndarray) -> np.ndarray:
     """Distance between the two paths at every sample [m], (T, B), for poses (T, B, 3)."""
     return np.linalg.norm(pose[:, :, :2] - other[:, :, :2], axis=-1)
+
+
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """Angle [rad] wrapped to (-pi, pi]."""
+    return np.pi - np.mod(np.pi - angle, 2 * np.pi)
+
+
+def convergence_time(
+    time: np.ndarray, error: np.ndarray, *, position_tolerance: float, heading_tolerance: float
+) -> np.ndarray:
+    """First time after which |(x_e, y_e)| and |wrap(theta_e)| both stay within their tolerances [s], (B,).
+
+    ``error`` is the posture error (12), (T, B, 3); inf where a run ends outside (NaN counts as outside).
+    """
+    position = np.hypot(error[..., 0], error[..., 1]) / position_tolerance
+    heading = np.abs(wrap_angle(error[..., 2])) / heading_tolerance
+    worst = np.maximum(position, heading)  # below 1 means inside both
+    return np.array(
+        [
+            reaching_time(time, np.nan_to_num(worst[:, i], nan=np.inf), tolerance=1.0 + 1e-12)
+            for i in range(worst.shape[1])
+        ]
+    )

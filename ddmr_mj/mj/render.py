@@ -1,13 +1,18 @@
-"""Offscreen MuJoCo frames of recorded runs, with the reference path drawn into the scene.
+"""Offscreen MuJoCo frames of recorded runs: several robots, translucent ghosts, trails and the reference.
 
 The GL backend is fixed by ``MUJOCO_GL`` when ``mujoco`` is first imported (the CLI sets it from
 ``--renderer``); this module only reports clearly when that backend cannot make a context.
-Several robots (one recorded ``qpos`` each) are drawn into one scene with ``mjv_addGeoms``.
-The frames are returned as arrays; :mod:`ddmr_mj.reports.video` writes them to a file.
+
+Every robot drawn is an :class:`Actor`: one recorded ``qpos`` per frame, a colour, and whether it
+is solid (a MuJoCo run) or a translucent ghost (the analytic plant's robot at the same time,
+placed from its pose by :func:`qpos_from_poses`). The first actor's ``MjData`` opens the scene,
+the others are added with ``mjv_addGeoms``; each leaves a trail of its path on the floor. The
+frames are returned as arrays; :mod:`ddmr_mj.reports.video` labels them and writes the file.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import mujoco
@@ -16,7 +21,20 @@ import numpy as np
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.mj.robot import RobotModel
 
-ROBOT_COLOURS = ((0.85, 0.25, 0.2, 1.0), (0.2, 0.55, 0.85, 1.0), (0.3, 0.75, 0.3, 1.0), (0.9, 0.6, 0.1, 1.0))
+_LINE = mujoco.mjtGeom.mjGEOM_LINE
+_FLOOR_OFFSET = 0.003  # [m] lines sit just above the floor
+_PIN = (0.15, 0.45)  # [m] height of the colour pin above each solid robot
+GHOST_ALPHA = 0.3
+
+
+@dataclasses.dataclass(frozen=True)
+class Actor:
+    """One robot in the video."""
+
+    qpos: np.ndarray  # (frames, nq)
+    rgba: tuple[float, float, float, float]
+    visible: np.ndarray  # (frames,) bool: False once a run has diverged
+    ghost: bool = False  # drawn translucent (the analytic plant's robot)
 
 
 def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
@@ -30,18 +48,21 @@ def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Rend
         ) from None
 
 
-KIND = mujoco.mjtGeom.mjGEOM_LINE
-
-
-def _add_polyline(scene: mujoco.MjvScene, points: np.ndarray, rgba, width: float) -> None:
-    for start, end in zip(points[:-1], points[1:]):
-        if scene.ngeom >= scene.maxgeom:
-            return
-        geom = scene.geoms[scene.ngeom]
-        mujoco.mjv_initGeom(geom, KIND, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.asarray(rgba, np.float32))
-        mujoco.mjv_connector(geom, KIND, width, start, end)
-        geom.category = mujoco.mjtCatBit.mjCAT_DECOR
-        scene.ngeom += 1
+def qpos_from_poses(robot: RobotModel, pose: np.ndarray, wheel_angles: np.ndarray) -> np.ndarray:
+    """qpos (T, nq) of the robot with P at ``pose`` (T, 3) [m, rad] and its wheels turned by ``wheel_angles`` (T, 2) [rad]."""
+    qpos = np.tile(robot.home_qpos, (len(pose), 1))
+    q = robot.base_qpos_address
+    angles = np.nan_to_num(wheel_angles)
+    for k, (x, y, theta) in enumerate(pose):
+        if not np.all(np.isfinite((x, y, theta))):
+            continue
+        quat, rotation = robot.base_orientation(theta)
+        offset = rotation @ robot.axle_midpoint
+        qpos[k, q : q + 3] = [x - offset[0], y - offset[1], robot.base_height]
+        qpos[k, q + 3 : q + 7] = quat
+    for column, wheel in enumerate(robot.wheels):
+        qpos[:, robot.model.jnt_qposadr[wheel.joint_id]] += wheel.sign * angles[:, column]
+    return qpos
 
 
 class _FollowCamera:
@@ -52,14 +73,15 @@ class _FollowCamera:
     def __init__(self, reference_xy: np.ndarray):
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-        self.camera.azimuth, self.camera.elevation = 90.0, -50.0
+        self.camera.azimuth, self.camera.elevation = 90.0, -60.0
         self._bounds = np.vstack([reference_xy.min(axis=0), reference_xy.max(axis=0)])
+        self._minimum = max(3.0, 1.2 * float(np.max(np.ptp(reference_xy, axis=0))))
         self._lookat, self._distance = None, None
 
     def follow(self, positions_xy: np.ndarray) -> mujoco.MjvCamera:
         points = np.vstack([positions_xy, self._bounds])
         target = np.append(0.5 * (points.min(axis=0) + points.max(axis=0)), 0.0)
-        wanted = max(3.0, 1.5 * float(np.max(points.max(axis=0) - points.min(axis=0))))
+        wanted = max(self._minimum, 2.0 * float(np.max(points.max(axis=0) - points.min(axis=0))))
         if self._lookat is None:
             self._lookat, self._distance = target, wanted
         self._lookat = self._lookat + self.EASE * (target - self._lookat)
@@ -69,60 +91,77 @@ class _FollowCamera:
 
 
 def render_frames(
-    robot: RobotModel,
-    snapshots: np.ndarray,
-    *,
-    reference_xy: np.ndarray,
-    valid: np.ndarray | None = None,
-    width: int = 640,
-    height: int = 480,
+    robot: RobotModel, actors: list[Actor], *, reference_xy: np.ndarray, width: int = 640, height: int = 480
 ) -> list[np.ndarray]:
-    """RGB frames (height, width, 3) of ``snapshots`` (frames, robots, nq), one per snapshot.
-
-    A coloured pin above each robot tells the runs apart; the white line is the reference.
+    """RGB frames (height, width, 3), one per recorded frame of the actors.
 
     Args:
-        reference_xy: the reference path (N, 2) [m], drawn on the floor.
-        valid: (frames, robots) booleans; a robot is not drawn where False (e.g. after MuJoCo
-            flagged its state unstable).
+        actors: the robots to draw; all hold the same number of frames.
+        reference_xy: the reference path (N, 2) [m], drawn as a white line on the floor.
     """
     model = robot.model
-    frames, robots = snapshots.shape[:2]
-    valid = np.ones((frames, robots), bool) if valid is None else valid
+    frames = len(actors[0].qpos)
     renderer = make_renderer(model, width, height)
-    datas = [mujoco.MjData(model) for _ in range(robots)]
+    datas = [mujoco.MjData(model) for _ in actors]
     camera = _FollowCamera(reference_xy)
-    floor_reference = np.column_stack([reference_xy, np.full(len(reference_xy), 0.003)])
-    reference_points = floor_reference[:: max(1, len(floor_reference) // 400)]
+    reference_points = _floor(reference_xy[:: max(1, len(reference_xy) // 400)])
+    trails = [[] for _ in actors]
     images = []
     try:
         for f in range(frames):
-            shown = [i for i in range(robots) if valid[f, i]]
+            shown = [i for i, actor in enumerate(actors) if actor.visible[f]]
             for i in shown:
-                datas[i].qpos[:] = snapshots[f, i]
+                datas[i].qpos[:] = actors[i].qpos[f]
                 mujoco.mj_kinematics(model, datas[i])
+                trails[i].append(datas[i].xpos[robot.base_body_id][:2].copy())
             positions = np.array([datas[i].xpos[robot.base_body_id][:2] for i in shown]).reshape(-1, 2)
             view = camera.follow(positions)
             if not shown:  # every robot has diverged: hold the last picture
                 images.append(images[-1] if images else renderer.render())
                 continue
             renderer.update_scene(datas[shown[0]], view)
-            _draw(renderer.scene, model, [datas[i] for i in shown], shown, robot.base_body_id, reference_points)
+            _draw(
+                renderer.scene, model, robot.base_body_id, [(actors[i], datas[i], trails[i]) for i in shown], shown[0]
+            )
+            _add_polyline(renderer.scene, reference_points, (1.0, 1.0, 1.0, 0.8), 3.0)
             images.append(renderer.render())
     finally:
         renderer.close()
     return images
 
 
-def _draw(scene, model, datas, indices, base: int, reference_points) -> None:
-    """Every robot after the first, the reference line and a coloured pin per robot, into ``scene``."""
+def _draw(scene: mujoco.MjvScene, model, base: int, shown, first_index: int) -> None:
+    """The actors after the first (whose geoms ``update_scene`` put in), their trails and pins."""
     # Software GL (Mesa) pays for each shadow and reflection pass: about 4x per frame.
     scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
     scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
     option, perturb = mujoco.MjvOption(), mujoco.MjvPerturb()
-    for data in datas[1:]:
-        mujoco.mjv_addGeoms(model, data, option, perturb, mujoco.mjtCatBit.mjCAT_DYNAMIC, scene)
-    _add_polyline(scene, reference_points, (1.0, 1.0, 1.0, 0.8), 3.0)
-    for i, data in zip(indices, datas):
-        marker = np.array([data.xpos[base][:2], data.xpos[base][:2]])
-        _add_polyline(scene, np.column_stack([marker, [0.15, 0.45]]), ROBOT_COLOURS[i % len(ROBOT_COLOURS)], 6.0)
+    for n, (actor, data, trail) in enumerate(shown):
+        start = 0 if n == 0 else scene.ngeom
+        if n > 0:
+            mujoco.mjv_addGeoms(model, data, option, perturb, mujoco.mjtCatBit.mjCAT_DYNAMIC, scene)
+        if actor.ghost:
+            for geom in scene.geoms[start : scene.ngeom]:
+                if geom.category == mujoco.mjtCatBit.mjCAT_DYNAMIC:
+                    geom.rgba[:3] = 0.5 * np.asarray(geom.rgba[:3]) + 0.5 * np.asarray(actor.rgba[:3])
+                    geom.rgba[3] = GHOST_ALPHA
+        rgba = (*actor.rgba[:3], 0.45 if actor.ghost else 0.9)
+        _add_polyline(scene, _floor(np.array(trail[:: max(1, len(trail) // 300)] + [trail[-1]])), rgba, 2.0)
+        if not actor.ghost:
+            xy = data.xpos[base][:2]
+            _add_polyline(scene, np.array([[*xy, _PIN[0]], [*xy, _PIN[1]]]), actor.rgba, 6.0)
+
+
+def _floor(xy: np.ndarray) -> np.ndarray:
+    return np.column_stack([xy, np.full(len(xy), _FLOOR_OFFSET)])
+
+
+def _add_polyline(scene: mujoco.MjvScene, points: np.ndarray, rgba, width: float) -> None:
+    for start, end in zip(points[:-1], points[1:]):
+        if scene.ngeom >= scene.maxgeom:
+            return
+        geom = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(geom, _LINE, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.asarray(rgba, np.float32))
+        mujoco.mjv_connector(geom, _LINE, width, start, end)
+        geom.category = mujoco.mjtCatBit.mjCAT_DECOR
+        scene.ngeom += 1

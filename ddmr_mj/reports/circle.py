@@ -28,6 +28,7 @@ from ddmr_mj.studies.circle import (
     reaching_times,
     summarize,
 )
+from ddmr_mj.studies.feasible import feasible_rows
 
 _TRACE_FIELDS = (
     "pose",
@@ -47,6 +48,16 @@ _TRACE_FIELDS = (
 def report_payload(result: CircleResult) -> dict:
     """Everything report.json holds: deterministic for a given configuration and seed."""
     rows = summarize(result)
+    feasible = None
+    if result.feasible is not None:
+        limits = dataclasses.asdict(result.feasible.limits)
+        limits.pop("params")
+        feasible = {
+            "limits": limits,
+            "speed_factor": result.feasible.speed_factor,
+            "duration_s": result.config.feasible.duration,
+            "rows": feasible_rows(result.config, result.feasible, result.start_rows),
+        }
     return {
         "config": to_dict(result.config),
         "timestep_s": result.timestep,
@@ -60,6 +71,7 @@ def report_payload(result: CircleResult) -> dict:
         "claim_check": claim_check(rows, result, result.config.outer_laws[0]),
         "reaching_times": reaching_times(result),
         "closed_loop_gaps": closed_loop_gaps(result),
+        "feasible": feasible,
     }
 
 
@@ -107,7 +119,35 @@ def write_figures(folder: pathlib.Path, result: CircleResult) -> dict[str, str]:
         figures.update(_inner_figures(folder, result, inner))
     figures.update(_path_figures(folder, result))
     figures.update(_contact_figures(folder, result))
+    if result.nominal is not None:
+        figures["log_errors"] = plots.log_errors(
+            folder / "log_errors_paper_law.png",
+            "Paper's outer law, GFTSMC, undisturbed analytic plant: theta_e reaches zero in finite time, x_e and y_e decay exponentially",
+            result.reference.time,
+            result.nominal.error,
+            [pose(s) for s in result.start_rows],
+        )
+    if result.feasible is not None:
+        figures.update(_feasible_figures(folder, result))
     return {key: path.name for key, path in figures.items()}
+
+
+def _feasible_figures(folder, result: CircleResult) -> dict:
+    feasible, labels = result.feasible, [pose(s) for s in result.start_rows]
+    return {
+        "feasible_paths": plots.feasible_paths(
+            folder / "feasible_paths.png", feasible.reference.pose[:, :2], feasible, labels
+        ),
+        "feasible_errors": plots.feasible_errors(
+            folder / "feasible_errors.png",
+            feasible,
+            labels,
+            position_tolerance=result.config.feasible.position_tolerance,
+            heading_tolerance=result.config.feasible.heading_tolerance,
+            grip=float(np.min(result.grip)),
+            motor=feasible.limits.motor_torque,
+        ),
+    }
 
 
 def _pair(result: CircleResult, inner: str, setting: str = "unlimited"):
@@ -244,7 +284,8 @@ def markdown(result: CircleResult, payload: dict, figures: dict[str, str], *, vi
     if video:
         lines += [f"Video of the MuJoCo runs: [{video}]({video}).", ""]
     lines += ["## Findings", "", *_findings(result, payload), ""]
-    lines += _tables(result, payload["runs"])
+    lines += _feasible_lines(result, payload)
+    lines += _tables(result, payload["runs"], (payload["feasible"] or {}).get("rows", []))
     lines += _claim_lines(payload["claim_check"])
     lines += _reaching_lines(payload["reaching_times"])
     lines += _parting_lines(result, payload)
@@ -253,8 +294,9 @@ def markdown(result: CircleResult, payload: dict, figures: dict[str, str], *, vi
     return "\n".join(lines) + "\n"
 
 
-def _tables(result: CircleResult, rows: list[dict]) -> list[str]:
+def _tables(result: CircleResult, rows: list[dict], feasible: list[dict]) -> list[str]:
     config, outer, start0 = result.config, result.config.outer_laws[0], result.start_rows[0]
+    duration = config.feasible.duration
     sources = [
         ("ours, analytic", "analytic", "unlimited"),
         ("ours, MuJoCo", "mujoco", "unlimited"),
@@ -270,16 +312,71 @@ def _tables(result: CircleResult, rows: list[dict]) -> list[str]:
             for label, plant, setting in sources:
                 row = find_row(rows, plant=plant, torque_setting=setting, outer=outer, inner=inner, start=start0)
                 body.append([label, inner.upper()] + [number(row["indices"][n][i]) for n in names for i in INDEX_NAMES])
+            body += _feasible_index_rows(feasible, inner, names, start0, duration)
+        body += _feasible_index_rows(feasible, "kanayama", names, start0, duration)
         return [f"### {title}", "", *table(header, body), ""]
 
     return [
         f"## Tables 2 and 3, start {pose(start0)} (the paper's Figs. 7 and 10)",
         "",
-        "Indices over the whole run of the posture errors (12) and the wheel-speed errors. '—' marks a run MuJoCo flagged "
-        "unstable (its state is gone from then on).",
+        f"Indices over the whole run ({config.duration:g} s; the feasible cascades' runs last {duration:g} s) of the posture "
+        "errors (12) and the wheel-speed errors. '—' marks a run MuJoCo flagged unstable (its state is gone from then on).",
         "",
         *one("Table 2: outer loop (theta_e [rad], x_e [m], y_e [m])", ("theta", "x", "y"), PAPER_TABLE2),
         *one("Table 3: inner loop (wheel-speed error [rad/s])", ("right", "left"), PAPER_TABLE3),
+    ]
+
+
+def _feasible_index_rows(feasible: list[dict], law: str, names, start, duration: float) -> list[list[str]]:
+    out = []
+    for plant in ("analytic", "mujoco"):
+        row = find_row(feasible, law=law, plant=plant, start=start)
+        if row is not None:
+            label = f"ours, {plots.LAW_NAMES[law]}, {'MuJoCo' if plant == 'mujoco' else 'analytic'}, motor limit, {duration:g} s"
+            out.append(
+                [label, "—" if law == "kanayama" else law.upper()]
+                + [number(row["indices"][n][i]) for n in names for i in INDEX_NAMES]
+            )
+    return out
+
+
+def _feasible_lines(result: CircleResult, payload: dict) -> list[str]:
+    """The feasible cascades: what the limits are, how long convergence took, torque against grip, the plant gap."""
+    feasible = payload["feasible"]
+    if feasible is None:
+        return []
+    limits, config = feasible["limits"], result.config.feasible
+    body = [
+        [
+            plots.LAW_NAMES[r["law"]], r["plant"], pose(r["start"]), number(r["converged_at_s"], 4),
+            f"{number(r['max_abs_torque_Nm'], 3)} ({number(r['max_abs_torque_Nm'] / float(np.min(result.grip)), 2)})",
+            number(r["max_slip_after_grace_m_s"], 3), number(r["max_plant_gap_m"], 3),
+            number(np.hypot(*r["final_error"][:2]), 2),
+        ]
+        for r in feasible["rows"]
+    ]  # fmt: skip
+    header = ["cascade", "plant", "start", "converged at [s]", "peak |tau| [N m] (/ grip)", "max slip after 0.1 s [m/s]",
+              "max gap between the plants [m]", "final position error [m]"]  # fmt: skip
+    factor = feasible["speed_factor"]
+    speed = (
+        "at the configured speed"
+        if factor >= 1
+        else f"slowed to {factor:.3g} of the configured speed (the limits allow no more)"
+    )
+    return [
+        "## The paper's experiment within the robot's traction: feasible cascades",
+        "",
+        "The paper's cascade asks for far more torque than the tyres carry (above). The feasible cascades "
+        "(`docs/feasible-cascade.md`) keep its structure (a sliding-surface outer law with fractional powers, an inner "
+        "wheel-speed GFTSMC or SMC) with the limits designed in: a governor plans a motion the robot can realise and the "
+        "bounded laws track it; errors are measured against the reference on its own clock. Limits derived from the robot: "
+        f"motor {limits['motor_torque']:.3g} N m, grip {limits['grip_torque']:.3g} N m, |dv/dt| <= {limits['max_acceleration']:.3g} m/s^2, "
+        f"|domega/dt| <= {limits['max_yaw_acceleration']:.3g} rad/s^2, lateral {limits['lateral_acceleration']:.3g} m/s^2. "
+        f"The reference runs {speed}. 'converged at': from then on within {config.position_tolerance:g} m and "
+        f"{config.heading_tolerance:g} rad to the end of the {config.duration:g} s run (inf: not converged).",
+        "",
+        *table(header, body),
+        "",
     ]
 
 

@@ -18,12 +18,22 @@ from ddmr_mj.core.config import ExperimentConfig, ReferencesConfig, SmcStepConfi
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.reports import circle, references, smc_step, validation
+from ddmr_mj.reports.format import pose
+from ddmr_mj.reports.plots import LAW_NAMES
 from ddmr_mj.reports.rundir import new_run_dir, write_config
-from ddmr_mj.reports.video import write_video
+from ddmr_mj.reports.video import label_frames, write_video
 from ddmr_mj.studies.circle import CircleResult, robot_settings, run_circle, total_steps
 from ddmr_mj.studies.references import references_steps, run_references
 from ddmr_mj.studies.smc_step import smc_step_study
 from ddmr_mj.studies.validation import settings_study, structural_check, validate
+
+VIDEO_COLOURS = (
+    (0.9, 0.25, 0.2, 1.0),
+    (0.95, 0.65, 0.1, 1.0),
+    (0.9, 0.9, 0.25, 1.0),
+    (0.25, 0.6, 0.95, 1.0),
+    (0.35, 0.85, 0.35, 1.0),
+)
 
 
 @contextlib.contextmanager
@@ -91,17 +101,65 @@ def _video_stride(robot, fps: float, size: tuple[int, int]) -> int:
 
 
 def _write_circle_video(folder, result: CircleResult, setting: str, stride: int, fps: float, size) -> pathlib.Path:
+    """The feasible cascades' MuJoCo robots with the analytic robot as a ghost over each; without
+    feasible runs, the paper cascade's MuJoCo robots under torque ``setting``."""
     from ddmr_mj.mj.render import render_frames
 
     config = result.config
-    shown = result.run(plant="mujoco", torque_setting=setting, outer=config.outer_laws[0], inner=config.inner_laws[0])
-    snapshots = shown.traces.snapshots
-    frame_times = np.arange(len(snapshots)) * stride * result.timestep
-    valid = ~(frame_times[:, None] >= np.nan_to_num(shown.diverged_at, nan=np.inf)[None, :])
-    frames = render_frames(
-        result.robot, snapshots, reference_xy=result.reference.pose[:, :2], valid=valid, width=size[0], height=size[1]
-    )
+    if result.feasible is not None:
+        reference, actors, legend = result.feasible.reference, *_feasible_actors(result, stride)
+    else:
+        reference, actors, legend = result.reference, *_paper_actors(result, setting, stride)
+    times = np.arange(len(actors[0].qpos)) * stride * result.timestep
+    frames = render_frames(result.robot, actors, reference_xy=reference.pose[:, :2], width=size[0], height=size[1])
+    frames = label_frames(frames, times, legend)
     return write_video(folder / f"{config.reference.name}.mp4", frames, fps=1.0 / (stride * result.timestep))
+
+
+def _colour(index: int) -> tuple[float, float, float, float]:
+    return VIDEO_COLOURS[index % len(VIDEO_COLOURS)]
+
+
+def _feasible_actors(result: CircleResult, stride: int):
+    """The first feasible cascade from every start, the others from the first start: MuJoCo solid, analytic ghost."""
+    from ddmr_mj.mj.render import Actor, qpos_from_poses
+
+    actors, ghosts, legend = [], [], []
+    laws = result.config.feasible.laws
+    for law in laws:
+        solid = result.feasible.run(plant="mujoco", law=law).traces
+        ghost = result.feasible.run(plant="analytic", law=law).traces
+        angles = np.cumsum(np.nan_to_num(ghost.wheel_speeds), axis=0)[::stride] * result.timestep
+        frames = len(solid.snapshots)
+        frame_times = np.arange(frames) * stride * result.timestep
+        for i, start in enumerate(result.start_rows):
+            if law != laws[0] and i > 0:
+                continue
+            colour = _colour(len(actors))
+            actors.append(
+                Actor(solid.snapshots[:, i], colour, frame_times < np.nan_to_num(solid.diverged_at[i], nan=np.inf))
+            )
+            qpos = qpos_from_poses(result.robot, ghost.pose[::stride, i][:frames], angles[:frames, i])
+            ghosts.append(Actor(qpos, colour, np.isfinite(ghost.pose[::stride, i, 0][:frames]), ghost=True))
+            legend.append((f"{LAW_NAMES[law]}, start {pose(start)}", colour))
+    legend.append(("translucent: the analytic plant, same law and start", (0.8, 0.8, 0.8, 1.0)))
+    return actors + ghosts, legend
+
+
+def _paper_actors(result: CircleResult, setting: str, stride: int):
+    from ddmr_mj.mj.render import Actor
+
+    config = result.config
+    shown = result.run(plant="mujoco", torque_setting=setting, outer=config.outer_laws[0], inner=config.inner_laws[0])
+    frame_times = np.arange(len(shown.traces.snapshots)) * stride * result.timestep
+    actors, legend = [], []
+    for i, start in enumerate(result.start_rows):
+        visible = frame_times < np.nan_to_num(shown.diverged_at[i], nan=np.inf)
+        actors.append(Actor(shown.traces.snapshots[:, i], _colour(i), visible))
+        legend.append(
+            (f"paper cascade, {config.inner_laws[0].upper()}, {setting} torque, start {pose(start)}", _colour(i))
+        )
+    return actors, legend
 
 
 def run_validation_experiment(config: ValidationConfig, *, out) -> tuple[pathlib.Path, dict]:

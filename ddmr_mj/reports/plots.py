@@ -206,3 +206,74 @@ def reference_grid(path, panels):
             axis.grid(alpha=0.3)
             axis.legend(fontsize=6)
     return save(figure, path)
+
+
+LAW_COLOURS = {"gftsmc": "tab:red", "smc": "tab:blue", "kanayama": "tab:green"}
+LAW_NAMES = {"gftsmc": "feasible GFTSMC", "smc": "feasible, SMC inner", "kanayama": "Kanayama + computed torque"}
+
+
+def feasible_paths(path, reference_xy, feasible, start_labels):
+    """One panel per start: each feasible cascade's path, MuJoCo solid and analytic dashed."""
+    figure, axes = plt.subplots(1, len(start_labels), figsize=(4.6 * len(start_labels), 4.6), squeeze=False)
+    for i, (axis, label) in enumerate(zip(axes[0], start_labels)):
+        axis.plot(reference_xy[:, 0], reference_xy[:, 1], color="k", lw=1.0, label="reference")
+        for run in feasible.runs:
+            pose = run.traces.pose[:, i]
+            style = dict(linestyle="-" if run.plant == "mujoco" else "--", lw=0.9 if run.plant == "mujoco" else 1.4)
+            axis.plot(
+                pose[:, 0], pose[:, 1], color=LAW_COLOURS[run.law], label=f"{LAW_NAMES[run.law]}, {run.plant}", **style
+            )
+        axis.plot(*feasible.starts[i, :2], "ko")
+        axis.set_title(f"start {label}", fontsize=9)
+        axis.set_aspect("equal", adjustable="datalim")
+        axis.set_xlabel("x [m]")
+        axis.grid(alpha=0.3)
+    axes[0, 0].set_ylabel("y [m]")
+    axes[0, 0].legend(fontsize=6)
+    figure.suptitle("Feasible cascades under the motor limit: paths (MuJoCo solid, analytic dashed)")
+    return save(figure, path)
+
+
+def feasible_errors(path, feasible, start_labels, *, position_tolerance, heading_tolerance, grip, motor):
+    """Log-scale position and heading errors and the applied torque of every feasible run, MuJoCo."""
+    figure, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
+    time = feasible.reference.time
+    for run in feasible.runs:
+        if run.plant != "mujoco":
+            continue
+        for i, label in enumerate(start_labels):
+            error = run.traces.error[:, i]
+            style = dict(color=LAW_COLOURS[run.law], lw=0.8, linestyle=["-", "--", ":", "-."][i % 4])
+            name = f"{LAW_NAMES[run.law]}, start {label}"
+            axes[0].semilogy(time, np.hypot(error[:, 0], error[:, 1]) + 1e-9, label=name, **style)
+            axes[1].semilogy(time, np.abs(np.pi - np.mod(np.pi - error[:, 2], 2 * np.pi)) + 1e-9, **style)
+            axes[2].plot(time, np.max(np.abs(run.traces.torque[:, i]), axis=-1), **style)
+    axes[0].axhline(position_tolerance, color="k", lw=0.8, linestyle=":", label="tolerance")
+    axes[1].axhline(heading_tolerance, color="k", lw=0.8, linestyle=":")
+    axes[2].axhline(motor, color="k", lw=0.8, linestyle="--", label=f"motor limit {motor:.3g} N m")
+    axes[2].axhline(grip, color="tab:gray", lw=0.8, linestyle=":", label=f"grip mu N R {grip:.3g} N m")
+    axes[0].set_ylabel("|(x_e, y_e)| [m]")
+    axes[1].set_ylabel("|theta_e| [rad]")
+    axes[2].set_ylabel("max |tau| of the wheels [N m]")
+    axes[2].set_xlabel("time [s]")
+    for axis in axes:
+        axis.grid(alpha=0.3)
+    axes[0].legend(fontsize=6, ncol=2)
+    axes[2].legend(fontsize=7)
+    figure.suptitle("Feasible cascades on the MuJoCo robot: errors against the reference on its own clock")
+    return save(figure, path)
+
+
+def log_errors(path, title, time, error, start_labels):
+    """|x_e|, |y_e|, |theta_e| of one batch on a log scale (T, B, 3): finite time or exponential."""
+    figure, axes = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True)
+    for i, label in enumerate(start_labels):
+        for axis, column, name in zip(axes, range(3), ("|x_e| [m]", "|y_e| [m]", "|theta_e| [rad]")):
+            axis.semilogy(time, np.abs(error[:, i, column]) + 1e-16, lw=0.9, label=f"start {label}")
+            axis.set_ylabel(name)
+    for axis in axes:
+        axis.grid(alpha=0.3, which="both")
+    axes[0].legend(fontsize=7)
+    axes[-1].set_xlabel("time [s]")
+    figure.suptitle(title)
+    return save(figure, path)

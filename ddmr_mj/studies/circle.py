@@ -27,6 +27,7 @@ from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.robot import RobotModel
 from ddmr_mj.mj.settings import ModelSettings
+from ddmr_mj.studies.feasible import FeasibleResult, feasible_steps, run_feasible, traction_limits
 
 # Table 2 and Table 3 of the paper (its "GFTSMC-GTFSMC" and "GFTSMC-SMC" columns): ITSE, IAE, ITAE.
 PAPER_TABLE2 = {
@@ -75,6 +76,7 @@ class CircleResult:
     torque_limits: dict[str, float]  # setting -> wheel torque limit [N m]
     grip: np.ndarray  # mu N R of each wheel at rest [N m]
     friction: float  # tyre-floor sliding friction of the contacts [-]
+    feasible: FeasibleResult | None = None  # the traction-feasible cascades, under the motor limit
 
     def run(self, *, plant: str, torque_setting: str, outer: str, inner: str) -> Run:
         for run in self.runs:
@@ -113,13 +115,14 @@ def total_steps(config: ExperimentConfig, timestep: float) -> int:
     """Robot-steps :func:`run_circle` simulates (for a progress bar)."""
     runs = 2 * len(config.outer_laws) * len(config.inner_laws) * len(PLANTS)
     runs += "gftsmc" in config.inner_laws  # the undisturbed run for Eq. (35)
-    return runs * (int(round(config.duration / timestep)) + 1)
+    return runs * (int(round(config.duration / timestep)) + 1) + feasible_steps(config, timestep)
 
 
 def run_circle(
     config: ExperimentConfig, *, progress: Callable[[int], None] | None = None, snapshot_every: int | None = None
 ) -> CircleResult:
-    """Every combination of torque setting x outer law x inner law x plant, batched over the starts."""
+    """Every combination of torque setting x outer law x inner law x plant, batched over the starts,
+    then the feasible cascades under the motor limit."""
     settings = robot_settings(config)
     robot = load_robot(config.robot.model, wheels=config.robot.wheels, settings=settings)
     limits = torque_limits(config, robot)
@@ -129,34 +132,16 @@ def run_circle(
         )
         for name, limit in limits.items()
     }
-    params, timestep = robot.params, robot.timestep
-    reference = sample_reference(config.reference, duration=config.duration, timestep=timestep)
+    reference = sample_reference(config.reference, duration=config.duration, timestep=robot.timestep)
     gaussian, uncertainty = disturbance_samples(config.disturbance, reference.time, np.random.default_rng(config.seed))
     starts = experiment_starts(config, reference)
-    runs = []
-    for setting, limit in limits.items():
-        for outer in config.outer_laws:
-            for inner in config.inner_laws:
-                for plant_name in PLANTS:
-                    if plant_name == "analytic":
-                        plant = AnalyticPlant(
-                            params, timestep=timestep, batch_size=len(starts), coriolis=config.analytic_coriolis
-                        )
-                    else:
-                        plant = MujocoPlant(robots[setting], batch_size=len(starts))
-                    is_mujoco = plant_name == "mujoco"
-                    traces = simulate(
-                        plant,
-                        make_cascade(config, params, outer, inner, timestep),
-                        reference,
-                        starts,
-                        gaussian + uncertainty,
-                        torque_limit=limit,
-                        measure_contacts=is_mujoco,
-                        snapshot_every=snapshot_every if is_mujoco else None,
-                        progress=progress,
-                    )
-                    runs.append(Run(plant_name, setting, limit, outer, inner, traces))
+    runs = [
+        Run(plant, setting, limits[setting], outer, inner, traces)
+        for (plant, setting, outer, inner), traces in _paper_runs(
+            config, robots, limits, reference, starts, gaussian + uncertainty, progress, snapshot_every
+        )
+    ]
+    params, timestep = robot.params, robot.timestep
     nominal = None
     if "gftsmc" in config.inner_laws:
         # Eq. (35) is a statement about the paper's law on the undisturbed loop: check it on one.
@@ -164,10 +149,60 @@ def run_circle(
         nominal = simulate(
             plant, make_cascade(config, params, "paper", "gftsmc", timestep), reference, starts, progress=progress
         )
+    grip, friction = grip_torque(robot), tyre_friction(robot)
+    feasible = None
+    if config.feasible.laws:
+        feasible = run_feasible(
+            config,
+            robots["motor"],
+            traction_limits(robot, limits["motor"], grip, friction),
+            lambda samples: experiment_starts(config, samples),
+            progress=progress,
+            snapshot_every=snapshot_every,
+        )
     return CircleResult(
-        config, robot, timestep, starts, reference, gaussian, uncertainty, runs, nominal, limits,
-        grip_torque(robot), tyre_friction(robot),
-    )  # fmt: skip
+        config,
+        robot,
+        timestep,
+        starts,
+        reference,
+        gaussian,
+        uncertainty,
+        runs,
+        nominal,
+        limits,
+        grip,
+        friction,
+        feasible,
+    )
+
+
+def _paper_runs(config, robots, limits, reference, starts, disturbance, progress, snapshot_every):
+    """((plant, torque setting, outer, inner), traces) of the paper's cascade, every combination."""
+    params, timestep = robots["unlimited"].params, robots["unlimited"].timestep
+    for setting, limit in limits.items():
+        for outer in config.outer_laws:
+            for inner in config.inner_laws:
+                for plant_name in PLANTS:
+                    is_mujoco = plant_name == "mujoco"
+                    if is_mujoco:
+                        plant = MujocoPlant(robots[setting], batch_size=len(starts))
+                    else:
+                        plant = AnalyticPlant(
+                            params, timestep=timestep, batch_size=len(starts), coriolis=config.analytic_coriolis
+                        )
+                    traces = simulate(
+                        plant,
+                        make_cascade(config, params, outer, inner, timestep),
+                        reference,
+                        starts,
+                        disturbance,
+                        torque_limit=limit,
+                        measure_contacts=is_mujoco,
+                        snapshot_every=snapshot_every if is_mujoco else None,
+                        progress=progress,
+                    )
+                    yield (plant_name, setting, outer, inner), traces
 
 
 def make_cascade(config: ExperimentConfig, params, outer: str, inner: str, timestep: float) -> Cascade:

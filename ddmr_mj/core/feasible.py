@@ -1,0 +1,706 @@
+r"""Feasible cascades: the paper's GFTSMC cascade with the robot's traction limits designed in. Pure NumPy.
+
+The paper's cascade asks for hundreds of N m; the tyres carry about 1.35 N m per wheel. Clipping
+the torque afterwards breaks every assumption of the design (the inner loop no longer imposes its
+error dynamics, the outer loop's commands are not followed, the backward difference of a jumping
+wheel-speed reference asks for infinite acceleration). Here the limits are part of the design:
+
+1. :class:`TractionLimits` derives, from the robot (:class:`~ddmr_mj.core.params.RobotParams`), its motor
+   limit :math:`\bar\tau` and the tyres' grip :math:`\mu N R`, what the robot can realise. With
+   :math:`\mathbf M` the wheel-space inertia and :math:`\mathbf K^{-1}` the inverse kinematics,
+   a body acceleration :math:`(\dot v, \dot\omega)` needs the wheel torques
+
+   .. math:: \tau_{r,l} = A\,\dot v \pm B\,\dot\omega + C_{r,l}(\omega),\qquad
+             A = \frac{M_{11}+M_{12}}{R},\quad B = \frac{(M_{11}-M_{12})L}{R},
+
+   so the acceleration budget is the diamond :math:`A|\dot v| + B|\dot\omega| \le \bar\tau - |C|`
+   (``max_acceleration`` :math:`=\bar\tau/A`, ``max_yaw_acceleration`` :math:`=\bar\tau/B`). The
+   lateral acceleration :math:`|v\omega|` is carried by the driven wheels only (the castor is
+   frictionless), :math:`a_{lat} \le \sum_i \mu N_i / m`, and the friction ellipse leaves
+   :math:`a_{lat} \le \mu N\,/m\,\sqrt{1-(\bar\tau/\mu N R)^2}` when a wheel also transmits the full motor torque.
+
+2. :class:`FeasibleGovernor` (the feasible-trajectory layer) is a *virtual robot*: a unicycle
+   with velocity states :math:`(v_g,\omega_g)` and acceleration inputs, started at the real robot's
+   measured state, steered onto the paper's reference by the bounded outer law (3) and an
+   acceleration law whose wheel torque (computed through M and C) is kept inside a fraction
+   ``governor_share`` of :math:`\bar\tau` and whose :math:`|v_g\omega_g|` is kept inside the lateral
+   budget. Its pose, velocity and acceleration are feasible *by construction*; the cascade tracks
+   it, errors are measured against the paper's reference and clock.
+
+3. The bounded outer law (:class:`BoundedKinematicGFTSMC`, a saturated Kanayama law with GFTSMC
+   sliding functions): with the posture error (12), :math:`\theta_e` wrapped to :math:`(-\pi,\pi]`,
+   :math:`\rho = \sqrt{\ell^2 + x_e^2 + y_e^2}` and the bounded sliding function
+   :math:`g(s) = (\alpha s + \beta\,\mathrm{sig}(s)^{q/p})/(\alpha+\beta)` on :math:`|s|\le 1`,
+
+   .. math::
+       v = v_d\cos\theta_e + V\,g(x_e/\rho), \qquad
+       \omega = \omega_d + k\,v_d\,y_e/\rho + W\,g(\sin\theta_e).
+
+   With :math:`\mathcal V = k(\rho-\ell) + 1-\cos\theta_e`,
+   :math:`\dot{\mathcal V} = -k V x_e g(x_e/\rho)/\rho - W\sin\theta_e\,g(\sin\theta_e) \le 0` for any
+   sign of :math:`\omega_d`, and :math:`|v| \le |v_d| + V`, :math:`|\omega| \le |\omega_d| + k|v_d| + W`.
+
+4. The inner loop (:class:`BoundedWheelSpeedGFTSMC`, :class:`BoundedWheelSpeedSMC`): with
+   :math:`e = \omega_{ref} - \omega` and the exact reference acceleration
+   :math:`\dot\omega_{ref}` (below),
+
+   .. math::
+       \tau = \underbrace{\mathbf M\dot\omega_{ref} + \mathbf C(\omega)}_{\tau_{ff}}
+              + \lambda\,\mathbf M\,u(e),\qquad
+       u = \alpha e + \beta\,\mathrm{sig}(e)^{q/p}\ \text{(GFTSMC)},\quad
+       u = \eta\,\mathrm{sign}(e)\ \text{(SMC)},
+
+   :math:`\lambda\in[0,1]` the largest factor with :math:`|\tau_i| \le \bar\tau` (the feedback
+   vector is shortened, its direction kept). There is no integral state, so nothing winds up.
+
+5. The wheel-speed reference is :math:`\mathbf K^{-1}(v_g + \Delta_v, \omega_g + \Delta_\omega)` where
+   :math:`(v_g,\omega_g)` is the governor's velocity, whose derivative is its acceleration input
+   (known exactly), and :math:`\Delta` is the tracking correction of law (3) about the governor,
+   passed through a first-order filter :math:`\dot\Delta_f = (\Delta - \Delta_f)/T_f` whose derivative is
+   known exactly and bounded by :math:`2|\Delta|_{max}/T_f`. No backward difference of a jumping
+   signal enters the torque.
+
+Baseline (:class:`KanayamaComputedTorque`): Kanayama et al. (1990),
+:math:`v = v_d\cos\theta_e + k_x x_e`, :math:`\omega = \omega_d + v_d(k_y y_e + k_\theta\sin\theta_e)`,
+with computed torque :math:`\tau = \mathbf M(\dot\omega_{ref} + k_w e) + \mathbf C` clipped at :math:`\bar\tau`.
+
+See ``docs/feasible-cascade.md`` for the argument and the assumptions.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ddmr_mj.core.analytic import coriolis_torque
+from ddmr_mj.core.controllers import OuterCommand, posture_error, sig
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.params import RobotParams, apply_2x2
+from ddmr_mj.core.registry import Registry
+
+
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """Angle [rad] wrapped to (-pi, pi]."""
+    return np.pi - np.mod(np.pi - angle, 2 * np.pi)
+
+
+def bounded_sliding(s: np.ndarray, alpha: float, beta: float, exponent: float) -> np.ndarray:
+    """g(s) = (alpha s + beta sig(s)^exponent)/(alpha + beta) for s clipped to [-1, 1]; |g| <= 1.
+
+    Odd, increasing, s g(s) > 0 for s != 0: the GFTSMC reaching law, normalised so that its
+    bound is known. Near zero the fractional power dominates (finite-time character).
+    """
+    s = np.clip(s, -1.0, 1.0)
+    return (alpha * s + beta * sig(s, exponent)) / (alpha + beta)
+
+
+def _positive(name: str, value: float) -> float:
+    if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise DdmrError(f"{name} must be a positive number, got {value!r}")
+    return float(value)
+
+
+@dataclasses.dataclass(frozen=True)
+class TractionLimits:
+    """What a robot's motors and tyres can realise (SI units).
+
+    Attributes:
+        motor_torque: symmetric actuator limit per wheel [N m].
+        grip_torque: mu N R per wheel at the measured static normal force [N m] (the smaller wheel's).
+        friction: tyre-floor sliding friction coefficient mu [-].
+        gravity: [m/s^2].
+        lateral_grip_acceleration: min(mu g, sum_i mu N_i / m) [m/s^2]: what the driven wheels carry
+            sideways when they transmit no torque.
+        lateral_acceleration: lateral_grip_acceleration * sqrt(1 - (motor/grip)^2) [m/s^2]: what is
+            left of the friction ellipse when a wheel also transmits the full motor torque.
+        torque_per_acceleration: A = (M11 + M12)/R [N m per m/s^2] (both wheels, forward).
+        torque_per_yaw_acceleration: B = (M11 - M12) L/R [N m per rad/s^2] (opposite wheels).
+        max_acceleration: motor/A [m/s^2], the bound on |dv/dt| alone.
+        max_yaw_acceleration: motor/B [rad/s^2], the bound on |domega/dt| alone; together
+            A|dv/dt| + B|domega/dt| + |C| <= motor (the combined budget, :meth:`acceleration_scale`).
+        max_wheel_speed: [rad/s]; the models' motors are ideal torque sources (no back-EMF), so
+            it is inf unless given; max |v| = R max_wheel_speed and max |omega| = R/L max_wheel_speed
+            then, and |v omega| <= lateral_acceleration in any case (:meth:`max_yaw_rate`).
+    """
+
+    params: RobotParams
+    motor_torque: float
+    grip_torque: float
+    friction: float
+    gravity: float
+    lateral_grip_acceleration: float
+    lateral_acceleration: float
+    torque_per_acceleration: float
+    torque_per_yaw_acceleration: float
+    max_acceleration: float
+    max_yaw_acceleration: float
+    max_wheel_speed: float = math.inf
+
+    @classmethod
+    def from_robot(
+        cls,
+        params: RobotParams,
+        motor_limit: float,
+        grip_torque,
+        friction: float,
+        gravity: float = 9.81,
+        max_wheel_speed: float = math.inf,
+    ) -> "TractionLimits":
+        """Limits of any differential drive from its parameters, motor limit [N m], grip mu N R [N m]
+        (scalar or one per wheel), friction mu [-] and gravity [m/s^2]."""
+        motor = _positive("motor limit", motor_limit)
+        grips = np.atleast_1d(np.asarray(grip_torque, dtype=float))
+        if grips.size == 0 or not np.all(grips > 0):
+            raise DdmrError(f"grip torque must be positive, got {grip_torque!r}")
+        mu, g = _positive("friction", friction), _positive("gravity", gravity)
+        radius, half_track = params.wheel_radius, params.half_track
+        grip = float(np.min(grips))
+        wheel_normal_total = float(np.sum(grips)) / (mu * radius) if grips.size > 1 else 2 * grip / (mu * radius)
+        lateral_grip = min(mu * g, mu * wheel_normal_total / params.total_mass)
+        lateral = lateral_grip * math.sqrt(max(0.0, 1.0 - (min(motor, grip) / grip) ** 2))
+        m = params.wheel_space_inertia
+        a_coef = (m[0, 0] + m[0, 1]) / radius
+        b_coef = (m[0, 0] - m[0, 1]) * half_track / radius
+        return cls(
+            params,
+            motor,
+            grip,
+            mu,
+            g,
+            lateral_grip,
+            lateral,
+            a_coef,
+            b_coef,
+            motor / a_coef,
+            motor / b_coef,
+            float(max_wheel_speed),
+        )
+
+    @property
+    def max_speed(self) -> float:
+        """max |v| [m/s] from the wheel-speed limit (inf for an ideal torque source)."""
+        return self.params.wheel_radius * self.max_wheel_speed
+
+    @property
+    def max_turn_rate(self) -> float:
+        """max |omega| [rad/s] from the wheel-speed limit (inf for an ideal torque source)."""
+        return self.params.wheel_radius / self.params.half_track * self.max_wheel_speed
+
+    def max_yaw_rate(self, speed) -> np.ndarray:
+        """max |omega| [rad/s] at forward speed ``speed`` [m/s] within the lateral budget."""
+        return np.minimum(self.lateral_acceleration / np.maximum(np.abs(speed), 1e-9), self.max_turn_rate)
+
+    def required_torque(self, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
+        """Wheel torques [N m], (..., 2), that realise body acceleration (dv [m/s^2], domega [rad/s^2])
+        at body velocity (v [m/s], omega [rad/s]) under the model M dw + C(w) = tau."""
+        wheel_acc = apply_2x2(self.params.inverse_kinematics, acceleration)
+        wheel_speed = apply_2x2(self.params.inverse_kinematics, velocity)
+        return apply_2x2(self.params.wheel_space_inertia, wheel_acc) + coriolis_torque(self.params, wheel_speed)
+
+    def acceleration_scale(self, velocity: np.ndarray, acceleration: np.ndarray, budget: float) -> np.ndarray:
+        """Largest factor in [0, 1], (batch,), by which ``acceleration`` may be scaled (direction kept)
+        so that every wheel's torque stays within ``budget`` [N m]."""
+        coriolis = coriolis_torque(self.params, apply_2x2(self.params.inverse_kinematics, velocity))
+        inertial = self.required_torque(np.zeros_like(velocity), acceleration)
+        return _largest_step(coriolis, inertial, budget)
+
+    def reference_speed_factor(
+        self,
+        velocity: np.ndarray,
+        acceleration: np.ndarray,
+        share: float,
+        lateral_share: float | None = None,
+        cap: float = 1.0,
+    ) -> float:
+        """Largest time-scaling factor s <= 1 with which a reference of (T, 2) velocities and
+        accelerations fits ``share`` of the motor torque and the lateral budget: the reference run at
+        s times its speed has velocities s(v, omega) ... along the same path, i.e. v -> s v,
+        omega -> s omega, accelerations -> s^2 (dv, domega), lateral acceleration -> s^2 v omega."""
+        factors = [cap]
+        inertial = np.max(np.abs(self.required_torque(np.zeros_like(velocity), acceleration)))
+        coriolis = np.max(np.abs(coriolis_torque(self.params, apply_2x2(self.params.inverse_kinematics, velocity))))
+        need = inertial + coriolis  # both scale with s^2
+        if need > 0:
+            factors.append(math.sqrt(share * self.motor_torque / need))
+        lateral = np.max(np.abs(velocity[:, 0] * velocity[:, 1]))
+        if lateral > 0:
+            lateral_share = share if lateral_share is None else lateral_share
+            factors.append(math.sqrt(lateral_share * self.lateral_acceleration / lateral))
+        return float(min(factors))
+
+
+def _largest_step(base: np.ndarray, step: np.ndarray, budget: float) -> np.ndarray:
+    """Largest lambda in [0, 1], (batch,), with |base_i + lambda step_i| <= budget for both wheels.
+
+    Where |base_i| already exceeds the budget the step is allowed only if it reduces |base_i|.
+    """
+    lam = np.ones(base.shape[:-1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        upper = np.where(step > 0, (budget - base) / step, np.where(step < 0, (-budget - base) / step, np.inf))
+    upper = np.clip(upper, 0.0, None)
+    return np.minimum(lam, np.min(upper, axis=-1))
+
+
+class BoundedKinematicGFTSMC:
+    r"""Bounded outer law (saturated Kanayama structure with GFTSMC sliding functions).
+
+    v = v_d cos(theta_e) + V g(x_e/rho), omega = omega_d + k v_d y_e/rho + W g(sin theta_e),
+    rho = sqrt(l^2 + x_e^2 + y_e^2), g the bounded GFTSMC function (:func:`bounded_sliding`).
+
+    Args:
+        speed_gain: V [m/s], bound of the longitudinal correction.
+        turn_gain: W [rad/s], bound of the heading correction.
+        lateral_gain: k [1/m]; the lateral correction is bounded by k |v_d|.
+        length: l [m]: below it the law is linear in (x_e, y_e), above it saturated.
+        alpha, beta, p, q: shape of g (q/p < 1 gives the fractional power).
+    """
+
+    def __init__(self, *, speed_gain, turn_gain, lateral_gain, length, alpha=1.0, beta=1.0, p=5, q=3):
+        self.speed_gain = _positive("speed gain", speed_gain)
+        self.turn_gain = _positive("turn gain", turn_gain)
+        self.lateral_gain = _positive("lateral gain", lateral_gain)
+        self.length = _positive("length", length)
+        self.alpha, self.beta = _positive("alpha", alpha), _positive("beta", beta)
+        if not (isinstance(p, int) and isinstance(q, int) and p > q > 0 and p % 2 and q % 2):
+            raise DdmrError(f"p, q must be positive odd integers with p > q, got p={p}, q={q}")
+        self.exponent = q / p
+
+    def bounds(self, reference_speed: float, reference_turn_rate: float) -> tuple[float, float]:
+        """(max |v| [m/s], max |omega| [rad/s]) the law can command."""
+        return (
+            abs(reference_speed) + self.speed_gain,
+            abs(reference_turn_rate) + self.lateral_gain * abs(reference_speed) + self.turn_gain,
+        )
+
+    def __call__(self, pose, reference_pose, reference_velocity) -> OuterCommand:
+        error = posture_error(pose, reference_pose)
+        error[:, 2] = wrap_angle(error[:, 2])
+        x_e, y_e, theta_e = error[:, 0], error[:, 1], error[:, 2]
+        v_d, omega_d = reference_velocity[:, 0], reference_velocity[:, 1]
+        rho = np.sqrt(self.length**2 + x_e**2 + y_e**2)
+        sin_e = np.sin(theta_e)
+        v = v_d * np.cos(theta_e) + self.speed_gain * bounded_sliding(x_e / rho, self.alpha, self.beta, self.exponent)
+        omega = (
+            omega_d
+            + self.lateral_gain * v_d * y_e / rho
+            + self.turn_gain * bounded_sliding(sin_e, self.alpha, self.beta, self.exponent)
+        )
+        return OuterCommand(np.stack([v, omega], axis=-1), error, np.stack([theta_e, x_e], axis=-1))
+
+
+class ReferenceFunction:
+    """The paper's reference as a function of its own time sigma [s], for the governor.
+
+    Args:
+        sampler: :func:`ddmr_mj.core.references.sample_reference` (or a function with its signature).
+        name, speed [m/s], turn_rate [rad/s], start (x [m], y [m], theta [rad]): as its arguments.
+    """
+
+    def __init__(self, sampler, name: str, *, speed: float, turn_rate: float, start):
+        # sampler: ddmr_mj.core.references.sample_reference or any function with its signature (passed in,
+        # so that this module depends on nothing but params/analytic/controllers/errors).
+        self._sample = sampler
+        self.name, self.speed, self.turn_rate = name, float(speed), float(turn_rate)
+        self.start = tuple(start)
+        if name.startswith("circle"):
+            self.period = 2 * math.pi / turn_rate
+        elif name == "figure8":
+            self.period = 2 * math.pi * 1.5 * math.sqrt(2.0) / speed
+        else:
+            self.period = math.inf
+        probe = self.samples(np.linspace(0.0, self.period if math.isfinite(self.period) else 10.0, 4001))
+        self.max_speed = float(np.max(np.abs(probe[1][:, 0])))
+        self.max_turn_rate = float(np.max(np.abs(probe[1][:, 1])))
+
+    def samples(self, sigma: np.ndarray):
+        """(pose (B,3), velocity (B,2), acceleration (B,2)) at reference times sigma (B,) [s]."""
+        sigma = np.asarray(sigma, dtype=float)
+        ref = self._sample(self.name, sigma, speed=self.speed, turn_rate=self.turn_rate, start=self.start)
+        h = 1e-4
+        up = self._sample(self.name, sigma + h, speed=self.speed, turn_rate=self.turn_rate, start=self.start)
+        down = self._sample(self.name, sigma - h, speed=self.speed, turn_rate=self.turn_rate, start=self.start)
+        return ref.pose, ref.velocity, (up.velocity - down.velocity) / (2 * h)
+
+    def scaled(self, limits: TractionLimits, share: float, lateral_share: float) -> "ReferenceFunction":
+        """This reference at the largest speed factor <= 1 that fits ``share`` of the limits
+        (:meth:`TractionLimits.reference_speed_factor`); the factor is ``self.speed_factor``."""
+        t = np.linspace(0.0, self.period if math.isfinite(self.period) else 10.0, 4001)
+        _, velocity, acceleration = self.samples(t)
+        factor = limits.reference_speed_factor(velocity, acceleration, share, lateral_share)
+        out = ReferenceFunction(
+            self._sample, self.name, speed=self.speed * factor, turn_rate=self.turn_rate * factor, start=self.start
+        )
+        out.speed_factor = factor
+        return out
+
+
+class FeasibleGovernor:
+    r"""Feasible-trajectory layer: a time-scaled copy of the reference and a virtual robot that tracks it.
+
+    *Time scaling.* The governor follows the reference along its own clock sigma with speed factor
+    s = dsigma/dt in [s_min, s_max]: the time-scaled reference has velocity s (v_d, omega_d)(sigma)
+    and acceleration s^2 (dv_d, domega_d)(sigma) + ds/dt (v_d, omega_d)(sigma). s is slowed while the
+    virtual robot is far from it (factor exp(-E/E_0), E = |(x_e, y_e)| + l (1 - cos theta_e)) and
+    otherwise drives the phase lag phi = t - sigma to zero (modulo the period P of a periodic
+    reference, in whichever direction s_min <= s <= s_max reaches sooner):
+    s* = sat_[s_min, s_max](1 + (phi - nP)/phi_0) exp(-E/E_0) (blended towards s_min),
+    ds/dt = sat((s* - s)/T_s, dsdot_max).
+    Once phi = 0 and s = 1 the time-scaled reference *is* the paper's reference on its own clock.
+
+    *Virtual robot.* A unicycle with velocity states (v_g, omega_g) [m/s, rad/s], started at the real
+    robot's measured pose and velocity, steered by the bounded outer law
+    (:class:`BoundedKinematicGFTSMC`) onto the time-scaled reference; omega_c is kept within the
+    lateral budget (|v_g omega_c| <= lateral_share a_lat) and the acceleration
+
+        (dv, domega) = d/dt(v_c, omega_c) + ((v_c, omega_c) - (v_g, omega_g))/T_v
+
+    is shortened (direction kept) until the wheel torque M K^-1 (dv, domega) + C(K^-1 (v_g, omega_g))
+    fits ``share`` of the motor limit (d/dt of the command: its change along the governor's own
+    smooth trajectory over one step). So its pose, velocity and acceleration are realisable by
+    construction, and the cascade only has to track it from zero error.
+
+    Args:
+        limits: :class:`TractionLimits`; reference: :class:`ReferenceFunction`; period: control period [s].
+        share: fraction of the motor torque the governor's motion may need [-].
+        lateral_share: fraction of the lateral budget it may use [-].
+        catch_up: the largest speed factor s_max allowed by design [-]; the limits lower it to what
+            ``share`` of the torque and ``catch_up_lateral_share`` of the lateral budget allow.
+        min_speed_factor: s_min [-].
+    """
+
+    def __init__(
+        self,
+        limits: TractionLimits,
+        reference: "ReferenceFunction",
+        period: float,
+        *,
+        share=0.7,
+        lateral_share=0.9,
+        catch_up_lateral_share=0.95,
+        catch_up=1.5,
+        min_speed_factor=0.25,
+        slow_error=None,
+        time_scale=None,
+        plan_candidates=12,
+        plan_period=0.01,
+        plan_horizon=20.0,
+    ):
+        self.limits, self.reference = limits, reference
+        self.period = _positive("period", period)
+        self.share, self.lateral_share = share, lateral_share
+        a_g = share * limits.max_acceleration
+        alpha_g = share * limits.max_yaw_acceleration
+        # One time scale from the yaw budget: the bang-bang time to turn by pi/2 and stop (why: the
+        # yaw budget is the scarce one; turning is what the large-error transients need).
+        t_scale = 2.0 * math.sqrt((math.pi / 2) / alpha_g) if time_scale is None else time_scale
+        v_n = max(reference.max_speed, 1e-6)
+        self.time_scale = t_scale
+        self.velocity_time = t_scale / 4
+        turn = 2.0 / t_scale
+        speed = min(a_g * t_scale / 2, v_n)
+        length = speed * t_scale / 2
+        lateral = length * turn**2 / (4 * v_n**2)  # critically damped lateral mode on a line at v_n
+        self.law = BoundedKinematicGFTSMC(speed_gain=speed, turn_gain=turn, lateral_gain=lateral, length=length)
+        t = np.linspace(0.0, reference.period if math.isfinite(reference.period) else 10.0, 2001)
+        _, vel, acc = reference.samples(t)
+        self.max_speed_factor = min(
+            catch_up, limits.reference_speed_factor(vel, acc, share, catch_up_lateral_share, cap=catch_up)
+        )
+        self.min_speed_factor = min_speed_factor
+        self.phase_scale = t_scale
+        self.factor_time = t_scale / 4
+        self.factor_rate = 0.25 * a_g / v_n  # ds/dt bound: the ds/dt v_d term takes <= 1/4 of a_g
+        self.slow_error = length if slow_error is None else slow_error
+        self.plan = (plan_candidates, plan_period, plan_horizon)
+        self._kwargs = dict(
+            share=share,
+            lateral_share=lateral_share,
+            catch_up_lateral_share=catch_up_lateral_share,
+            catch_up=catch_up,
+            min_speed_factor=min_speed_factor,
+            slow_error=slow_error,
+            time_scale=time_scale,
+            plan_candidates=0,
+        )
+        self.reset()
+
+    def reset(self) -> None:
+        self.pose = None
+
+    def start(self, pose: np.ndarray, velocity: np.ndarray) -> None:
+        """Start the virtual robot at the real robot's pose (B,3) and body velocity (B,2)."""
+        batch = len(pose)
+        self.pose = np.array(pose, dtype=float)
+        self.velocity = np.array(velocity, dtype=float)
+        self._previous_command = None
+        self.time = 0.0
+        ref = self.reference
+        # Join the reference where it is nearest (position, plus heading through l(1 - cos)).
+        if math.isfinite(ref.period):
+            candidates = np.linspace(0.0, ref.period, 721)[:-1]
+        else:
+            candidates = np.linspace(-6.0 / max(ref.max_speed, 1e-6), 6.0 / max(ref.max_speed, 1e-6), 1201)
+        cp, _, _ = ref.samples(candidates)
+        cost = np.hypot(cp[None, :, 0] - self.pose[:, None, 0], cp[None, :, 1] - self.pose[:, None, 1])
+        cost += self.slow_error * (1 - np.cos(cp[None, :, 2] - self.pose[:, None, 2]))
+        self.sigma = candidates[np.argmin(cost, axis=1)]
+        # A robot already moving along the reference keeps its pace: the clock starts at the speed
+        # factor its measured speed gives (s_min for a robot at rest).
+        _, join_velocity, _ = ref.samples(self.sigma)
+        pace = np.abs(self.velocity[:, 0]) / np.maximum(np.abs(join_velocity[:, 0]), 1e-9)
+        self.factor = np.clip(pace, self.min_speed_factor, 1.0)
+        self.factor_rate_now = np.zeros(batch)
+        count, plan_period, horizon = self.plan
+        if count > 0:
+            self.sigma = self._planned_join(count, plan_period, horizon)
+
+    def _planned_join(self, count, plan_period, horizon):
+        """Re-planned approach: the join time sigma_0 whose coarse simulation (period ``plan_period``)
+        of this governor reaches the paper's reference soonest; candidates: the nearest point and
+        ``count - 1`` others spread over one period (or over 6 m of a line, centred on the nearest point)."""
+        ref, batch = self.reference, len(self.pose)
+        span = ref.period if math.isfinite(ref.period) else 6.0 / max(ref.max_speed, 1e-6)
+        offsets = np.arange(count) / count * span
+        if not math.isfinite(ref.period):
+            offsets = offsets - 0.5 * span  # a line: joins behind (catch up) and ahead (fall back)
+        sigma0 = (self.sigma[:, None] + offsets[None, :]).ravel()
+        trial = FeasibleGovernor(self.limits, ref, plan_period, **self._kwargs)
+        trial.start(np.repeat(self.pose, count, axis=0), np.repeat(self.velocity, count, axis=0))
+        trial.sigma = sigma0
+        steps = int(round(horizon / plan_period))
+        last_bad = np.zeros(batch * count)
+        for k in range(steps):
+            t = k * plan_period
+            pose, _, _ = trial.step()
+            paper_pose, _, _ = ref.samples(np.full(1, t))
+            e = posture_error(pose, np.repeat(paper_pose, len(pose), axis=0))
+            bad = (np.hypot(e[:, 0], e[:, 1]) > 2e-3) | (np.abs(wrap_angle(e[:, 2])) > 2e-3)
+            last_bad[bad] = t
+        best = np.argmin(last_bad.reshape(batch, count), axis=1)
+        return sigma0.reshape(batch, count)[np.arange(batch), best]
+
+    def _phase_target(self, error_size):
+        ref, s_min, s_max = self.reference, self.min_speed_factor, self.max_speed_factor
+        lag = self.time - self.sigma  # [s], > 0: the governor is behind the paper's clock
+        target = np.zeros_like(lag)
+        if math.isfinite(ref.period):
+            # The nearest multiple of the period reachable by falling back (s < 1) or catching up
+            # (s > 1), whichever is sooner; re-evaluated every step, with a tolerance so that a
+            # small overshoot is corrected rather than answered by another lap.
+            tolerance = 0.05 * ref.period
+            back = np.ceil((lag - tolerance) / ref.period) * ref.period
+            forward = back - ref.period
+            t_back = np.maximum(back - lag, 0.0) / (1 - s_min)
+            t_forward = (lag - forward) / max(s_max - 1, 1e-9)
+            target = np.where(t_back <= t_forward, back, forward)
+        # Braking curve of the lag: its rate 1 - s may change by at most dsdot_max, so the rate that
+        # still stops at the target is sqrt(2 dsdot_max |D|); half of it (margin), linear near 0.
+        distance = target - lag
+        rate = np.sign(distance) * np.minimum(
+            np.sqrt(self.factor_rate * np.abs(distance)), np.abs(distance) / self.factor_time
+        )
+        phase = np.clip(1.0 - rate, s_min, s_max)
+        return s_min + (phase - s_min) * np.exp(-error_size / self.slow_error)
+
+    def step(self, *_):
+        """Advance one period; returns (pose (B,3), velocity (B,2), acceleration (B,2)) before the step."""
+        h = self.period
+        pose_r, vel_r, acc_r = self.reference.samples(self.sigma)
+        s, ds = self.factor, self.factor_rate_now
+        v_ref = s[:, None] * vel_r
+        command_out = self.law(self.pose, pose_r, v_ref)
+        command = command_out.velocity
+        limit = self.lateral_share * self.limits.max_yaw_rate(self.velocity[:, 0])
+        command[:, 1] = np.clip(command[:, 1], -limit, limit)
+        rate = np.zeros_like(command) if self._previous_command is None else (command - self._previous_command) / h
+        self._previous_command = command
+        acceleration = rate + (command - self.velocity) / self.velocity_time
+        scale = self.limits.acceleration_scale(self.velocity, acceleration, self.share * self.limits.motor_torque)
+        acceleration = acceleration * scale[:, None]
+        out = (self.pose.copy(), self.velocity.copy(), acceleration.copy())
+        # speed factor and governor clock
+        e = command_out.error
+        size = np.hypot(e[:, 0], e[:, 1]) + self.slow_error * (1 - np.cos(e[:, 2]))
+        self.error_size = size
+        target = self._phase_target(size)
+        ds = np.clip((target - s) / self.factor_time, -self.factor_rate, self.factor_rate)
+        self.factor_rate_now = ds
+        self.factor = s + h * ds
+        self.sigma = self.sigma + h * (s + 0.5 * h * ds)
+        self.time += h
+        # virtual robot: held acceleration, midpoint pose
+        new_velocity = self.velocity + h * acceleration
+        mid = 0.5 * (self.velocity + new_velocity)
+        theta_mid = self.pose[:, 2] + 0.5 * h * mid[:, 1]
+        self.pose = self.pose + h * np.stack(
+            [mid[:, 0] * np.cos(theta_mid), mid[:, 0] * np.sin(theta_mid), mid[:, 1]], -1
+        )
+        self.velocity = new_velocity
+        return out
+
+
+class BoundedWheelSpeedGFTSMC:
+    """Inner wheel-speed GFTSMC within the torque limit by design.
+
+    tau = tau_ff + lambda M u(e), tau_ff = M dw_ref + C(w), u = alpha e + beta sig(e)^(q/p) [rad/s^2],
+    lambda in [0, 1] the largest with |tau_i| <= limit (the feedback vector is shortened, its
+    direction kept; tau_ff is itself clipped if it ever exceeds the limit). No integral state.
+
+    Args:
+        params: the robot; limit: motor torque limit [N m]; period: control period [s].
+        alpha: [1/s], default 1/(20 period) (50/s at 1 ms: the paper's inner alpha);
+        beta: [(rad/s)^(1-q/p)/s]; p, q: odd integers, p > q.
+    """
+
+    name = "gftsmc"
+
+    def __init__(self, params: RobotParams, limit: float, period: float, *, alpha=None, beta=2.0, p=5, q=3):
+        self.params, self.limit = params, _positive("torque limit", limit)
+        self.alpha = 1.0 / (20 * period) if alpha is None else _positive("alpha", alpha)
+        self.beta, self.exponent = _positive("beta", beta), q / p
+
+    def feedback(self, error):
+        return self.alpha * error + self.beta * sig(error, self.exponent)
+
+    def __call__(self, wheel_speeds, reference_speeds, reference_accelerations):
+        error = reference_speeds - wheel_speeds
+        ff = apply_2x2(self.params.wheel_space_inertia, reference_accelerations) + coriolis_torque(
+            self.params, wheel_speeds
+        )
+        ff = np.clip(ff, -self.limit, self.limit)
+        fb = apply_2x2(self.params.wheel_space_inertia, self.feedback(error))
+        lam = _largest_step(ff, fb, self.limit)
+        return np.clip(ff + lam[:, None] * fb, -self.limit, self.limit)
+
+
+class BoundedWheelSpeedSMC(BoundedWheelSpeedGFTSMC):
+    """Inner conventional SMC within the limit: u = eta sign(e), with eta M the torque left after
+    tau_ff (eta = the budget's acceleration, so the switching term is saturated by design)."""
+
+    name = "smc"
+
+    def feedback(self, error):
+        eta = self.limit / np.max(np.abs(self.params.wheel_space_inertia).sum(axis=1))
+        return eta * np.sign(error)
+
+
+class FeasibleCascade:
+    """Governor -> bounded outer GFTSMC about the governor -> filtered correction -> bounded inner law.
+
+    Same call interface as :class:`ddmr_mj.core.controllers.Cascade`.
+
+    Args:
+        params, limits: the robot and its :class:`TractionLimits`.
+        reference: :class:`ReferenceFunction` of the paper's reference (the one passed to simulate).
+        period: control period [s].
+        inner: "gftsmc" or "smc".
+        governor: keyword arguments of :class:`FeasibleGovernor`.
+        tracking_time: time scale of the outer correction about the governor [s] (default 10 x the
+            filter time); filter_time: T_f [s] (default 20 periods).
+    """
+
+    def __init__(
+        self, params, limits, reference, period, *, inner="gftsmc", governor=None, tracking_time=None, filter_time=None
+    ):
+        self.params, self.limits, self.period = params, limits, _positive("period", period)
+        self.governor = FeasibleGovernor(limits, reference, period, **(governor or {}))
+        self.filter_time = 20 * period if filter_time is None else filter_time
+        t_track = 10 * self.filter_time if tracking_time is None else tracking_time
+        # Correction bounds: what the torque left over by the governor can do in one tracking time.
+        spare = (1 - self.governor.share) * limits.motor_torque
+        dv = 0.5 * spare / limits.torque_per_acceleration * t_track
+        dw = 0.5 * spare / limits.torque_per_yaw_acceleration * t_track
+        length = dv * t_track
+        self.outer = BoundedKinematicGFTSMC(
+            speed_gain=dv,
+            turn_gain=dw,
+            length=length,
+            lateral_gain=length * (2.0 / t_track) ** 2 / (4 * max(reference.max_speed, 1e-6) ** 2),
+        )
+        cls = BoundedWheelSpeedGFTSMC if inner == "gftsmc" else BoundedWheelSpeedSMC
+        self.inner = cls(params, limits.motor_torque, period)
+        self.reset()
+
+    def reset(self):
+        self.governor.reset()
+        self._correction = None
+
+    def __call__(self, pose, wheel_speeds, reference_pose, reference_velocity):
+        if self.governor.pose is None:
+            self.governor.start(pose, apply_2x2(self.params.forward_kinematics, wheel_speeds))
+            self._correction = np.zeros((len(pose), 2))
+        g_pose, g_vel, g_acc = self.governor.step()
+        command = self.outer(pose, g_pose, g_vel)
+        correction = command.velocity - g_vel
+        # First-order filter: its derivative is known exactly and bounded by 2 max|correction| / T_f.
+        rate = (correction - self._correction) / self.filter_time
+        velocity = g_vel + self._correction
+        acceleration = g_acc + rate
+        self._correction = self._correction + self.period * rate
+        wheel_reference = apply_2x2(self.params.inverse_kinematics, velocity)
+        wheel_acceleration = apply_2x2(self.params.inverse_kinematics, acceleration)
+        torque = self.inner(wheel_speeds, wheel_reference, wheel_acceleration)
+        error = posture_error(pose, reference_pose)
+        error[:, 2] = wrap_angle(error[:, 2])
+        return torque, OuterCommand(velocity, error, command.surface), wheel_reference
+
+
+class KanayamaComputedTorque:
+    """Baseline: Kanayama et al. (1990) + computed torque, clipped at the motor limit.
+
+    v = v_d cos(theta_e) + k_x x_e, omega = omega_d + v_d (k_y y_e + k_theta sin theta_e);
+    tau = clip(M (dw_ref + k_w e) + C(w)), dw_ref the backward difference of the wheel reference.
+    Gains from the same yaw time scale T as the governor: k_theta v_n = 2/T, k_y v_n^2 = (1/T)^2,
+    k_x = 1/T, k_w = 1/(20 period).
+    """
+
+    def __init__(self, params, limits, reference, period):
+        self.params, self.limits, self.period = params, limits, period
+        t_scale = 2.0 * math.sqrt((math.pi / 2) / limits.max_yaw_acceleration)
+        v_n = max(reference.max_speed, 1e-6)
+        self.k_x, self.k_theta, self.k_y = 1 / t_scale, 2 / (t_scale * v_n), 1 / (t_scale * v_n) ** 2
+        self.k_w = 1.0 / (20 * period)
+        self.reset()
+
+    def reset(self):
+        self._previous = None
+
+    def __call__(self, pose, wheel_speeds, reference_pose, reference_velocity):
+        error = posture_error(pose, reference_pose)
+        error[:, 2] = wrap_angle(error[:, 2])
+        x_e, y_e, th = error.T
+        v_d, w_d = reference_velocity.T
+        v = v_d * np.cos(th) + self.k_x * x_e
+        w = w_d + v_d * (self.k_y * y_e + self.k_theta * np.sin(th))
+        velocity = np.stack([v, w], -1)
+        wheel_reference = apply_2x2(self.params.inverse_kinematics, velocity)
+        acc = (
+            np.zeros_like(wheel_reference)
+            if self._previous is None
+            else (wheel_reference - self._previous) / self.period
+        )
+        self._previous = wheel_reference
+        tau = apply_2x2(self.params.wheel_space_inertia, acc + self.k_w * (wheel_reference - wheel_speeds))
+        tau = tau + coriolis_torque(self.params, wheel_speeds)
+        return (
+            np.clip(tau, -self.limits.motor_torque, self.limits.motor_torque),
+            OuterCommand(velocity, error, np.stack([th, x_e], -1)),
+            wheel_reference,
+        )
+
+
+# The feasible cascades by name, as the configuration chooses them (ddmr_mj.core.config.FeasibleConfig).
+FEASIBLE_LAWS = Registry(
+    "feasible cascade",
+    {
+        "gftsmc": lambda params, limits, reference, period: FeasibleCascade(
+            params, limits, reference, period, inner="gftsmc"
+        ),
+        "smc": lambda params, limits, reference, period: FeasibleCascade(
+            params, limits, reference, period, inner="smc"
+        ),
+        "kanayama": KanayamaComputedTorque,
+    },
+)

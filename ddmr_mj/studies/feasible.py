@@ -1,0 +1,155 @@
+"""The traction-feasible cascades (docs/feasible-cascade.md) on both plants, under the motor limit.
+
+The limits come from the robot: the motor limit of the experiment's ``motor`` setting, the tyres'
+grip mu N R and friction read off MuJoCo's contacts, and the analytic model's inertias. A
+reference the limits cannot follow at full speed is slowed by the factor they allow
+(:meth:`~ddmr_mj.core.feasible.ReferenceFunction.scaled`): errors are measured against that
+reference on its own clock, and the factor is reported. Nothing here writes a file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+
+from ddmr_mj.core.analytic import AnalyticPlant
+from ddmr_mj.core.closed_loop import simulate
+from ddmr_mj.core.config import PLANTS, ExperimentConfig
+from ddmr_mj.core.disturbance import disturbance_samples
+from ddmr_mj.core.feasible import FEASIBLE_LAWS, ReferenceFunction, TractionLimits
+from ddmr_mj.core.metrics import convergence_time, indices, path_length, position_gap
+from ddmr_mj.core.references import ReferenceSamples, sample_reference
+from ddmr_mj.mj.plant import MujocoPlant
+from ddmr_mj.mj.robot import RobotModel
+
+# Shares of the motor torque and of the lateral grip the slowed reference may need: the governor's
+# own (FeasibleGovernor's defaults), so that the reference it follows is within its budget.
+REFERENCE_TORQUE_SHARE = 0.7
+REFERENCE_LATERAL_SHARE = 0.9
+SLIP_GRACE = 0.1  # [s] slip is judged after the first 0.1 s (the contacts settle)
+GRAVITY = 9.81  # [m/s^2]
+
+
+@dataclasses.dataclass
+class FeasibleRun:
+    plant: str
+    law: str
+    traces: object  # ddmr_mj.core.traces.Traces
+
+
+@dataclasses.dataclass
+class FeasibleResult:
+    limits: TractionLimits
+    speed_factor: float  # the reference runs at this fraction of its configured speed [-]
+    reference: ReferenceSamples
+    starts: np.ndarray  # (n, 5)
+    runs: list[FeasibleRun]
+
+    def run(self, *, plant: str, law: str) -> FeasibleRun:
+        for run in self.runs:
+            if (run.plant, run.law) == (plant, law):
+                return run
+        raise KeyError((plant, law))
+
+
+def traction_limits(robot: RobotModel, motor_limit: float, grip: np.ndarray, friction: float) -> TractionLimits:
+    return TractionLimits.from_robot(robot.params, motor_limit, grip, friction, GRAVITY)
+
+
+def run_feasible(
+    config: ExperimentConfig,
+    robot: RobotModel,
+    limits: TractionLimits,
+    starts: Callable[[ReferenceSamples], np.ndarray],
+    *,
+    progress: Callable[[int], None] | None = None,
+    snapshot_every: int | None = None,
+) -> FeasibleResult:
+    """Every feasible cascade of ``config.feasible`` on both plants from ``starts(reference)``.
+
+    Args:
+        robot: the MuJoCo robot with its actuators limited to ``limits.motor_torque``.
+        starts: the (n, 5) starts for a reference (so that a start on the reference moves with the slowed one).
+    """
+    paper = config.reference
+    function = ReferenceFunction(
+        sample_reference, paper.name, speed=paper.speed, turn_rate=paper.turn_rate, start=paper.start
+    )
+    function = function.scaled(limits, REFERENCE_TORQUE_SHARE, REFERENCE_LATERAL_SHARE)
+    timestep = robot.timestep
+    reference = sample_reference(
+        paper.name,
+        duration=config.feasible.duration,
+        timestep=timestep,
+        speed=function.speed,
+        turn_rate=function.turn_rate,
+        start=paper.start,
+    )
+    gaussian, rho = disturbance_samples(config.disturbance, reference.time, np.random.default_rng(config.seed))
+    initial = starts(reference)
+    runs = []
+    for law in config.feasible.laws:
+        for plant_name in PLANTS:
+            is_mujoco = plant_name == "mujoco"
+            plant = (
+                MujocoPlant(robot, batch_size=len(initial))
+                if is_mujoco
+                else AnalyticPlant(
+                    robot.params, timestep=timestep, batch_size=len(initial), coriolis=config.analytic_coriolis
+                )
+            )
+            cascade = FEASIBLE_LAWS[law](robot.params, limits, function, timestep)
+            traces = simulate(
+                plant,
+                cascade,
+                reference,
+                initial,
+                gaussian + rho,
+                torque_limit=limits.motor_torque,
+                measure_contacts=is_mujoco,
+                snapshot_every=snapshot_every if is_mujoco else None,
+                progress=progress,
+            )
+            runs.append(FeasibleRun(plant_name, law, traces))
+    return FeasibleResult(limits, float(getattr(function, "speed_factor", 1.0)), reference, initial, runs)
+
+
+def feasible_steps(config: ExperimentConfig, timestep: float) -> int:
+    return len(config.feasible.laws) * len(PLANTS) * (int(round(config.feasible.duration / timestep)) + 1)
+
+
+def feasible_rows(config: ExperimentConfig, result: FeasibleResult, start_rows: list[list[float]]) -> list[dict]:
+    """Per law, plant and start: time to converge, peak torque, slip and the gap between the plants."""
+    tolerances = dict(
+        position_tolerance=config.feasible.position_tolerance, heading_tolerance=config.feasible.heading_tolerance
+    )
+    time, rows = result.reference.time, []
+    late = time >= SLIP_GRACE
+    for run in result.runs:
+        traces = run.traces
+        converged = convergence_time(time, traces.error, **tolerances)
+        other = result.run(plant="analytic" if run.plant == "mujoco" else "mujoco", law=run.law).traces
+        gap = np.max(position_gap(traces.pose, other.pose), axis=0)
+        wheel_error = traces.wheel_speed_error
+        for i, start in enumerate(start_rows):
+            error = traces.error[:, i]
+            signals = {"theta": error[:, 2], "x": error[:, 0], "y": error[:, 1]}
+            signals.update(right=wheel_error[:, i, 0], left=wheel_error[:, i, 1])
+            rows.append(
+                {
+                    "law": run.law,
+                    "plant": run.plant,
+                    "start": start,
+                    "converged_at_s": converged[i],
+                    "final_error": traces.error[-1, i],
+                    "max_abs_torque_Nm": np.nanmax(np.abs(traces.torque[:, i])),
+                    "max_slip_after_grace_m_s": np.nanmax(traces.slip[late, i]) if traces.slip is not None else None,
+                    "max_plant_gap_m": gap[i],
+                    "path_length_m": path_length(traces.pose)[i],
+                    "diverged_at": traces.diverged_at[i],
+                    "indices": {name: indices(time, signal) for name, signal in signals.items()},
+                }
+            )
+    return rows
