@@ -187,3 +187,38 @@ class SmcStepConfig:
             raise DdmrError(f"timesteps must be positive numbers of seconds, got {self.timesteps}")
         if not self.duration > 0:
             raise DdmrError(f"duration must be a positive number of seconds, got {self.duration}")
+
+
+@dataclasses.dataclass(frozen=True)
+class GridConfig:
+    """A grid of starts around the reference's start, every reference, one feasible cascade, both plants."""
+
+    robot: RobotConfig = RobotConfig()
+    reference: ReferenceConfig = ReferenceConfig()
+    references: tuple[str, ...] = setting(tuple(REFERENCES), "references to run", flag="--references")
+    distances: tuple[float, ...] = setting(
+        (0.75, 1.5, 2.25, 3.0),
+        "start distances from the reference's start, in units of its radius v/omega",
+        flag="--distances",
+    )
+    bearings: int = setting(5, "directions of the start from the reference's start, evenly spread")
+    heading_errors: tuple[float, ...] = setting(
+        (0.0, 1.5707963267948966, -1.5707963267948966, 2.356194490192345, -2.356194490192345, 3.131592653589793),
+        "heading errors theta_e of the starts [rad] (pi - 0.01 for the nearly reversed one)",
+        flag="--heading-errors",
+    )
+    seed: int = setting(0, "seed of the Gaussian disturbance", flag="--seed")
+    disturbance: DisturbanceConfig = DisturbanceConfig()
+    torque_limit: TorqueLimitConfig = TorqueLimitConfig()
+    feasible: FeasibleConfig = FeasibleConfig(laws=("gftsmc",))
+    analytic_coriolis: str = setting("derived", "Coriolis term of the analytic plant: derived, eq10, eq33")
+
+    def __post_init__(self):
+        _check_names("reference", self.references, REFERENCES)
+        if len(self.feasible.laws) != 1:
+            raise DdmrError(f"the grid runs one feasible cascade, got {', '.join(self.feasible.laws) or 'none'}")
+        if not self.distances or not all(d > 0 for d in self.distances):
+            raise DdmrError(f"grid distances must be positive, got {self.distances}")
+        if self.bearings < 1 or not self.heading_errors:
+            raise DdmrError("the grid needs at least one bearing and one heading error")
+        CORIOLIS_MODELS.check(self.analytic_coriolis)

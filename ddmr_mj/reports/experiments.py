@@ -14,15 +14,16 @@ import pathlib
 import mujoco
 import numpy as np
 
-from ddmr_mj.core.config import ExperimentConfig, ReferencesConfig, SmcStepConfig, ValidationConfig
+from ddmr_mj.core.config import ExperimentConfig, GridConfig, ReferencesConfig, SmcStepConfig, ValidationConfig
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.mj.loading import load_robot
-from ddmr_mj.reports import circle, references, smc_step, validation
+from ddmr_mj.reports import circle, grid, references, smc_step, validation
 from ddmr_mj.reports.format import pose
 from ddmr_mj.reports.plots import LAW_NAMES
 from ddmr_mj.reports.rundir import new_run_dir, write_config
 from ddmr_mj.reports.video import label_frames, write_video
 from ddmr_mj.studies.circle import CircleResult, robot_settings, run_circle, total_steps
+from ddmr_mj.studies.grid import grid_steps, run_grid
 from ddmr_mj.studies.references import references_steps, run_references
 from ddmr_mj.studies.smc_step import smc_step_study
 from ddmr_mj.studies.validation import settings_study, structural_check, validate
@@ -195,4 +196,14 @@ def run_smc_step_experiment(config: SmcStepConfig, *, out) -> pathlib.Path:
     with new_run_dir(out, "smc_step") as run:
         write_config(run.work, "smc_step", config)
         smc_step.write_smc_step_report(run.work, config, rows)
+    return run.final
+
+
+def run_grid_experiment(config: GridConfig, *, out, progress: bool = True) -> pathlib.Path:
+    robot = load_robot(config.robot.model, wheels=config.robot.wheels)  # a bad robot fails here, before the runs
+    with new_run_dir(out, "grid") as run, _quiet_mujoco_warnings():
+        write_config(run.work, "grid", config)
+        with _progress(grid_steps(config, robot.timestep), progress) as update:
+            results = run_grid(config, progress=update)
+        grid.write_grid_report(run.work, config, results)
     return run.final

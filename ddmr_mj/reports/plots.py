@@ -277,3 +277,36 @@ def log_errors(path, title, time, error, start_labels):
     axes[-1].set_xlabel("time [s]")
     figure.suptitle(title)
     return save(figure, path)
+
+
+def grid_map(path, results, config, plant: str):
+    """Per reference: time to converge of every start (rows: distance and bearing; columns: heading error)."""
+    figure, axes = plt.subplots(1, len(results), figsize=(3.4 * len(results), 6.2), squeeze=False)
+    headings = np.asarray(config.heading_errors)
+    rows = len(config.distances) * config.bearings
+    image = None
+    for axis, result in zip(axes[0], results):
+        times = result.converged_at[plant].reshape(rows, len(headings))
+        shown = np.ma.masked_invalid(np.where(np.isfinite(times), times, np.nan))
+        cmap = plt.get_cmap("viridis").copy()
+        cmap.set_bad("tab:red")
+        image = axis.imshow(shown, aspect="auto", cmap=cmap, vmin=0.0, vmax=config.feasible.duration)
+        converged = np.isfinite(times).mean()
+        factor = result.feasible.speed_factor
+        axis.set_title(
+            f"{result.reference}: {100 * converged:.0f} % converged"
+            + (f"\n(speed x{factor:.3g})" if factor < 1 else ""),
+            fontsize=9,
+        )
+        axis.set_xticks(range(len(headings)), [f"{h:+.2f}" for h in headings], rotation=90, fontsize=7)
+        axis.set_xlabel("heading error theta_e [rad]")
+        labels = [
+            f"{d:g} r, {360 * k / config.bearings:.0f} deg" for d in config.distances for k in range(config.bearings)
+        ]
+        axis.set_yticks(range(rows), labels if axis is axes[0, 0] else [""] * rows, fontsize=6)
+    axes[0, 0].set_ylabel("start: distance (reference radii r) and bearing")
+    figure.colorbar(image, ax=axes[0].tolist(), label="converged at [s] (red: not within the run)")
+    figure.suptitle(f"{plant}: time to converge from each start (red: not within the run)", fontsize=10)
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path

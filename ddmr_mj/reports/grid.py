@@ -1,0 +1,68 @@
+"""The grid study's files: grid.json, grid.md and one picture per plant."""
+
+from __future__ import annotations
+
+import pathlib
+
+from ddmr_mj.core.config import GridConfig
+from ddmr_mj.reports import plots
+from ddmr_mj.reports.format import number, table, write_json
+from ddmr_mj.studies.grid import GridResult, grid_rows
+
+
+def write_grid_report(folder: pathlib.Path, config: GridConfig, results: list[GridResult]) -> dict:
+    rows = grid_rows(config, results)
+    payload = {
+        "rows": rows,
+        "starts": [
+            {
+                "start": r.starts[i, :3],
+                "distance_m": r.distance[i],
+                "heading_error_rad": r.heading_error[i],
+                "converged_at_s": {p: t[i] for p, t in r.converged_at.items()},
+            }
+            for r in results[:1]
+            for i in range(len(r.starts))
+        ],
+        "converged_at_s": {r.reference: r.converged_at for r in results},
+    }
+    write_json(folder / "grid.json", payload)
+    pictures = {
+        plant: plots.grid_map(folder / f"grid_{plant}.png", results, config, plant).name
+        for plant in ("mujoco", "analytic")
+    }
+    body = [
+        [
+            r["reference"], r["plant"], f"{r['speed_factor']:.3g}", f"{r['converged']} / {r['starts']} ({100 * r['converged_fraction']:.1f} %)",
+            number(r["median_converged_at_s"], 3), number(r["max_converged_at_s"], 3),
+            f"{number(r['max_abs_torque_Nm'], 4)} / {number(r['motor_limit_Nm'], 4)}", number(r["max_slip_after_grace_m_s"], 3),
+        ]
+        for r in rows
+    ]  # fmt: skip
+    header = [
+        "reference",
+        "plant",
+        "speed factor",
+        "converged",
+        "median [s]",
+        "worst [s]",
+        "peak |tau| / motor limit [N m]",
+        "max slip [m/s]",
+    ]
+    lines = [
+        f"# Grid of starts: feasible {config.feasible.laws[0].upper()} cascade on `{config.robot.model}`",
+        "",
+        f"{len(results[0].starts) if results else 0} starts at rest around the reference's start: distances "
+        f"{', '.join(f'{d:g}' for d in config.distances)} reference radii (r = v/omega = "
+        f"{config.reference.speed / config.reference.turn_rate:g} m) in {config.bearings} bearings, heading errors "
+        f"{', '.join(f'{h:+.3g}' for h in config.heading_errors)} rad. Converged: within {config.feasible.position_tolerance:g} m "
+        f"and {config.feasible.heading_tolerance:g} rad of the reference on its own clock from some time to the end of the "
+        f"{config.feasible.duration:g} s run. A speed factor below 1 is the one the robot's limits allow (computed, not chosen).",
+        "",
+        *table(header, body),
+        "",
+        *[f"![{plant}]({name})" for plant, name in pictures.items()],
+        "",
+    ]
+    (folder / "grid.md").write_text("\n".join(lines))
+    return payload
