@@ -207,3 +207,14 @@ def run_grid_experiment(config: GridConfig, *, out, progress: bool = True) -> pa
             results = run_grid(config, progress=update)
         grid.write_grid_report(run.work, config, results)
     return run.final
+
+
+def run_claims_experiment(config: ExperimentConfig, *, out) -> pathlib.Path:
+    from ddmr_mj.reports.claims import write_claims_report
+    from ddmr_mj.studies.claims import all_claims
+
+    params = load_robot(config.robot.model, wheels=config.robot.wheels).params
+    with new_run_dir(out, "claims") as run:
+        write_config(run.work, "claims", config)
+        write_claims_report(run.work, all_claims(config, params))
+    return run.final

@@ -288,8 +288,7 @@ def grid_map(path, results, config, plant: str):
     for axis, result in zip(axes[0], results):
         times = result.converged_at[plant].reshape(rows, len(headings))
         shown = np.ma.masked_invalid(np.where(np.isfinite(times), times, np.nan))
-        cmap = plt.get_cmap("viridis").copy()
-        cmap.set_bad("tab:red")
+        cmap = plt.get_cmap("viridis").with_extremes(bad="tab:red")
         image = axis.imshow(shown, aspect="auto", cmap=cmap, vmin=0.0, vmax=config.feasible.duration)
         converged = np.isfinite(times).mean()
         factor = result.feasible.speed_factor
