@@ -21,7 +21,6 @@ from ddmr_mj.core.metrics import indices
 from ddmr_mj.core.params import RobotParams
 from ddmr_mj.core.references import ReferenceConfig, sample_reference
 
-
 FINITE_TIME_TOLERANCE = 1e-6  # [rad]
 
 
