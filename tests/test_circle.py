@@ -162,10 +162,11 @@ def test_runs_never_overwrite(tmp_path):
             "MJCF file not found: nowhere.xml (shipped robots: ddmr, pioneer3dx, turtlebot3_burger)",
         ),
         (["--config", "missing.json"], "--config missing.json: no such file"),
+        (["--out", "/proc/x", "--renderer", "none"], "--out /proc/x cannot be written"),
     ],
 )
 def test_bad_input_is_one_line_and_leaves_no_run_folder(tmp_path, capsys, flags, message):
-    code = run_main(main, ["--out", str(tmp_path / "runs"), "--no-progress", "--duration", "0.2", *flags])
+    code = run_main(main, ["--out", str(tmp_path / "runs"), "--no-progress", "--duration", "0.2", "--feasible", "", *flags])
     assert code == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert line.startswith("error: ") and message in line

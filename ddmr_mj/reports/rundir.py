@@ -27,14 +27,17 @@ def new_run_dir(out: str | pathlib.Path, prefix: str):
     out = pathlib.Path(out)
     if out.exists() and not out.is_dir():
         raise DdmrError(f"--out {out} exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     name, n = f"{prefix}-{stamp}", 1
-    while (out / name).exists() or (out / f".{name}.partial").exists():
-        n += 1
-        name = f"{prefix}-{stamp}-{n}"
-    run = RunDir(work=out / f".{name}.partial", final=out / name)
-    run.work.mkdir()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        while (out / name).exists() or (out / f".{name}.partial").exists():
+            n += 1
+            name = f"{prefix}-{stamp}-{n}"
+        run = RunDir(work=out / f".{name}.partial", final=out / name)
+        run.work.mkdir()
+    except OSError as error:
+        raise DdmrError(f"--out {out} cannot be written: {error.strerror or error}") from None
     try:
         yield run
     except BaseException:
