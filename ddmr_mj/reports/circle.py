@@ -466,7 +466,7 @@ def _parting_lines(result: CircleResult, payload: dict) -> list[str]:
 
 def _findings(result: CircleResult, payload: dict) -> list[str]:
     rows, outer = payload["runs"], result.config.outer_laws[0]
-    out = []
+    out = _feasible_findings(result, payload)
     for row in rows:
         if row["plant"] == "analytic" and row["torque_setting"] == "unlimited" and row["outer"] == outer:
             final = row["final_error"]
@@ -491,6 +491,31 @@ def _findings(result: CircleResult, payload: dict) -> list[str]:
                 f"- MuJoCo, {row['torque_setting']} torque, {row['inner'].upper()} from {pose(row['start'])}: {state}; "
                 f"max slip {number(row['max_wheel_slip'], 3)} m/s."
             )
+    return out
+
+
+def _feasible_findings(result: CircleResult, payload: dict) -> list[str]:
+    """One line per feasible cascade on MuJoCo: the worst convergence time, peak torque, slip and plant gap."""
+    if payload["feasible"] is None:
+        return []
+    rows, grip, out = payload["feasible"]["rows"], float(np.min(result.grip)), []
+    for law in result.config.feasible.laws:
+        mine = [r for r in rows if r["law"] == law and r["plant"] == "mujoco"]
+        worst = max(r["converged_at_s"] for r in mine)
+        reached = (
+            f"reaches and stays within tolerance from every start by {worst:.2f} s"
+            if np.isfinite(worst)
+            else (
+                f"does not converge from {sum(not np.isfinite(r['converged_at_s']) for r in mine)} of {len(mine)} starts"
+            )
+        )
+        torque = max(r["max_abs_torque_Nm"] for r in mine)
+        out.append(
+            f"- **{plots.LAW_NAMES[law]}, MuJoCo, under the motor limit:** {reached} of the {result.config.feasible.duration:g} s run; "
+            f"peak torque {torque:.3g} N m ({torque / grip:.2f} of the grip); max slip after 0.1 s "
+            f"{max(r['max_slip_after_grace_m_s'] for r in mine) * 1e3:.3g} mm/s; largest gap to the analytic plant "
+            f"{max(r['max_plant_gap_m'] for r in mine) * 1e3:.3g} mm."
+        )
     return out
 
 
