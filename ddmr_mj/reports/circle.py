@@ -55,6 +55,7 @@ def report_payload(result: CircleResult) -> dict:
         feasible = {
             "limits": limits,
             "speed_factor": result.feasible.speed_factor,
+            "demand": result.feasible.demand,
             "duration_s": result.config.feasible.duration,
             "rows": feasible_rows(result.config, result.feasible, result.start_rows),
         }

@@ -43,6 +43,7 @@ class FeasibleRun:
 class FeasibleResult:
     limits: TractionLimits
     speed_factor: float  # the reference runs at this fraction of its configured speed [-]
+    demand: dict  # what the reference needs at its configured speed, against the budgets
     reference: ReferenceSamples
     starts: np.ndarray  # (n, 5)
     runs: list[FeasibleRun]
@@ -74,10 +75,10 @@ def run_feasible(
         starts: the (n, 5) starts for a reference (so that a start on the reference moves with the slowed one).
     """
     paper = config.reference
-    function = ReferenceFunction(
+    full = ReferenceFunction(
         sample_reference, paper.name, speed=paper.speed, turn_rate=paper.turn_rate, start=paper.start
     )
-    function = function.scaled(limits, REFERENCE_TORQUE_SHARE, REFERENCE_LATERAL_SHARE)
+    function = full.scaled(limits, REFERENCE_TORQUE_SHARE, REFERENCE_LATERAL_SHARE)
     timestep = robot.timestep
     reference = sample_reference(
         paper.name,
@@ -113,7 +114,21 @@ def run_feasible(
                 progress=progress,
             )
             runs.append(FeasibleRun(plant_name, law, traces))
-    return FeasibleResult(limits, float(getattr(function, "speed_factor", 1.0)), reference, initial, runs)
+    factor = float(getattr(function, "speed_factor", 1.0))
+    return FeasibleResult(limits, factor, reference_demand(limits, full), reference, initial, runs)
+
+
+def reference_demand(limits: TractionLimits, function: ReferenceFunction) -> dict:
+    """Peak wheel torque [N m] and lateral acceleration [m/s^2] the reference needs at full speed, and the budgets."""
+    span = function.period if np.isfinite(function.period) else 10.0
+    _, velocity, acceleration = function.samples(np.linspace(0.0, span, 2001))
+    return {
+        "peak_torque_Nm": float(np.max(np.abs(limits.required_torque(velocity, acceleration)))),
+        "torque_budget_Nm": REFERENCE_TORQUE_SHARE * limits.motor_torque,
+        "peak_yaw_acceleration_rad_s2": float(np.max(np.abs(acceleration[:, 1]))),
+        "peak_lateral_acceleration_m_s2": float(np.max(np.abs(velocity[:, 0] * velocity[:, 1]))),
+        "lateral_budget_m_s2": REFERENCE_LATERAL_SHARE * limits.lateral_acceleration,
+    }
 
 
 def feasible_steps(config: ExperimentConfig, timestep: float) -> int:
