@@ -166,7 +166,9 @@ def test_runs_never_overwrite(tmp_path):
     ],
 )
 def test_bad_input_is_one_line_and_leaves_no_run_folder(tmp_path, capsys, flags, message):
-    code = run_main(main, ["--out", str(tmp_path / "runs"), "--no-progress", "--duration", "0.2", "--feasible", "", *flags])
+    code = run_main(
+        main, ["--out", str(tmp_path / "runs"), "--no-progress", "--duration", "0.2", "--feasible", "", *flags]
+    )
     assert code == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert line.startswith("error: ") and message in line

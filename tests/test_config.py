@@ -75,3 +75,12 @@ def test_flags_override_a_saved_config(tmp_path):
     args = parser.parse_args(["--config", str(tmp_path), "--duration", "2", "--start", "1,1,0", "--start", "0,0,0"])
     config = config_from_args(args, ExperimentConfig, "circle")
     assert (config.seed, config.duration, config.starts) == (9, 2.0, ((1.0, 1.0, 0.0), (0.0, 0.0, 0.0)))
+
+
+def test_overrides_of_related_fields_are_checked_together():
+    from ddmr_mj.core.config import GridConfig
+
+    config = with_overrides(GridConfig(), {"feasible.duration": "5", "converge_by": "4"})
+    assert (config.feasible.duration, config.converge_by) == (5.0, 4.0)
+    with pytest.raises(DdmrError, match="converge_by must be in"):
+        with_overrides(GridConfig(), {"feasible.duration": "5"})

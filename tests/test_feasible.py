@@ -77,6 +77,8 @@ def test_grid_experiment_writes_its_picture_and_table(tmp_path):
         "0",
         "--feasible.duration",
         "0.5",
+        "--converge-by",
+        "0.5",
         "--references",
         "circle",
     ]

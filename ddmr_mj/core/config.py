@@ -210,11 +210,16 @@ class GridConfig:
     seed: int = setting(0, "seed of the Gaussian disturbance", flag="--seed")
     disturbance: DisturbanceConfig = DisturbanceConfig()
     torque_limit: TorqueLimitConfig = TorqueLimitConfig()
-    feasible: FeasibleConfig = FeasibleConfig(laws=("gftsmc",))
+    feasible: FeasibleConfig = FeasibleConfig(laws=("gftsmc",), duration=25.0)
+    converge_by: float = setting(
+        20.0, "a start counts as converged if it is within tolerance by this time and stays to the end [s]"
+    )
     analytic_coriolis: str = setting("derived", "Coriolis term of the analytic plant: derived, eq10, eq33")
 
     def __post_init__(self):
         _check_names("reference", self.references, REFERENCES)
+        if not 0 < self.converge_by <= self.feasible.duration:
+            raise DdmrError(f"converge_by must be in (0, feasible duration], got {self.converge_by}")
         if len(self.feasible.laws) != 1:
             raise DdmrError(f"the grid runs one feasible cascade, got {', '.join(self.feasible.laws) or 'none'}")
         if not self.distances or not all(d > 0 for d in self.distances):

@@ -147,7 +147,7 @@ class TractionLimits:
         friction: float,
         gravity: float = 9.81,
         max_wheel_speed: float = math.inf,
-    ) -> "TractionLimits":
+    ) -> TractionLimits:
         """Limits of any differential drive from its parameters, motor limit [N m], grip mu N R [N m]
         (scalar or one per wheel), friction mu [-] and gravity [m/s^2]."""
         motor = _positive("motor limit", motor_limit)
@@ -257,7 +257,9 @@ class BoundedKinematicGFTSMC:
         alpha, beta, p, q: shape of g (q/p < 1 gives the fractional power).
     """
 
-    def __init__(self, *, speed_gain, turn_gain, lateral_gain, length, alpha=1.0, beta=1.0, p=5, q=3):
+    def __init__(
+        self, *, speed_gain, turn_gain, lateral_gain, length, alpha=1.0, beta=1.0, p=5, q=3, lateral_exponent=1.0
+    ):
         self.speed_gain = _positive("speed gain", speed_gain)
         self.turn_gain = _positive("turn gain", turn_gain)
         self.lateral_gain = _positive("lateral gain", lateral_gain)
@@ -266,6 +268,19 @@ class BoundedKinematicGFTSMC:
         if not (isinstance(p, int) and isinstance(q, int) and p > q > 0 and p % 2 and q % 2):
             raise DdmrError(f"p, q must be positive odd integers with p > q, got p={p}, q={q}")
         self.exponent = q / p
+        if not 0 < lateral_exponent <= 1:
+            raise DdmrError(f"lateral exponent must be in (0, 1], got {lateral_exponent!r}")
+        self.lateral_exponent = float(lateral_exponent)
+
+    def lateral_shape(self, x_e, y_e, rho):
+        """(y_e/r) (r/rho)^a, r = |(x_e, y_e)|: = y_e/rho for a = 1; ~ sig(y_e/l)^a near zero; |.| <= 1."""
+        a = self.lateral_exponent
+        if a == 1.0:
+            return y_e / rho
+        r = np.hypot(x_e, y_e)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            shape = y_e * r ** (a - 1) / rho**a
+        return np.where(r > 0, shape, 0.0)
 
     def bounds(self, reference_speed: float, reference_turn_rate: float) -> tuple[float, float]:
         """(max |v| [m/s], max |omega| [rad/s]) the law can command."""
@@ -284,7 +299,7 @@ class BoundedKinematicGFTSMC:
         v = v_d * np.cos(theta_e) + self.speed_gain * bounded_sliding(x_e / rho, self.alpha, self.beta, self.exponent)
         omega = (
             omega_d
-            + self.lateral_gain * v_d * y_e / rho
+            + self.lateral_gain * v_d * self.lateral_shape(x_e, y_e, rho)
             + self.turn_gain * bounded_sliding(sin_e, self.alpha, self.beta, self.exponent)
         )
         return OuterCommand(np.stack([v, omega], axis=-1), error, np.stack([theta_e, x_e], axis=-1))
@@ -317,13 +332,28 @@ class ReferenceFunction:
     def samples(self, sigma: np.ndarray):
         """(pose (B,3), velocity (B,2), acceleration (B,2)) at reference times sigma (B,) [s]."""
         sigma = np.asarray(sigma, dtype=float)
-        ref = self._sample(self.name, sigma, speed=self.speed, turn_rate=self.turn_rate, start=self.start)
+        # The sampler is written for a time grid that starts at 0 (the figure-eight's heading is
+        # unwrapped along the array and offset so that its first sample is the start heading); sigma
+        # is a batch of arbitrary times, so each is sampled as the second entry of the grid (0, sigma_i).
+        grid = np.stack([np.zeros_like(sigma), sigma], axis=-1).ravel()
+        ref = self._sample(self.name, grid, speed=self.speed, turn_rate=self.turn_rate, start=self.start)
+        pose = ref.pose[1::2].copy()
+        if self.name == "figure8":
+            # heading from the velocity direction alone (no unwrapping across the batch)
+            pose[:, 2] = self._figure8_heading(sigma)
         h = 1e-4
         up = self._sample(self.name, sigma + h, speed=self.speed, turn_rate=self.turn_rate, start=self.start)
         down = self._sample(self.name, sigma - h, speed=self.speed, turn_rate=self.turn_rate, start=self.start)
-        return ref.pose, ref.velocity, (up.velocity - down.velocity) / (2 * h)
+        return pose, ref.velocity[1::2], (up.velocity - down.velocity) / (2 * h)
 
-    def scaled(self, limits: TractionLimits, share: float, lateral_share: float) -> "ReferenceFunction":
+    def _figure8_heading(self, sigma):
+        """Heading [rad] of the figure-eight at sigma, wrapped; equal to the sampler's modulo 2 pi."""
+        h = 1e-4
+        up = self._sample(self.name, sigma + h, speed=self.speed, turn_rate=self.turn_rate, start=self.start).pose
+        down = self._sample(self.name, sigma - h, speed=self.speed, turn_rate=self.turn_rate, start=self.start).pose
+        return np.arctan2(up[:, 1] - down[:, 1], up[:, 0] - down[:, 0])
+
+    def scaled(self, limits: TractionLimits, share: float, lateral_share: float) -> ReferenceFunction:
         """This reference at the largest speed factor <= 1 that fits ``share`` of the limits
         (:meth:`TractionLimits.reference_speed_factor`); the factor is ``self.speed_factor``."""
         t = np.linspace(0.0, self.period if math.isfinite(self.period) else 10.0, 4001)
@@ -342,7 +372,8 @@ class FeasibleGovernor:
     *Time scaling.* The governor follows the reference along its own clock sigma with speed factor
     s = dsigma/dt in [s_min, s_max]: the time-scaled reference has velocity s (v_d, omega_d)(sigma)
     and acceleration s^2 (dv_d, domega_d)(sigma) + ds/dt (v_d, omega_d)(sigma). s is slowed while the
-    virtual robot is far from it (factor exp(-E/E_0), E = |(x_e, y_e)| + l (1 - cos theta_e)) and
+    virtual robot is behind it or turned away (factor exp(-E/E_0), E = |x_e| + l (1 - cos theta_e); a
+    lateral offset y_e does not slow it, see ``slow_lateral``) and
     otherwise drives the phase lag phi = t - sigma to zero (modulo the period P of a periodic
     reference, in whichever direction s_min <= s <= s_max reaches sooner):
     s* = sat_[s_min, s_max](1 + (phi - nP)/phi_0) exp(-E/E_0) (blended towards s_min),
@@ -366,14 +397,28 @@ class FeasibleGovernor:
         share: fraction of the motor torque the governor's motion may need [-].
         lateral_share: fraction of the lateral budget it may use [-].
         catch_up: the largest speed factor s_max allowed by design [-]; the limits lower it to what
-            ``share`` of the torque and ``catch_up_lateral_share`` of the lateral budget allow.
+            ``catch_up_share`` of the torque and ``catch_up_lateral_share`` of the lateral budget allow.
         min_speed_factor: s_min [-].
+        catch_up_share: torque share the time-scaled reference may need at s_max (0.9; the virtual
+            robot itself stays within ``share``). With ``share`` it gave s_max = 1 on a reference
+            scaled to ``share`` (the figure-eight), so a lag could only be worked off by falling back
+            a whole period.
+        factor_rate: ds/dt bound [1/s]; default 0.5 share tau / (A v_n + B omega_n).
+        plan_candidates, plan_period, plan_horizon: join search: at least this many candidates, at
+            most T/3 apart over one period (at most 48); a line: ``plan_candidates`` over
+            [-T/2, d/v_n + v_n/a_g + T] ahead of the nearest point (d its distance), or ``plan_window``
+            (lo, hi) [s]; coarse step min(10 ms, T/100); horizon [s].
+        lateral_exponent: a of the law's lateral term (default e/(2-e), e = 3/5).
+        approach_angle: far from a line the law approaches it at this angle at v_d = v_n [rad]
+            (sets the lateral gain k = W g(sin angle)/v_n when larger than the critically damped one).
+        slow_lateral: weight of y_e in the slow-down measure E (0: only x_e and heading slow s down;
+            1, the old measure, dead-locks: s -> s_min makes v_d, hence the lateral approach, small).
     """
 
     def __init__(
         self,
         limits: TractionLimits,
-        reference: "ReferenceFunction",
+        reference: ReferenceFunction,
         period: float,
         *,
         share=0.7,
@@ -384,8 +429,14 @@ class FeasibleGovernor:
         slow_error=None,
         time_scale=None,
         plan_candidates=12,
-        plan_period=0.01,
+        plan_period=None,
         plan_horizon=20.0,
+        lateral_exponent=None,
+        catch_up_share=0.9,
+        factor_rate=None,
+        plan_window=None,
+        approach_angle=math.pi / 3,
+        slow_lateral=0.0,
     ):
         self.limits, self.reference = limits, reference
         self.period = _positive("period", period)
@@ -402,17 +453,43 @@ class FeasibleGovernor:
         speed = min(a_g * t_scale / 2, v_n)
         length = speed * t_scale / 2
         lateral = length * turn**2 / (4 * v_n**2)  # critically damped lateral mode on a line at v_n
-        self.law = BoundedKinematicGFTSMC(speed_gain=speed, turn_gain=turn, lateral_gain=lateral, length=length)
+        if approach_angle is not None:
+            # far from a line (|y_e| >> l) the heading settles where W g(sin theta_e) = k v_d: the
+            # approach angle at v_d = v_n
+            e0 = 3 / 5
+            sa = math.sin(approach_angle)
+            lateral = max(lateral, turn * (sa + sa**e0) / 2 / v_n)
+        # Lateral exponent a = e/(2 - e) (e = q/p of the heading term): makes the lateral mode near the
+        # reference homogeneous of negative degree (finite-time), instead of the algebraically slow
+        # ydot ~ -y^(1/e) that a linear lateral term under a fractional heading term gives on a line.
+        e = 3 / 5
+        a = e / (2 - e) if lateral_exponent is None else lateral_exponent
+        self.law = BoundedKinematicGFTSMC(
+            speed_gain=speed, turn_gain=turn, lateral_gain=lateral, length=length, lateral_exponent=a
+        )
         t = np.linspace(0.0, reference.period if math.isfinite(reference.period) else 10.0, 2001)
         _, vel, acc = reference.samples(t)
+        self.catch_up_share = share if catch_up_share is None else catch_up_share
         self.max_speed_factor = min(
-            catch_up, limits.reference_speed_factor(vel, acc, share, catch_up_lateral_share, cap=catch_up)
+            catch_up, limits.reference_speed_factor(vel, acc, self.catch_up_share, catch_up_lateral_share, cap=catch_up)
         )
         self.min_speed_factor = min_speed_factor
         self.phase_scale = t_scale
         self.factor_time = t_scale / 4
-        self.factor_rate = 0.25 * a_g / v_n  # ds/dt bound: the ds/dt v_d term takes <= 1/4 of a_g
+        # ds/dt bound: the ds/dt (v_d, omega_d) term of the time-scaled reference's acceleration may
+        # take half of the governor's torque share, A v_n dsdt + B omega_n dsdt <= share tau / 2.
+        self.factor_rate = (
+            0.5
+            * share
+            * limits.motor_torque
+            / (limits.torque_per_acceleration * v_n + limits.torque_per_yaw_acceleration * reference.max_turn_rate)
+            if factor_rate is None
+            else factor_rate
+        )
         self.slow_error = length if slow_error is None else slow_error
+        self.slow_lateral = slow_lateral
+        # planning step: coarse, but at most T/100 (the small robots' T is 0.28-0.5 s)
+        plan_period = min(0.01, t_scale / 100) if plan_period is None else plan_period
         self.plan = (plan_candidates, plan_period, plan_horizon)
         self._kwargs = dict(
             share=share,
@@ -423,7 +500,13 @@ class FeasibleGovernor:
             slow_error=slow_error,
             time_scale=time_scale,
             plan_candidates=0,
+            lateral_exponent=lateral_exponent,
+            catch_up_share=catch_up_share,
+            factor_rate=factor_rate,
+            approach_angle=approach_angle,
+            slow_lateral=slow_lateral,
         )
+        self.plan_window = plan_window
         self.reset()
 
     def reset(self) -> None:
@@ -459,13 +542,28 @@ class FeasibleGovernor:
     def _planned_join(self, count, plan_period, horizon):
         """Re-planned approach: the join time sigma_0 whose coarse simulation (period ``plan_period``)
         of this governor reaches the paper's reference soonest; candidates: the nearest point and
-        ``count - 1`` others spread over one period (or over 6 m of a line, centred on the nearest point)."""
+        other candidates spread over one period (at most T/3 apart), or for a line over
+        [-T/2, d/v_n + v_n/a_g + T] ahead of the nearest point (see the class docstring)."""
         ref, batch = self.reference, len(self.pose)
-        span = ref.period if math.isfinite(ref.period) else 6.0 / max(ref.max_speed, 1e-6)
-        offsets = np.arange(count) / count * span
-        if not math.isfinite(ref.period):
-            offsets = offsets - 0.5 * span  # a line: joins behind (catch up) and ahead (fall back)
-        sigma0 = (self.sigma[:, None] + offsets[None, :]).ravel()
+        t_scale, v_n = self.time_scale, max(ref.max_speed, 1e-6)
+        if math.isfinite(ref.period):
+            # one period, candidates at most T/3 apart (at most 48)
+            count = int(min(48, max(count, math.ceil(3 * ref.period / t_scale))))
+            offsets = np.broadcast_to(np.arange(count) / count * ref.period, (batch, count))
+        else:
+            # a line: the lag lost while approaching must be worked off, and catching up (s > 1) is
+            # slower than falling back (s < 1); so join ahead of the nearest point, by up to the time
+            # the approach takes: distance / v_n + the time to reach v_n + T (window [-T/2, that]).
+            if self.plan_window is not None:
+                lo, hi = np.full(batch, self.plan_window[0]), np.full(batch, self.plan_window[1])
+            else:
+                near, _, _ = ref.samples(self.sigma)
+                distance = np.hypot(near[:, 0] - self.pose[:, 0], near[:, 1] - self.pose[:, 1])
+                a_g = self.share * self.limits.max_acceleration
+                lo = np.full(batch, -0.5 * t_scale)
+                hi = distance / v_n + v_n / a_g + t_scale
+            offsets = lo[:, None] + (hi - lo)[:, None] * np.arange(count)[None, :] / max(count - 1, 1)
+        sigma0 = (self.sigma[:, None] + offsets).ravel()
         trial = FeasibleGovernor(self.limits, ref, plan_period, **self._kwargs)
         trial.start(np.repeat(self.pose, count, axis=0), np.repeat(self.velocity, count, axis=0))
         trial.sigma = sigma0
@@ -522,7 +620,7 @@ class FeasibleGovernor:
         out = (self.pose.copy(), self.velocity.copy(), acceleration.copy())
         # speed factor and governor clock
         e = command_out.error
-        size = np.hypot(e[:, 0], e[:, 1]) + self.slow_error * (1 - np.cos(e[:, 2]))
+        size = np.hypot(e[:, 0], self.slow_lateral * e[:, 1]) + self.slow_error * (1 - np.cos(e[:, 2]))
         self.error_size = size
         target = self._phase_target(size)
         ds = np.clip((target - s) / self.factor_time, -self.factor_rate, self.factor_rate)
@@ -597,17 +695,29 @@ class FeasibleCascade:
         period: control period [s].
         inner: "gftsmc" or "smc".
         governor: keyword arguments of :class:`FeasibleGovernor`.
-        tracking_time: time scale of the outer correction about the governor [s] (default 10 x the
+        tracking_time: time scale of the outer correction about the governor [s] (default 20 x the
             filter time); filter_time: T_f [s] (default 20 periods).
     """
 
     def __init__(
-        self, params, limits, reference, period, *, inner="gftsmc", governor=None, tracking_time=None, filter_time=None
+        self,
+        params,
+        limits,
+        reference,
+        period,
+        *,
+        inner="gftsmc",
+        governor=None,
+        tracking_time=None,
+        filter_time=None,
+        lateral_exponent=1.0,
     ):
         self.params, self.limits, self.period = params, limits, _positive("period", period)
         self.governor = FeasibleGovernor(limits, reference, period, **(governor or {}))
         self.filter_time = 20 * period if filter_time is None else filter_time
-        t_track = 10 * self.filter_time if tracking_time is None else tracking_time
+        # 20 filter times: at 10 (0.2 s) the correction bounds (spare acceleration x t_track) were too
+        # small for the disturbance on a line (heading error > 0.01 rad, 80 % of a line grid)
+        t_track = 20 * self.filter_time if tracking_time is None else tracking_time
         # Correction bounds: what the torque left over by the governor can do in one tracking time.
         spare = (1 - self.governor.share) * limits.motor_torque
         dv = 0.5 * spare / limits.torque_per_acceleration * t_track
@@ -618,6 +728,7 @@ class FeasibleCascade:
             turn_gain=dw,
             length=length,
             lateral_gain=length * (2.0 / t_track) ** 2 / (4 * max(reference.max_speed, 1e-6) ** 2),
+            lateral_exponent=self.governor.law.lateral_exponent if lateral_exponent is None else lateral_exponent,
         )
         cls = BoundedWheelSpeedGFTSMC if inner == "gftsmc" else BoundedWheelSpeedSMC
         self.inner = cls(params, limits.motor_torque, period)

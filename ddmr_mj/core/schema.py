@@ -109,28 +109,40 @@ def from_dict(cls, data: Any, path: str = ""):
 
 
 def with_overrides(config, overrides: dict[str, Any]):
-    """A copy of ``config`` with the fields named by dotted path set; values may be CLI text."""
+    """A copy of ``config`` with the fields named by dotted path set; values may be CLI text.
+
+    All overrides of one section are applied together, so a check that relates two fields
+    (``converge_by`` within ``feasible.duration``) sees their final values.
+    """
+    tree: dict = {}
     for dotted, value in overrides.items():
-        config = _replace(config, dotted.split("."), value, "")
-    return config
+        node, parts = tree, dotted.split(".")
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise DdmrError(f"config field {dotted!r} is set twice")
+        node[parts[-1]] = value
+    return _apply(config, tree, "")
 
 
-def _replace(config, parts: list[str], value, prefix: str):
+def _apply(config, tree: dict, prefix: str):
     names = [f.name for f in dataclasses.fields(config)]
-    head = parts[0]
-    if head not in names:
-        where = prefix.rstrip(".") or "config"
-        raise DdmrError(f"unknown config field {prefix + head!r}; {where} has {', '.join(names)}")
-    kind = _hints(type(config))[head]
-    if len(parts) == 1:
-        if dataclasses.is_dataclass(kind):
+    hints = _hints(type(config))
+    changes = {}
+    for head, value in tree.items():
+        if head not in names:
+            where = prefix.rstrip(".") or "config"
+            raise DdmrError(f"unknown config field {prefix + head!r}; {where} has {', '.join(names)}")
+        kind = hints[head]
+        if isinstance(value, dict) and dataclasses.is_dataclass(kind):
+            changes[head] = _apply(getattr(config, head), value, prefix + head + ".")
+        elif isinstance(value, dict):
+            raise DdmrError(f"config field {prefix + head!r} has no field {next(iter(value))!r}")
+        elif dataclasses.is_dataclass(kind):
             raise DdmrError(f"config field {prefix + head!r} is a section; name one of its fields")
-        new = coerce(kind, value, prefix + head)
-    elif dataclasses.is_dataclass(kind):
-        new = _replace(getattr(config, head), parts[1:], value, prefix + head + ".")
-    else:
-        raise DdmrError(f"config field {prefix + head!r} has no field {parts[1]!r}")
-    return dataclasses.replace(config, **{head: new})
+        else:
+            changes[head] = coerce(kind, value, prefix + head)
+    return dataclasses.replace(config, **changes)
 
 
 def coerce(kind, value, path: str):

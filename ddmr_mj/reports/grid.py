@@ -56,8 +56,9 @@ def write_grid_report(folder: pathlib.Path, config: GridConfig, results: list[Gr
         f"{', '.join(f'{d:g}' for d in config.distances)} reference radii (r = v/omega = "
         f"{config.reference.speed / config.reference.turn_rate:g} m) in {config.bearings} bearings, heading errors "
         f"{', '.join(f'{h:+.3g}' for h in config.heading_errors)} rad. Converged: within {config.feasible.position_tolerance:g} m "
-        f"and {config.feasible.heading_tolerance:g} rad of the reference on its own clock from some time to the end of the "
-        f"{config.feasible.duration:g} s run. A speed factor below 1 is the one the robot's limits allow (computed, not chosen).",
+        f"and {config.feasible.heading_tolerance:g} rad of the reference on its own clock by {config.converge_by:g} s and from then "
+        f"to the end of the {config.feasible.duration:g} s run. A speed factor below 1 is the one the robot's limits allow "
+        "(computed, not chosen).",
         "",
         *table(header, body),
         "",

@@ -290,7 +290,7 @@ def grid_map(path, results, config, plant: str):
         shown = np.ma.masked_invalid(np.where(np.isfinite(times), times, np.nan))
         cmap = plt.get_cmap("viridis").with_extremes(bad="tab:red")
         image = axis.imshow(shown, aspect="auto", cmap=cmap, vmin=0.0, vmax=config.feasible.duration)
-        converged = np.isfinite(times).mean()
+        converged = (times <= config.converge_by).mean()
         factor = result.feasible.speed_factor
         axis.set_title(
             f"{result.reference}: {100 * converged:.0f} % converged"

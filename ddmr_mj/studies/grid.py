@@ -3,7 +3,8 @@
 The starts lie around the reference's start pose: at each distance (a multiple of the
 reference's radius v/omega) in each bearing, with each heading error, at rest. Convergence is the
 experiment's: within the position and heading tolerances from some time to the end of the run.
-Nothing here writes a file.
+A start counts as converged if it is inside by ``converge_by`` (20 s) in a run that lasts
+longer (25 s), so that staying is checked too. Nothing here writes a file.
 """
 
 from __future__ import annotations
@@ -82,7 +83,7 @@ def grid_rows(config: GridConfig, results: list[GridResult]) -> list[dict]:
     for result in results:
         for run in result.feasible.runs:
             times = result.converged_at[run.plant]
-            finite = times[np.isfinite(times)]
+            finite = times[times <= config.converge_by]
             late = run.traces.time >= SLIP_GRACE
             rows.append(
                 {
