@@ -161,3 +161,13 @@ def test_cascade_on_a_batch_equals_single_runs():
                 )[0][0],
                 second[i],
             )
+
+
+@pytest.mark.parametrize("name", ["circle", "circle-cw", "line", "figure8"])
+def test_references_at_arbitrary_times_equal_a_grid_from_zero(name):
+    grid = sample_reference(name, duration=30.0, timestep=1e-3)
+    times = np.array([17.321, 3.0, 0.0, 29.5])
+    some = sample_reference(name, times)
+    rows = np.round(times / 1e-3).astype(int)
+    np.testing.assert_allclose(some.pose, grid.pose[rows], atol=1e-9)
+    np.testing.assert_allclose(some.velocity, grid.velocity[rows], atol=1e-9)

@@ -117,11 +117,28 @@ def _figure_eight(config: ReferenceConfig, time: np.ndarray) -> ReferenceSamples
     turn = theta0 - np.pi / 4
     rotation = np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]])
     xy = np.array([x0, y0]) + local @ rotation.T
-    heading = np.unwrap(np.arctan2(d1[:, 1], d1[:, 0])) + turn
-    heading += theta0 - heading[0] if heading.size else 0.0
+    heading = _continuous_heading(np.arctan2(d1[:, 1], d1[:, 0]), time, rate) + turn
     v = np.hypot(d1[:, 0], d1[:, 1])
     omega = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / v**2
     return ReferenceSamples(time, np.column_stack([xy, heading]), np.stack([v, omega], axis=-1))
+
+
+def _continuous_heading(direction: np.ndarray, time: np.ndarray, rate: float) -> np.ndarray:
+    """The figure-eight's heading, continuous from t = 0 (where it is pi/4 in its own frame), at any times.
+
+    ``direction`` is the direction of motion modulo 2 pi; the branch is chosen by unwrapping on a
+    grid from 0 fine enough (0.05 rad of phase a sample) to follow the heading, so that arbitrary
+    sample times (not a grid from 0) get the same heading as a grid would.
+    """
+    if time.size == 0:
+        return direction
+    low, high = min(0.0, float(time.min())), max(0.0, float(time.max()))
+    grid = np.linspace(low, high, max(2, int(np.ceil((high - low) * rate / 0.05)) + 1))
+    grid = np.union1d(grid, [0.0])
+    dense = np.unwrap(np.arctan2(np.cos(2 * rate * grid), np.cos(rate * grid)))
+    dense += np.pi / 4 - dense[np.searchsorted(grid, 0.0)]
+    approx = np.interp(time, grid, dense)
+    return direction + 2 * np.pi * np.round((approx - direction) / (2 * np.pi))
 
 
 REFERENCES = Registry(
