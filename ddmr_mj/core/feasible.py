@@ -438,6 +438,11 @@ class FeasibleGovernor:
         approach_angle=math.pi / 3,
         slow_lateral=0.0,
     ):
+        """Derive every gain of the governor from the limits, in one place (so no robot is tuned by hand).
+
+        Longer than the project's usual functions for that reason: each line is one derived gain; the
+        keyword arguments exist only to study the design (their defaults are the design).
+        """
         self.limits, self.reference = limits, reference
         self.period = _positive("period", period)
         self.share, self.lateral_share = share, lateral_share
