@@ -17,7 +17,9 @@ from ddmr_mj.studies.circle import run_circle
 from experiments.circle import main
 
 # the seed acts from t = 0
-SHORT = ExperimentConfig(duration=0.4, disturbance=DisturbanceConfig(start=0.0), feasible=FeasibleConfig(duration=0.4))
+SHORT = ExperimentConfig(
+    duration=0.4, disturbance=DisturbanceConfig(start=0.0), feasible=FeasibleConfig(laws=("gftsmc",), duration=0.4)
+)
 
 
 def _run(tmp_path, *flags):
@@ -105,8 +107,18 @@ def test_report_writes_tables_figures_and_json(short_result, tmp_path):
 def test_circle_cli_writes_video_and_reruns_from_its_config(tmp_path):
     import imageio_ffmpeg
 
+    video = ["--renderer", "egl", "--width", "320", "--height", "240"]
     run = _run(
-        tmp_path / "a", "--duration", "1.0", "--renderer", "egl", "--width", "320", "--height", "240", "--seed", "3"
+        tmp_path / "a",
+        "--duration",
+        "0.5",
+        "--feasible.duration",
+        "1.0",
+        "--feasible",
+        "gftsmc,smc",
+        "--seed",
+        "3",
+        *video,
     )
     assert {"circle.mp4", "config.json", "report.md", "report.json", "traces.npz"} <= {p.name for p in run.iterdir()}
     reader = imageio_ffmpeg.read_frames(str(run / "circle.mp4"))

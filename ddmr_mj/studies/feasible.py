@@ -67,12 +67,14 @@ def run_feasible(
     *,
     progress: Callable[[int], None] | None = None,
     snapshot_every: int | None = None,
+    plants: tuple[str, ...] = PLANTS,
 ) -> FeasibleResult:
-    """Every feasible cascade of ``config.feasible`` on both plants from ``starts(reference)``.
+    """Every feasible cascade of ``config.feasible`` on ``plants`` from ``starts(reference)``.
 
     Args:
         robot: the MuJoCo robot with its actuators limited to ``limits.motor_torque``.
         starts: the (n, 5) starts for a reference (so that a start on the reference moves with the slowed one).
+        plants: which plants to run (both by default; the gap between them needs both).
     """
     paper = config.reference
     full = ReferenceFunction(
@@ -92,7 +94,7 @@ def run_feasible(
     initial = starts(reference)
     runs = []
     for law in config.feasible.laws:
-        for plant_name in PLANTS:
+        for plant_name in plants:
             is_mujoco = plant_name == "mujoco"
             plant = (
                 MujocoPlant(robot, batch_size=len(initial))
