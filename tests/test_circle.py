@@ -132,23 +132,16 @@ def test_circle_cli_writes_video_and_reruns_from_its_config(tmp_path):
     assert (again / "report.json").read_text() == (run / "report.json").read_text()
 
 
-def test_runs_never_overwrite(tmp_path):
-    flags = [
-        "--out",
-        str(tmp_path),
-        "--no-progress",
-        "--duration",
-        "0.05",
-        "--renderer",
-        "none",
-        "--inner",
-        "gftsmc",
-        "--feasible",
-        "",
-    ]
-    main(flags)
-    main(flags)
-    assert len(list(tmp_path.iterdir())) == 2
+def test_runs_never_overwrite_and_a_failed_run_leaves_nothing(tmp_path):
+    from ddmr_mj.reports.rundir import new_run_dir
+
+    for text in ("first", "second"):
+        with new_run_dir(tmp_path, "circle") as run:
+            (run.work / "report.md").write_text(text)
+    with pytest.raises(RuntimeError), new_run_dir(tmp_path, "circle") as run:
+        (run.work / "report.md").write_text("half")
+        raise RuntimeError("the run failed")
+    assert sorted((p / "report.md").read_text() for p in tmp_path.iterdir()) == ["first", "second"]
 
 
 @pytest.mark.parametrize(
