@@ -123,7 +123,7 @@ def write_figures(folder: pathlib.Path, result: CircleResult) -> dict[str, str]:
     if result.nominal is not None:
         figures["log_errors"] = plots.log_errors(
             folder / "log_errors_paper_law.png",
-            "Paper's outer law, GFTSMC, undisturbed analytic plant: theta_e reaches zero in finite time, x_e and y_e decay exponentially",
+            "Paper's outer law + GFTSMC, undisturbed analytic plant:\ntheta_e reaches zero in finite time, x_e and y_e decay exponentially",
             result.reference.time,
             result.nominal.error,
             [pose(s) for s in result.start_rows],
