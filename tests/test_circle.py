@@ -102,6 +102,7 @@ def test_report_writes_tables_figures_and_json(short_result, tmp_path):
     ):
         assert expected in text, expected
     assert "from t = 0 s" in text  # the disturbance is described from the configuration
+    assert "at full speed it needs" in text  # what the reference needs, against the budgets
 
 
 def test_circle_cli_writes_video_and_reruns_from_its_config(tmp_path):

@@ -358,11 +358,15 @@ def _feasible_lines(result: CircleResult, payload: dict) -> list[str]:
     ]  # fmt: skip
     header = ["cascade", "plant", "start", "converged at [s]", "peak |tau| [N m] (/ grip)", "max slip after 0.1 s [m/s]",
               "max gap between the plants [m]", "final position error [m]"]  # fmt: skip
-    factor = feasible["speed_factor"]
+    factor, demand = feasible["speed_factor"], feasible["demand"]
+    need = (
+        f"at full speed it needs {demand['peak_torque_Nm']:.3g} N m of wheel torque (budget {demand['torque_budget_Nm']:.3g}) "
+        f"and {demand['peak_lateral_acceleration_m_s2']:.3g} m/s^2 of lateral acceleration (budget {demand['lateral_budget_m_s2']:.3g})"
+    )
     speed = (
-        "at the configured speed"
+        f"at the configured speed ({need})"
         if factor >= 1
-        else f"slowed to {factor:.3g} of the configured speed (the limits allow no more)"
+        else f"slowed to {factor:.3g} of the configured speed: {need}"
     )
     return [
         "## The paper's experiment within the robot's traction: feasible cascades",
