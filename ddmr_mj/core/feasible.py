@@ -330,28 +330,16 @@ class ReferenceFunction:
         self.max_turn_rate = float(np.max(np.abs(probe[1][:, 1])))
 
     def samples(self, sigma: np.ndarray):
-        """(pose (B,3), velocity (B,2), acceleration (B,2)) at reference times sigma (B,) [s]."""
+        """(pose (B,3), velocity (B,2), acceleration (B,2)) at reference times sigma (B,) [s].
+
+        The acceleration is the central difference of the velocity over 0.1 ms.
+        """
         sigma = np.asarray(sigma, dtype=float)
-        # The sampler is written for a time grid that starts at 0 (the figure-eight's heading is
-        # unwrapped along the array and offset so that its first sample is the start heading); sigma
-        # is a batch of arbitrary times, so each is sampled as the second entry of the grid (0, sigma_i).
-        grid = np.stack([np.zeros_like(sigma), sigma], axis=-1).ravel()
-        ref = self._sample(self.name, grid, speed=self.speed, turn_rate=self.turn_rate, start=self.start)
-        pose = ref.pose[1::2].copy()
-        if self.name == "figure8":
-            # heading from the velocity direction alone (no unwrapping across the batch)
-            pose[:, 2] = self._figure8_heading(sigma)
+        ref = self._sample(self.name, sigma, speed=self.speed, turn_rate=self.turn_rate, start=self.start)
         h = 1e-4
         up = self._sample(self.name, sigma + h, speed=self.speed, turn_rate=self.turn_rate, start=self.start)
         down = self._sample(self.name, sigma - h, speed=self.speed, turn_rate=self.turn_rate, start=self.start)
-        return pose, ref.velocity[1::2], (up.velocity - down.velocity) / (2 * h)
-
-    def _figure8_heading(self, sigma):
-        """Heading [rad] of the figure-eight at sigma, wrapped; equal to the sampler's modulo 2 pi."""
-        h = 1e-4
-        up = self._sample(self.name, sigma + h, speed=self.speed, turn_rate=self.turn_rate, start=self.start).pose
-        down = self._sample(self.name, sigma - h, speed=self.speed, turn_rate=self.turn_rate, start=self.start).pose
-        return np.arctan2(up[:, 1] - down[:, 1], up[:, 0] - down[:, 0])
+        return ref.pose, ref.velocity, (up.velocity - down.velocity) / (2 * h)
 
     def scaled(self, limits: TractionLimits, share: float, lateral_share: float) -> ReferenceFunction:
         """This reference at the largest speed factor <= 1 that fits ``share`` of the limits
