@@ -77,13 +77,9 @@ import numpy as np
 from ddmr_mj.core.analytic import coriolis_torque
 from ddmr_mj.core.controllers import OuterCommand, posture_error, sig
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.metrics import wrap_angle
 from ddmr_mj.core.params import RobotParams, apply_2x2
 from ddmr_mj.core.registry import Registry
-
-
-def wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """Angle [rad] wrapped to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - angle, 2 * np.pi)
 
 
 def bounded_sliding(s: np.ndarray, alpha: float, beta: float, exponent: float) -> np.ndarray:

@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ddmr_mj.core.metrics import position_gap  # noqa: E402
+from ddmr_mj.core.metrics import position_gap, wrap_angle  # noqa: E402
 
 PLANT_STYLE = {"analytic": dict(color="tab:blue", linestyle="-"), "mujoco": dict(color="tab:red", linestyle="--")}
 
@@ -246,7 +246,7 @@ def feasible_errors(path, feasible, start_labels, *, position_tolerance, heading
             style = dict(color=LAW_COLOURS[run.law], lw=0.8, linestyle=["-", "--", ":", "-."][i % 4])
             name = f"{LAW_NAMES[run.law]}, start {label}"
             axes[0].semilogy(time, np.hypot(error[:, 0], error[:, 1]) + 1e-9, label=name, **style)
-            axes[1].semilogy(time, np.abs(np.pi - np.mod(np.pi - error[:, 2], 2 * np.pi)) + 1e-9, **style)
+            axes[1].semilogy(time, np.abs(wrap_angle(error[:, 2])) + 1e-9, **style)
             axes[2].plot(time, np.max(np.abs(run.traces.torque[:, i]), axis=-1), **style)
     axes[0].axhline(position_tolerance, color="k", lw=0.8, linestyle=":", label="tolerance")
     axes[1].axhline(heading_tolerance, color="k", lw=0.8, linestyle=":")
