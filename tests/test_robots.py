@@ -35,7 +35,7 @@ def test_open_loop_agreement_meets_the_documented_bar(scene):
     wheels, bars = _readme_settings(scene)
     robot = load_robot(scene, wheels=wheels)
     result = validate(robot)
-    for profile, row in zip(result.profiles, result.rows["derived"]):
+    for profile, row in zip(result.profiles, result.rows[result.headline]):
         bar = bars.get(profile.name, 0.005)
         assert row["position_gap_fraction"] <= bar, (profile.name, row["position_gap_fraction"], bar)
 

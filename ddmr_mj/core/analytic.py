@@ -18,6 +18,10 @@ Three Coriolis terms are implemented, because the paper's are not the derived on
   :math:`\mathbf C = V\,(\omega_r-\omega_l)\,(\omega_r, -\omega_l)`, which injects energy.
 
 The MuJoCo robot follows ``"derived"`` (``tests/test_structure.py``, ``experiments.validate``).
+
+A robot file's joint damping, friction loss and actuator torque range enter through
+:class:`~ddmr_mj.core.joint_terms.WheelJointTerms` (the *extended* model); without them the plant
+is the paper's ideal one.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.joint_terms import WheelJointTerms, friction_impulse
 from ddmr_mj.core.params import RobotParams, apply_2x2
 from ddmr_mj.core.plant import as_batch, check_timestep, torque_input
 from ddmr_mj.core.registry import Registry
@@ -57,10 +62,20 @@ def coriolis_torque(params: RobotParams, wheel_speeds: np.ndarray, model: str = 
 
 
 def wheel_accelerations(
-    params: RobotParams, wheel_speeds: np.ndarray, torque: np.ndarray, model: str = "derived"
+    params: RobotParams,
+    wheel_speeds: np.ndarray,
+    torque: np.ndarray,
+    model: str = "derived",
+    damping: np.ndarray | None = None,
 ) -> np.ndarray:
-    """d(omega)/dt [rad/s^2] = M^-1 (tau - C(omega)); arrays of shape (..., 2)."""
-    return apply_2x2(params.inverse_wheel_space_inertia, torque - coriolis_torque(params, wheel_speeds, model))
+    """d(omega)/dt [rad/s^2] = M^-1 (tau - C(omega) - B omega); arrays of shape (..., 2).
+
+    ``damping`` is the diagonal of B, (2,) [N m s/rad]; none is the ideal model's B = 0.
+    """
+    net = torque - coriolis_torque(params, wheel_speeds, model)
+    if damping is not None:
+        net = net - damping * wheel_speeds
+    return apply_2x2(params.inverse_wheel_space_inertia, net)
 
 
 def body_velocities(params: RobotParams, wheel_speeds: np.ndarray) -> np.ndarray:
@@ -68,7 +83,9 @@ def body_velocities(params: RobotParams, wheel_speeds: np.ndarray) -> np.ndarray
     return apply_2x2(params.forward_kinematics, wheel_speeds)
 
 
-def state_derivative(params: RobotParams, state: np.ndarray, torque: np.ndarray, model: str = "derived") -> np.ndarray:
+def state_derivative(
+    params: RobotParams, state: np.ndarray, torque: np.ndarray, model: str = "derived", damping=None
+) -> np.ndarray:
     """d/dt of state (x, y, theta, w_r, w_l), shape (..., 5), under wheel torque (..., 2) [N m]."""
     theta, wheel_speeds = state[..., 2], state[..., 3:5]
     kinematics = params.forward_kinematics
@@ -77,7 +94,7 @@ def state_derivative(params: RobotParams, state: np.ndarray, torque: np.ndarray,
     derivative[..., 0] = linear * np.cos(theta)
     derivative[..., 1] = linear * np.sin(theta)
     derivative[..., 2] = kinematics[1, 0] * wheel_speeds[..., 0] + kinematics[1, 1] * wheel_speeds[..., 1]
-    derivative[..., 3:5] = wheel_accelerations(params, wheel_speeds, torque, model)
+    derivative[..., 3:5] = wheel_accelerations(params, wheel_speeds, torque, model, damping)
     return derivative
 
 
@@ -89,15 +106,30 @@ class AnalyticPlant:
         timestep: integration step [s]; set it to the MuJoCo timestep to compare sample by sample.
         batch_size: number of robots simulated at once.
         coriolis: which Coriolis term, one of :data:`CORIOLIS_MODELS`.
+        joint_terms: the wheel joints' damping, friction loss and torque range (the extended
+            model); none, or ``WheelJointTerms()``, is the ideal model.
     """
 
-    def __init__(self, params: RobotParams, *, timestep: float, batch_size: int = 1, coriolis: str = "derived"):
+    def __init__(
+        self,
+        params: RobotParams,
+        *,
+        timestep: float,
+        batch_size: int = 1,
+        coriolis: str = "derived",
+        joint_terms: WheelJointTerms | None = None,
+    ):
         if not isinstance(batch_size, int) or batch_size < 1:
             raise DdmrError(f"batch_size must be a positive integer, got {batch_size!r}")
         self.params = params
         self.timestep = check_timestep(timestep)
         self.batch_size = batch_size
         self.coriolis = CORIOLIS_MODELS.check(coriolis)
+        self.joint_terms = WheelJointTerms() if joint_terms is None else joint_terms
+        present = self.joint_terms.present
+        self._damping = np.array(self.joint_terms.damping) if "damping" in present else None
+        self._friction = np.array(self.joint_terms.frictionloss) if "frictionloss" in present else None
+        self._clips = "torque_range" in present
         self._state = np.zeros((batch_size, 5))
         self._time = 0.0
         self.diverged_at = np.full(batch_size, np.nan)  # [s], NaN while the state stays finite
@@ -126,19 +158,42 @@ class AnalyticPlant:
         self._time = 0.0
 
     def step(self, wheel_torque, disturbance_torque=None) -> None:
-        """Advance one timestep under wheel torque plus disturbance [N m], each (batch, 2)."""
+        """Advance one timestep under wheel torque plus disturbance [N m], each (batch, 2).
+
+        The torque is first limited to the actuators' range (extended model). Dry friction is
+        resolved as an impulse over the step (:func:`~ddmr_mj.core.joint_terms.friction_impulse`)
+        from the speeds the step would reach without it, then applied as a constant torque during
+        a second pass, so that a wheel held by friction stays at rest within the step.
+        """
         torque = torque_input(wheel_torque, self.diverged_at, "wheel_torque")
+        if self._clips:
+            torque = self.joint_terms.clip_torque(torque)
         if disturbance_torque is not None:
             torque = torque + as_batch(disturbance_torque, self.batch_size, 2, "disturbance_torque")
-        h, state = self.timestep, self._state
-        f = lambda s: state_derivative(self.params, s, torque, self.coriolis)  # noqa: E731
         with np.errstate(over="ignore", invalid="ignore"):  # a diverging run becomes NaN, flagged below
-            k1 = f(state)
-            k2 = f(state + 0.5 * h * k1)
-            k3 = f(state + 0.5 * h * k2)
-            k4 = f(state + h * k3)
-            self._state = state + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        self._time += h
+            state = self._rk4(self._state, torque)
+            if self._friction is not None:
+                impulse = friction_impulse(
+                    self._state[:, 3:],
+                    state[:, 3:],
+                    self.params.inverse_wheel_space_inertia,
+                    self.timestep * self._friction,
+                    impedance=self.joint_terms.friction_impedance,
+                    damping_rate=self.joint_terms.friction_damping_rate,
+                    timestep=self.timestep,
+                )
+                state = self._rk4(self._state, torque - impulse / self.timestep)
+        self._state = state
+        self._time += self.timestep
         blown = ~np.all(np.isfinite(self._state), axis=1) & np.isnan(self.diverged_at)
         self.diverged_at[blown] = self._time
         self._state[~np.isnan(self.diverged_at)] = np.nan
+
+    def _rk4(self, state: np.ndarray, torque: np.ndarray) -> np.ndarray:
+        h = self.timestep
+        f = lambda s: state_derivative(self.params, s, torque, self.coriolis, self._damping)  # noqa: E731
+        k1 = f(state)
+        k2 = f(state + 0.5 * h * k1)
+        k3 = f(state + 0.5 * h * k2)
+        k4 = f(state + h * k3)
+        return state + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)

@@ -16,7 +16,9 @@ import mujoco
 import numpy as np
 
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.joint_terms import WheelJointTerms
 from ddmr_mj.core.params import RobotParams
+from ddmr_mj.mj.adapter import tendon_joints
 
 if TYPE_CHECKING:
     from ddmr_mj.mj.robot import RobotModel
@@ -65,7 +67,7 @@ def read_params(robot: RobotModel, data: mujoco.MjData, base_rotation, base_posi
     assumptions = []
     lateral = float(offset @ np.cross(_UP, heading_world))
     if abs(lateral) > 1e-6:
-        assumptions.append(f"chassis COM is {lateral * 1e3:+.2f} mm off the symmetry axis (the model assumes 0)")
+        assumptions.append(f"chassis COM is {lateral * 1e3:+.2f} mm off the symmetry axis (both models assume 0)")
     wheels = [
         _wheel_properties(model, data, wheel, wheel_subtrees[wheel.body_id], assumptions) for wheel in robot.wheels
     ]
@@ -93,17 +95,26 @@ def _wheel_properties(model, data, wheel, bodies, assumptions: list[str]) -> tup
     anchor = data.xanchor[wheel.joint_id]
     off_axis = np.linalg.norm(np.cross(com - anchor, axis))
     if off_axis > 1e-6:
-        assumptions.append(f"wheel {wheel.joint_name!r} COM is {off_axis * 1e3:.2f} mm off its axle")
+        assumptions.append(f"wheel {wheel.joint_name!r} COM is {off_axis * 1e3:.2f} mm off its axle (neither model covers it)")
     along_axis = float((com - anchor) @ axis)
     if abs(along_axis) > 1e-6:
         assumptions.append(
-            f"wheel {wheel.joint_name!r} COM is {along_axis * 1e3:+.2f} mm along its axle from the joint (the model puts it at +-L)"
+            f"wheel {wheel.joint_name!r} COM is {along_axis * 1e3:+.2f} mm along its axle from the joint (both models put it at +-L)"
         )
     damping, friction = float(model.dof_damping[wheel.dof]), float(model.dof_frictionloss[wheel.dof])
     if damping > 0:
-        assumptions.append(f"wheel joint {wheel.joint_name!r} has damping {damping:g} N m s/rad (the model has none)")
+        assumptions.append(
+            f"wheel joint {wheel.joint_name!r} has damping {damping:g} N m s/rad (the ideal model has none; the extended model covers it)"
+        )
     if friction > 0:
-        assumptions.append(f"wheel joint {wheel.joint_name!r} has friction loss {friction:g} N m (the model has none)")
+        assumptions.append(
+            f"wheel joint {wheel.joint_name!r} has friction loss {friction:g} N m (the ideal model has none; the extended model covers it)"
+        )
+    stiffness = float(model.jnt_stiffness[wheel.joint_id])
+    if stiffness > 0:
+        assumptions.append(
+            f"wheel joint {wheel.joint_name!r} has a spring of stiffness {stiffness:g} N m/rad (neither model covers it)"
+        )
     return (
         mass,
         float(axis @ inertia @ axis),
@@ -123,7 +134,7 @@ def _unequal_wheels(wheels) -> list[str]:
         ("armature", arm_r, arm_l),
     ):
         if abs(right - left) > 1e-9 * max(abs(right), 1):
-            notes.append(f"wheels differ in {label}: right {right:.6g}, left {left:.6g} (the model uses their mean)")
+            notes.append(f"wheels differ in {label}: right {right:.6g}, left {left:.6g} (both models use their mean)")
     return notes
 
 
@@ -136,16 +147,80 @@ def _contact_assumptions(robot: RobotModel, chassis_bodies) -> list[str]:
                 kind = mujoco.mjtGeom(model.geom_type[geom]).name.removeprefix("mjGEOM_").lower()
                 size = f" {2 * model.geom_size[geom, 1] * 1e3:.0f} mm wide" if kind == "cylinder" else ""
                 notes.append(
-                    f"wheel {wheel.joint_name!r} collides as a{size} {kind}, whose contact patch scrubs in turns (the model assumes a point contact)"
+                    f"wheel {wheel.joint_name!r} collides as a{size} {kind}, whose contact patch scrubs in turns (both models assume a point contact)"
                 )
                 break
     for body in chassis_bodies:
         if body != robot.base_body_id and model.body_jntnum[body]:
-            notes.append(f"body {model.body(body).name!r} moves on its own joint; counted as rigid chassis mass")
+            notes.append(f"body {model.body(body).name!r} moves on its own joint; counted as rigid chassis mass by both models")
     for geom in range(model.ngeom):
         if model.geom_bodyid[geom] in chassis_bodies and (model.geom_contype[geom] or model.geom_conaffinity[geom]):
             if model.geom_condim[geom] > 1 and model.geom_friction[geom, 0] > 0:
                 notes.append(
-                    f"castor/contact geom {model.geom(geom).name!r} has friction {model.geom_friction[geom, 0]:g} (the model assumes none)"
+                    f"castor/contact geom {model.geom(geom).name!r} has friction {model.geom_friction[geom, 0]:g} (both models assume none)"
                 )
     return notes
+
+
+def read_joint_terms(robot: RobotModel) -> tuple[WheelJointTerms, tuple[str, ...]]:
+    """(the wheels' :class:`WheelJointTerms`, what the extended model cannot represent) of ``robot``.
+
+    The applied joint torque of a motor is gear x gain x ctrl; ``ctrlrange`` (where
+    ``ctrllimited``), ``forcerange`` (where ``forcelimited``, on gain x ctrl) and the joint's
+    ``actuatorfrcrange`` (where ``actfrclimited``, on the joint torque) each bound it, and together
+    give one range. Everything is converted to the project's sign convention (positive drives
+    the robot forward). Tendon damping or friction on a tendon that couples the wheels is reported,
+    not modelled.
+    """
+    model = robot.model
+    ranges, notes = [], []
+    for wheel in robot.wheels:
+        actuator = wheel.actuator_id
+        scale = float(model.actuator_gear[actuator, 0] * model.actuator_gainprm[actuator, 0])  # joint torque per ctrl
+        lower, upper = -np.inf, np.inf
+        if model.actuator_ctrllimited[actuator]:
+            lower, upper = _tighter((lower, upper), _scaled(model.actuator_ctrlrange[actuator], scale))
+        if model.actuator_forcelimited[actuator]:
+            gear = float(model.actuator_gear[actuator, 0])
+            lower, upper = _tighter((lower, upper), _scaled(model.actuator_forcerange[actuator], gear))
+        if model.jnt_actfrclimited[wheel.joint_id]:
+            lower, upper = _tighter((lower, upper), tuple(model.jnt_actfrcrange[wheel.joint_id]))
+        if wheel.sign < 0:
+            lower, upper = -upper, -lower
+        if not lower <= 0 <= upper:
+            raise DdmrError(
+                f"wheel joint {wheel.joint_name!r}: its actuator's torque range [{lower:g}, {upper:g}] N m excludes zero"
+            )
+        ranges.append((float(lower), float(upper)))
+    wheel_joints = {w.joint_id for w in robot.wheels}
+    for tendon in range(model.ntendon):
+        if tendon_joints(model, tendon) & wheel_joints and (
+            model.tendon_damping[tendon] > 0 or model.tendon_frictionloss[tendon] > 0
+        ):
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TENDON, tendon) or f"#{tendon}"
+            notes.append(
+                f"tendon {name!r} couples the wheels with damping {model.tendon_damping[tendon]:g} and friction loss "
+                f"{model.tendon_frictionloss[tendon]:g} (neither model covers it)"
+            )
+    # MuJoCo's soft friction-loss constraint (velocity only, so its impedance is dmin and its
+    # reference acceleration -b v, b = 2 / (dmax timeconst)); the wheels share the right one's.
+    solref, solimp = model.dof_solref[robot.right.dof], model.dof_solimp[robot.right.dof]
+    timeconst = max(float(solref[0]), 2 * float(model.opt.timestep))  # MuJoCo clamps it to 2 dt
+    rate = 2.0 / (float(solimp[1]) * timeconst) if solref[0] > 0 else -float(solref[1])
+    terms = WheelJointTerms(
+        damping=tuple(float(model.dof_damping[w.dof]) for w in robot.wheels),
+        frictionloss=tuple(float(model.dof_frictionloss[w.dof]) for w in robot.wheels),
+        torque_range=tuple(ranges),
+        friction_impedance=float(solimp[0]),
+        friction_damping_rate=rate,
+    )
+    return terms, tuple(notes)
+
+
+def _scaled(bounds, scale: float) -> tuple[float, float]:
+    low, high = float(bounds[0]) * scale, float(bounds[1]) * scale
+    return (min(low, high), max(low, high))
+
+
+def _tighter(a, b) -> tuple[float, float]:
+    return (max(a[0], b[0]), min(a[1], b[1]))

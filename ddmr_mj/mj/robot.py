@@ -19,7 +19,7 @@ import numpy as np
 
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.mj import adapter
-from ddmr_mj.mj.extraction import ancestors, composite, read_params, subtree
+from ddmr_mj.mj.extraction import ancestors, composite, read_joint_terms, read_params, subtree
 
 _UP = np.array([0.0, 0.0, 1.0])
 
@@ -60,6 +60,8 @@ class RobotModel:
         base_qpos_address, base_dof_address: where the base's free joint sits in qpos and qvel.
         right, left: the two :class:`Wheel`.
         params: the analytic model's parameters read from ``model``.
+        joint_terms: the wheel joints' damping, friction loss and actuator torque range
+            (:class:`~ddmr_mj.core.joint_terms.WheelJointTerms`), for the extended analytic model.
         axle_midpoint: P in the base frame [m], shape (3,).
         heading: the forward unit vector f in the base frame, shape (3,).
         assumptions: the analytic model's assumptions this robot breaks, one sentence each.
@@ -96,6 +98,8 @@ class RobotModel:
         _refuse_extra_driven_wheels(self, data)
         self.other_joints = tuple(adapter.other_joints(model, base_joint, set(joints)))
         self.params, self.assumptions = read_params(self, data, base_rotation, base_position, axle.half_track)
+        self.joint_terms, uncovered = read_joint_terms(self)
+        self.assumptions += uncovered
         robot_com = composite(model, data, subtree(model, self.base_body_id))[1]
         self.com_height = float(robot_com[2] - self.ground_height)  # [m] above the floor
 

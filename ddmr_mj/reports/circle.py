@@ -67,6 +67,7 @@ def report_payload(result: CircleResult) -> dict:
         "tyre_friction": result.friction,
         "starts": result.start_rows,
         "params": dataclasses.asdict(result.robot.params),
+        "joint_terms": result.robot.joint_terms.describe(),
         "assumptions_broken": list(result.robot.assumptions),
         "runs": rows,
         "claim_check": claim_check(rows, result, result.config.outer_laws[0]),

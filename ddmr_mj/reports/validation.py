@@ -13,14 +13,18 @@ from ddmr_mj.studies.validation import Validation
 def write_report(folder: pathlib.Path, result: Validation, structure: dict, study: list[dict] | None) -> dict:
     """validation.json, validation.md and the figures, into ``folder``."""
     names = [p.name for p in result.profiles]
+    headline = result.analytic[result.headline]
     figures = {
-        "paths": plots.validation_paths(folder / "paths.png", names, result.analytic["derived"], result.mujoco).name,
-        "gaps": plots.validation_gaps(folder / "gaps.png", names, result.analytic["derived"], result.mujoco).name,
+        "paths": plots.validation_paths(folder / "paths.png", names, headline, result.mujoco).name,
+        "gaps": plots.validation_gaps(folder / "gaps.png", names, headline, result.mujoco).name,
     }
     robot = result.robot
     payload = {
         "model": str(robot.path),
         "params": dataclasses.asdict(robot.params),
+        "joint_terms": dataclasses.asdict(robot.joint_terms),
+        "joint_terms_described": robot.joint_terms.describe(),
+        "analytic_model": result.headline,
         "assumptions_broken": list(robot.assumptions),
         "timestep_s": robot.timestep,
         "duration_s": result.duration,
@@ -29,9 +33,9 @@ def write_report(folder: pathlib.Path, result: Validation, structure: dict, stud
         "changes_made": list(robot.changes),
         "other_joints": list(robot.other_joints),
         "profiles": {
-            p.name: dict(description=p.description, **row) for p, row in zip(result.profiles, result.rows["derived"])
+            p.name: dict(description=p.description, **row) for p, row in zip(result.profiles, result.rows[result.headline])
         },
-        "coriolis_variants": {
+        "analytic_variants": {
             model: {p.name: row["position_gap_fraction"] for p, row in zip(result.profiles, rows)}
             for model, rows in result.rows.items()
         },
@@ -50,6 +54,13 @@ def _markdown(payload: dict) -> str:
         "",
         f"Model `{payload['model']}`, timestep {payload['timestep_s'] * 1e3:g} ms, {payload['duration_s']:g} s per profile, "
         f"torque scale {payload['torque_scale_Nm']:.4g} N m, driving {payload['direction']}. Both plants start at rest at the origin and take the same torque at every step.",
+        "",
+        f"Analytic model: `{payload['analytic_model']}`"
+        + (
+            " (the derived Lagrange model with the wheel joints' terms: " + "; ".join(payload["joint_terms_described"]) + ")."
+            if payload["analytic_model"] == "extended"
+            else " (the derived Lagrange model; the wheel joints add nothing to it)."
+        ),
         "",
         "| profile | path length [m] | max position gap [mm] | gap / path | max heading gap [mrad] | max wheel-speed gap [rad/s] | max slip [mm/s] |",
         "|---|---|---|---|---|---|---|",
@@ -79,10 +90,16 @@ def _structure_lines(payload: dict) -> list[str]:
     ]
     for model, error in structure["max_relative_coriolis_error"].items():
         lines.append(f"- Coriolis `{model}`: {error:.1e}")
-    lines += ["", "Open-loop position gap / path length with each Coriolis term in the analytic plant:", ""]
+    lines += [
+        "",
+        "Open-loop position gap / path length with each analytic variant: each Coriolis term with ideal joints, "
+        "and where the robot's wheel joints have damping, friction loss or a torque range, the extended model and "
+        "each of those terms alone:",
+        "",
+    ]
     names = list(payload["profiles"])
-    lines += ["| Coriolis term | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
-    for model, row in payload["coriolis_variants"].items():
+    lines += ["| analytic variant | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    for model, row in payload["analytic_variants"].items():
         lines.append(f"| `{model}` | " + " | ".join(percent(row[n]) for n in names) + " |")
     return lines
 

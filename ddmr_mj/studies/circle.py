@@ -189,7 +189,11 @@ def _paper_runs(config, robots, limits, reference, starts, disturbance, progress
                         plant = MujocoPlant(robots[setting], batch_size=len(starts))
                     else:
                         plant = AnalyticPlant(
-                            params, timestep=timestep, batch_size=len(starts), coriolis=config.analytic_coriolis
+                            params,
+                            timestep=timestep,
+                            batch_size=len(starts),
+                            coriolis=config.analytic_coriolis,
+                            joint_terms=robots[setting].joint_terms,  # extended model: the file's joint terms
                         )
                     traces = simulate(
                         plant,

@@ -100,7 +100,11 @@ def run_feasible(
                 MujocoPlant(robot, batch_size=len(initial))
                 if is_mujoco
                 else AnalyticPlant(
-                    robot.params, timestep=timestep, batch_size=len(initial), coriolis=config.analytic_coriolis
+                    robot.params,
+                    timestep=timestep,
+                    batch_size=len(initial),
+                    coriolis=config.analytic_coriolis,
+                    joint_terms=robot.joint_terms,  # the extended model: the robot file's damping, friction, limits
                 )
             )
             cascade = FEASIBLE_LAWS[law](robot.params, limits, function, timestep)

@@ -2,7 +2,8 @@
 
 :func:`validate` runs the open-loop profiles of :mod:`ddmr_mj.core.open_loop` on the MuJoCo robot
 and on the analytic model built from parameters read off the same compiled MJCF, for every
-Coriolis variant; :func:`structural_check` compares MuJoCo's projected dynamics with the analytic
+Coriolis variant and, where the robot's wheel joints have them, with its joint damping, friction
+loss and actuator torque range (the extended model); :func:`structural_check` compares MuJoCo's projected dynamics with the analytic
 terms directly; :func:`settings_study` repeats the comparison under other contact and solver
 settings. :mod:`ddmr_mj.reports.validation` writes the files.
 """
@@ -53,6 +54,9 @@ STUDY_VARIANTS: tuple[tuple[str, str, ModelSettings], ...] = (
 )
 
 
+EXTENDED = "extended"  # the derived model plus every joint term the robot has
+
+
 @dataclasses.dataclass
 class Validation:
     robot: RobotModel
@@ -60,10 +64,32 @@ class Validation:
     duration: float
     torque_scale: float
     mujoco: Traces
-    analytic: dict[str, Traces]  # Coriolis model -> traces
-    rows: dict  # Coriolis model -> list of per-profile gap dicts
+    analytic: dict[str, Traces]  # analytic variant -> traces
+    rows: dict  # analytic variant -> list of per-profile gap dicts
     wall_time: float  # MuJoCo run [s]
     direction: float  # +1: profiles drive forward, -1: backward
+
+    @property
+    def headline(self) -> str:
+        """The analytic variant the report leads with: the extended model where the robot has joint terms."""
+        return EXTENDED if EXTENDED in self.rows else "derived"
+
+
+def analytic_variants(robot: RobotModel) -> dict:
+    """Analytic variant name -> (Coriolis model, joint terms) for ``robot``.
+
+    Every Coriolis term with the ideal joints; where the robot's wheel joints have damping,
+    friction loss or a torque range, the extended model (derived Coriolis term, all of them) and,
+    where it has more than one, the derived model with each alone, to show what each changes.
+    """
+    variants = {model: (model, None) for model in CORIOLIS_MODELS}
+    present = robot.joint_terms.present
+    if present:
+        variants[EXTENDED] = ("derived", robot.joint_terms)
+    if len(present) > 1:
+        for term in present:
+            variants[f"derived + {term}"] = ("derived", robot.joint_terms.only([term]))
+    return variants
 
 
 def castor_first(params) -> float:
@@ -99,12 +125,14 @@ def validate(
     )
     wall = time.perf_counter() - start
     analytic, rows = {}, {}
-    for model in CORIOLIS_MODELS:
-        plant = AnalyticPlant(robot.params, timestep=robot.timestep, batch_size=len(profiles), coriolis=model)
+    for name, (model, terms) in analytic_variants(robot).items():
+        plant = AnalyticPlant(
+            robot.params, timestep=robot.timestep, batch_size=len(profiles), coriolis=model, joint_terms=terms
+        )
         with np.errstate(over="ignore", invalid="ignore"):  # "eq33" injects energy and may blow up
-            analytic[model] = run_open_loop(plant, profiles, duration=duration, torque_scale=scale)
-        rows[model] = gaps(analytic[model], mujoco_traces)
-        for row, slip in zip(rows[model], np.max(mujoco_traces.slip, axis=(0, 2))):
+            analytic[name] = run_open_loop(plant, profiles, duration=duration, torque_scale=scale)
+        rows[name] = gaps(analytic[name], mujoco_traces)
+        for row, slip in zip(rows[name], np.max(mujoco_traces.slip, axis=(0, 2))):
             row["max_wheel_slip_m_s"] = float(slip)
     return Validation(robot, profiles, duration, scale, mujoco_traces, analytic, rows, wall, direction)
 
@@ -143,7 +171,7 @@ def settings_study(
     for label, description, settings in variants:
         robot = load_robot(path, wheels=wheels, settings=settings)
         result = validate(robot, duration=duration)
-        derived = result.rows["derived"]
+        derived = result.rows[result.headline]
         worst = int(np.argmax([r["position_gap_fraction"] for r in derived]))
         per_second = result.wall_time / duration
         base_wall = base_wall or per_second

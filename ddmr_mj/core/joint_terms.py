@@ -1,0 +1,187 @@
+r"""What a wheel joint and its actuator add to Eqs. (10)-(11) in a real robot file. Pure NumPy.
+
+MuJoCo applies, per wheel joint (``docs/derivation.md``, "Joint-level terms"):
+
+* viscous ``damping`` :math:`b_i` [N m s/rad]: a torque :math:`-b_i\omega_i`;
+* dry friction ``frictionloss`` :math:`f_i` [N m]: a constraint torque in :math:`[-f_i, f_i]` that
+  opposes the motion and holds a wheel at rest while the other torques stay within it;
+* the actuator's ``gear`` and ``gainprm`` (joint torque = gear x gain x ctrl), clamped by its
+  ``ctrlrange`` and ``forcerange`` and by the joint's ``actuatorfrcrange``: for a motor these
+  compose to one range of applied joint torque :math:`[\tau^-_i, \tau^+_i]`.
+
+With them the wheel-space dynamics read
+
+.. math:: \mathbf M\dot{\boldsymbol\omega} + \mathbf C(\boldsymbol\omega) + \mathbf B\boldsymbol\omega
+          = \mathrm{clip}(\boldsymbol\tau, \boldsymbol\tau^-, \boldsymbol\tau^+) + \mathbf d + \boldsymbol\phi,
+          \qquad |\phi_i| \le f_i,
+
+where :math:`\boldsymbol\phi` is the friction-loss torque, set-valued at rest. :class:`WheelJointTerms`
+holds the numbers (read off a compiled model by :func:`ddmr_mj.mj.extraction.read_joint_terms`);
+:func:`friction_impulse` resolves :math:`\boldsymbol\phi` over one timestep as MuJoCo's solver does
+in its hard limit. Every term can be switched off on its own (:meth:`WheelJointTerms.only`), so a
+validation can show what each one changes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+
+import numpy as np
+
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.registry import Registry
+
+JOINT_TERMS = Registry(
+    "joint term",
+    {
+        "damping": "viscous joint damping b [N m s/rad]",
+        "frictionloss": "dry joint friction f [N m]",
+        "torque_range": "applied joint torque range from gear, ctrlrange, forcerange, actuatorfrcrange [N m]",
+    },
+)
+
+_UNLIMITED = (-math.inf, math.inf)
+
+
+@dataclasses.dataclass(frozen=True)
+class WheelJointTerms:
+    """Per-wheel (right, left) joint and actuator terms, in the project's wheel sign convention.
+
+    Attributes:
+        damping: viscous damping of each wheel joint [N m s/rad].
+        frictionloss: dry friction of each wheel joint [N m].
+        torque_range: (lower, upper) applied joint torque of each wheel [N m].
+        friction_impedance: d of the friction constraint (MuJoCo: ``solimpfriction`` dmin) [-];
+            1 is hard Coulomb friction.
+        friction_damping_rate: b = 2 / (dmax timeconst) of ``solreffriction`` [1/s].
+    """
+
+    damping: tuple[float, float] = (0.0, 0.0)
+    frictionloss: tuple[float, float] = (0.0, 0.0)
+    torque_range: tuple[tuple[float, float], tuple[float, float]] = (_UNLIMITED, _UNLIMITED)
+    friction_impedance: float = 1.0
+    friction_damping_rate: float = 0.0
+
+    def __post_init__(self):
+        for name in ("damping", "frictionloss"):
+            values = getattr(self, name)
+            if len(values) != 2 or not all(math.isfinite(v) and v >= 0 for v in values):
+                raise DdmrError(f"joint {name} takes two finite non-negative numbers (right, left), got {values}")
+        if len(self.torque_range) != 2 or not all(
+            len(r) == 2 and not math.isnan(r[0]) and not math.isnan(r[1]) and r[0] <= 0 <= r[1]
+            for r in self.torque_range
+        ):
+            raise DdmrError(f"joint torque_range takes two (lower <= 0 <= upper) pairs, got {self.torque_range}")
+        if not 0 < self.friction_impedance <= 1 or not self.friction_damping_rate >= 0:
+            raise DdmrError(
+                "friction impedance must be in (0, 1] and its damping rate non-negative, got "
+                f"{self.friction_impedance}, {self.friction_damping_rate}"
+            )
+
+    @property
+    def present(self) -> tuple[str, ...]:
+        """The terms this robot has (non-zero damping or friction, a finite torque range)."""
+        names = []
+        if any(self.damping):
+            names.append("damping")
+        if any(self.frictionloss):
+            names.append("frictionloss")
+        if any(math.isfinite(bound) for pair in self.torque_range for bound in pair):
+            names.append("torque_range")
+        return tuple(names)
+
+    def only(self, terms) -> WheelJointTerms:
+        """These terms kept, the others switched off (ideal)."""
+        terms = tuple(terms)
+        for term in terms:
+            JOINT_TERMS.check(term)
+        return dataclasses.replace(
+            self,
+            damping=self.damping if "damping" in terms else (0.0, 0.0),
+            frictionloss=self.frictionloss if "frictionloss" in terms else (0.0, 0.0),
+            torque_range=self.torque_range if "torque_range" in terms else (_UNLIMITED, _UNLIMITED),
+        )
+
+    def clip_torque(self, torque: np.ndarray) -> np.ndarray:
+        """Commanded joint torque (..., 2) [N m] -> the torque the actuators apply."""
+        lower = np.array([r[0] for r in self.torque_range])
+        upper = np.array([r[1] for r in self.torque_range])
+        return np.clip(torque, lower, upper)
+
+    def describe(self) -> list[str]:
+        """One line per term present, for the reports' parameter tables."""
+        lines = []
+        if any(self.damping):
+            lines.append(f"joint damping b = {self.damping[0]:g}, {self.damping[1]:g} N m s/rad (right, left)")
+        if any(self.frictionloss):
+            lines.append(
+                f"joint friction loss f = {self.frictionloss[0]:g}, {self.frictionloss[1]:g} N m (right, left)"
+            )
+        if "torque_range" in self.present:
+            (lr, ur), (ll, ul) = self.torque_range
+            lines.append(f"applied torque range [{lr:g}, {ur:g}], [{ll:g}, {ul:g}] N m (right, left)")
+        return lines
+
+
+def friction_impulse(
+    start_velocity: np.ndarray,
+    free_velocity: np.ndarray,
+    inverse_inertia: np.ndarray,
+    impulse_limit: np.ndarray,
+    *,
+    impedance: float = 1.0,
+    damping_rate: float = 0.0,
+    timestep: float = 0.0,
+) -> np.ndarray:
+    r"""One step's dry-friction impulse :math:`\mathbf p = h\boldsymbol\phi` [N m s], (batch, 2).
+
+    From the speeds :math:`\boldsymbol\omega` at the start of the step and
+    :math:`\boldsymbol\omega_f` that the step reaches without friction, the impulse,
+    :math:`|p_i| \le h f_i`, gives :math:`\boldsymbol\omega^+ = \boldsymbol\omega_f - \mathbf M^{-1}\mathbf p`
+    with, per wheel, either *stuck*: :math:`\omega^+_i = \omega^*_i`, :math:`|p_i| \le h f_i`, or
+    *sliding*: :math:`p_i = \pm h f_i` and :math:`\pm(\omega^+_i - \omega^*_i) \ge 0`.
+
+    The stuck target is MuJoCo's soft constraint (``docs/derivation.md``): with impedance
+    :math:`d` and reference damping rate :math:`b = 2/(d_{max}\,\tau)` of the joint's
+    ``solreffriction``/``solimpfriction``, the constrained acceleration is
+    :math:`(1-d)\,a_{free} - d\,b\,\omega`, so :math:`\omega^*_i = \omega_i + (1-d)(\omega_{f,i}-\omega_i)
+    - h\,d\,b\,\omega_i`; ``impedance=1`` is hard Coulomb friction (:math:`\omega^* = 0`). The
+    conditions form a 2-D linear complementarity problem with a positive-definite matrix
+    :math:`\mathbf M^{-1}`, so its solution is unique; it is found exactly by trying the nine
+    active sets.
+
+    Args:
+        start_velocity, free_velocity: :math:`\boldsymbol\omega`, :math:`\boldsymbol\omega_f`, (batch, 2) [rad/s].
+        inverse_inertia: :math:`\mathbf M^{-1}`, (2, 2).
+        impulse_limit: :math:`h f_i`, (2,) [N m s].
+        impedance, damping_rate, timestep: :math:`d` [-], :math:`b` [1/s], :math:`h` [s].
+    """
+    start_velocity = np.asarray(start_velocity, dtype=float)
+    free_velocity = np.asarray(free_velocity, dtype=float)
+    result = np.zeros_like(free_velocity)
+    if not np.any(impulse_limit > 0):
+        return result
+    target = start_velocity + (1 - impedance) * (free_velocity - start_velocity)
+    target = target - timestep * impedance * damping_rate * start_velocity
+    solved = np.zeros(free_velocity.shape[0], dtype=bool)
+    for signs in itertools.product((0.0, -1.0, 1.0), repeat=2):
+        signs = np.array(signs)
+        fixed = signs != 0
+        impulse = np.zeros_like(free_velocity)
+        impulse[:, fixed] = signs[fixed] * impulse_limit[fixed]
+        free = ~fixed
+        if free.any():
+            # Stuck wheels reach their target: solve for their impulses given the fixed ones.
+            rest = free_velocity - impulse @ inverse_inertia.T - target
+            block = inverse_inertia[np.ix_(free, free)]
+            impulse[:, free] = np.linalg.solve(block, rest[:, free].T).T
+        after = free_velocity - impulse @ inverse_inertia.T
+        valid = np.all(np.abs(impulse[:, free]) <= impulse_limit[free] * (1 + 1e-12), axis=1)
+        if fixed.any():
+            valid &= np.all(signs[fixed] * (after - target)[:, fixed] >= -1e-12, axis=1)
+        take = valid & ~solved
+        result[take] = impulse[take]
+        solved |= take
+    return result
