@@ -24,6 +24,7 @@ _EXPORTS = {
     "RobotParams": "ddmr_mj.core.params",
     "paper_table1": "ddmr_mj.core.params",
     "AnalyticPlant": "ddmr_mj.core.analytic",
+    "WheelJointTerms": "ddmr_mj.core.joint_terms",
     "Cascade": "ddmr_mj.core.controllers",
     "OUTER_LAWS": "ddmr_mj.core.controllers",
     "INNER_LAWS": "ddmr_mj.core.controllers",

@@ -1,4 +1,4 @@
-"""The extended analytic model: each joint-level term of a robot file, alone, against MuJoCo.
+"""The extended analytic model: each joint-level term of a robot file, tyre scrub and castor drag, against MuJoCo.
 
 Every robot here is the paper's, edited through ``mujoco.MjSpec`` so that exactly one term is on.
 The bar is the paper robot's: open-loop gap within 0.5 % of the path on every profile, while the
@@ -7,12 +7,19 @@ ideal model (the term ignored) misses it, so each test shows the term matters an
 
 import math
 
+import mujoco
 import numpy as np
 import pytest
 
+from ddmr_mj.core.analytic import AnalyticPlant
 from ddmr_mj.core.errors import DdmrError
-from ddmr_mj.core.joint_terms import WheelJointTerms, friction_impulse
+from ddmr_mj.core.friction import friction_impulse
+from ddmr_mj.core.joint_terms import WheelJointTerms
+from ddmr_mj.core.open_loop import Profile, run_open_loop
+from ddmr_mj.core.scrub import TyreScrub
+from ddmr_mj.mj.analysis import castor_drags, tyre_scrub
 from ddmr_mj.mj.loading import load_robot
+from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.studies.validation import EXTENDED, validate
 
 BAR = 0.005
@@ -110,15 +117,18 @@ def test_what_the_extended_model_cannot_represent_is_reported(edited_scene):
     assert any("damping 0.5 N m s/rad" in a and "the extended model covers it" in a for a in covered.assumptions)
 
 
-def test_friction_impulse_obeys_coulombs_law():
-    """Hard friction: a stuck wheel ends at rest with |p| <= h f; a sliding one takes p = h f sign(w+)."""
+@pytest.mark.parametrize(
+    "rows", [np.eye(2), np.array([[1.0, 0.0], [0.0, 1.0], [0.3, -0.3]])], ids=["joints", "joints and yaw"]
+)
+def test_friction_impulse_obeys_coulombs_law(rows):
+    """Hard friction: a stuck row ends at rest with |p| <= h f; a sliding one takes p = h f sign(u+)."""
     rng = np.random.default_rng(3)
     raw = rng.normal(size=(2, 2))
     inverse_inertia = np.linalg.inv(raw @ raw.T + 0.3 * np.eye(2))
-    limit = np.array([0.4, 0.7])
+    limit = np.array([0.4, 0.7, 0.2])[: len(rows)]
     velocity = rng.normal(scale=2.0, size=(500, 2))
-    impulse = friction_impulse(np.zeros_like(velocity), velocity, inverse_inertia, limit)
-    after = velocity - impulse @ inverse_inertia.T
+    impulse = friction_impulse(velocity, inverse_inertia, rows, limit, np.zeros((500, len(rows))))
+    after = (velocity - impulse @ rows @ inverse_inertia.T) @ rows.T  # row velocities after the step
     stuck = np.abs(impulse) < limit * (1 - 1e-9)
     assert np.all(np.abs(impulse) <= limit * (1 + 1e-9))
     assert np.all(np.abs(after[stuck]) < 1e-9)
@@ -134,3 +144,97 @@ def test_joint_terms_refuse_bad_numbers():
         WheelJointTerms(torque_range=((1.0, 2.0), (-math.inf, math.inf)))
     with pytest.raises(DdmrError, match="unknown joint term 'gears'"):
         WheelJointTerms().only(["gears"])
+
+
+def _cylinder_tyres(spec):
+    """The paper's wheels as 3 cm wide cylinders (axle along the wheel's y axis)."""
+    for name in WHEELS:
+        body = spec.body(name)
+        for geom in body.geoms:
+            if geom.contype or geom.conaffinity:
+                geom.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+                geom.size = [geom.size[0], 0.015, 0.0]
+                geom.quat = [0.7071067811865476, 0.7071067811865476, 0.0, 0.0]
+
+
+def test_scrub_of_cylinder_tyres_is_covered_by_the_extended_model(edited_scene):
+    robot = load_robot(edited_scene(_cylinder_tyres))
+    scrub = tyre_scrub(robot)
+    assert scrub.tyre_width == pytest.approx(0.03)
+    assert scrub.moment == pytest.approx(0.5 * 0.03 * sum(scrub.wheel_loads) * scrub.friction)
+    result = validate(robot)
+    assert result.headline == EXTENDED and any("tyre scrub" in line for line in result.extended_terms)
+    extended = [row["position_gap_fraction"] for row in result.rows[EXTENDED]]
+    ideal = [row["position_gap_fraction"] for row in result.rows["derived"]]
+    assert max(extended) <= 0.01 < 0.1 < max(ideal), (extended, ideal)
+
+
+@pytest.mark.parametrize("factor", [0.8, 1.5])
+def test_scrub_holds_a_turn_below_its_limit_and_slides_above_it(edited_scene, factor):
+    """Equal and opposite wheel torques at a factor of the stick limit M_s R / (2 L), both plants."""
+    robot = load_robot(edited_scene(_cylinder_tyres))
+    scrub, params = tyre_scrub(robot), robot.params
+    torque = factor * scrub.moment * params.wheel_radius / (2 * params.half_track)
+    spin = Profile("spin", "equal and opposite torques", lambda t, T: (1.0, -1.0))
+    mujoco_run = run_open_loop(MujocoPlant(robot), [spin], duration=3.0, torque_scale=torque)
+    analytic = run_open_loop(
+        AnalyticPlant(params, timestep=robot.timestep, scrub=scrub), [spin], duration=3.0, torque_scale=torque
+    )
+    point_contact = run_open_loop(
+        AnalyticPlant(params, timestep=robot.timestep), [spin], duration=3.0, torque_scale=torque
+    )
+    heading, model_heading = mujoco_run.pose[-1, 0, 2], analytic.pose[-1, 0, 2]
+    if factor < 1:  # held: MuJoCo's soft friction creeps by under 1 % of the point-contact turn
+        assert abs(model_heading) < 1e-9 and abs(heading) < 0.01 * point_contact.pose[-1, 0, 2]
+    else:
+        assert heading > 0.1 and abs(model_heading - heading) < 0.02, (heading, model_heading)
+
+
+def test_scrub_refuses_bad_numbers():
+    with pytest.raises(DdmrError, match="scrub tyre width must be a finite non-negative number"):
+        TyreScrub(friction=1.0, tyre_width=-0.01, wheel_loads=(1.0, 1.0))
+
+
+def _castor_friction(friction):
+    def edit(spec):
+        geom = spec.geom("castor")
+        geom.condim, geom.friction = 3, [friction, 0.005, 0.0001]
+
+    return edit
+
+
+@pytest.mark.parametrize(("friction", "bar"), [(0.05, 0.007), (0.2, 0.02)])
+def test_castor_drag_is_covered_by_the_extended_model(edited_scene, friction, bar):
+    """What is left grows with the wheels' slip, which the castor's drag causes and no rolling model has."""
+    robot = load_robot(edited_scene(_castor_friction(friction)))
+    (castor,) = castor_drags(robot)
+    assert castor.friction == pytest.approx(friction) and castor.position[0] == pytest.approx(0.4)
+    result = validate(robot)
+    extended = [row["position_gap_fraction"] for row in result.rows[EXTENDED]]
+    ideal = [row["position_gap_fraction"] for row in result.rows["derived"]]
+    assert max(extended) <= bar < 5 * bar < max(ideal), (extended, ideal)
+
+
+def test_disk_friction_obeys_coulombs_law():
+    """A 2-D friction: stuck at rest inside the disk, or sliding with the impulse along the motion, on the rim."""
+    rng = np.random.default_rng(5)
+    raw = rng.normal(size=(2, 2))
+    inverse_inertia = np.linalg.inv(raw @ raw.T + 0.3 * np.eye(2))
+    rows = np.array([[1.0, 0.0], [0.0, 1.0], [0.4, 0.4], [0.3, -0.3]])  # two joints and a castor disk
+    limit = np.array([0.2, 0.3, 0.5, 0.5])
+    velocity = rng.normal(scale=2.0, size=(300, 2))
+    impulse = friction_impulse(velocity, inverse_inertia, rows, limit, np.zeros((300, 4)), disks=[(2, 3)])
+    after = (velocity - impulse @ rows @ inverse_inertia.T) @ rows.T
+    disk, disk_after = impulse[:, 2:], after[:, 2:]
+    size, speed = np.linalg.norm(disk, axis=1), np.linalg.norm(disk_after, axis=1)
+    stuck = size < 0.5 * (1 - 1e-7)
+    assert np.all(size <= 0.5 * (1 + 1e-9))
+    assert np.all(speed[stuck] < 1e-7)
+    moving = ~stuck & (speed > 1e-6)  # on the rim at rest is allowed: the rows here are redundant
+    aligned = np.einsum("bi,bi->b", disk[moving], disk_after[moving]) / (size[moving] * speed[moving])
+    assert np.all(aligned > 1 - 1e-5) and moving.sum() > 100
+    for k in (0, 1):  # the joint rows obey the 1-D law as before
+        held = np.abs(impulse[:, k]) < limit[k] * (1 - 1e-7)
+        assert np.all(np.abs(after[held, k]) < 1e-7)
+        assert np.all(impulse[~held, k] * np.sign(after[~held, k]) >= -1e-9)
+    assert 0 < stuck.sum() < len(stuck)

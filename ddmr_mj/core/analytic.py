@@ -28,11 +28,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from ddmr_mj.core.castor import CastorDrag
 from ddmr_mj.core.errors import DdmrError
-from ddmr_mj.core.joint_terms import WheelJointTerms, friction_impulse
+from ddmr_mj.core.friction import friction_impulse, stuck_target
+from ddmr_mj.core.joint_terms import WheelJointTerms
 from ddmr_mj.core.params import RobotParams, apply_2x2
 from ddmr_mj.core.plant import as_batch, check_timestep, torque_input
 from ddmr_mj.core.registry import Registry
+from ddmr_mj.core.scrub import TyreScrub
 
 CORIOLIS_MODELS = Registry(
     "Coriolis model",
@@ -108,6 +111,10 @@ class AnalyticPlant:
         coriolis: which Coriolis term, one of :data:`CORIOLIS_MODELS`.
         joint_terms: the wheel joints' damping, friction loss and torque range (the extended
             model); none, or ``WheelJointTerms()``, is the ideal model.
+        scrub: the scrub of wide tyres, a dry friction on the yaw rate
+            (:class:`~ddmr_mj.core.scrub.TyreScrub`); none is the point-contact model.
+        castors: castors with friction (:class:`~ddmr_mj.core.castor.CastorDrag`); none is the
+            frictionless castor of the paper's model.
     """
 
     def __init__(
@@ -118,6 +125,8 @@ class AnalyticPlant:
         batch_size: int = 1,
         coriolis: str = "derived",
         joint_terms: WheelJointTerms | None = None,
+        scrub: TyreScrub | None = None,
+        castors: tuple[CastorDrag, ...] = (),
     ):
         if not isinstance(batch_size, int) or batch_size < 1:
             raise DdmrError(f"batch_size must be a positive integer, got {batch_size!r}")
@@ -128,8 +137,26 @@ class AnalyticPlant:
         self.joint_terms = WheelJointTerms() if joint_terms is None else joint_terms
         present = self.joint_terms.present
         self._damping = np.array(self.joint_terms.damping) if "damping" in present else None
-        self._friction = np.array(self.joint_terms.frictionloss) if "frictionloss" in present else None
         self._clips = "torque_range" in present
+        self.scrub = scrub
+        # Dry-friction rows in wheel space: each wheel joint's friction loss, and the tyres' scrub on the yaw rate.
+        rows, limits, soft = [], [], []
+        if "frictionloss" in present:
+            rows += [(1.0, 0.0), (0.0, 1.0)]
+            limits += list(self.joint_terms.frictionloss)
+            soft += [True, True]
+        if scrub is not None:
+            rows.append(tuple(params.forward_kinematics[1]))
+            limits.append(scrub.moment)
+            soft.append(False)
+        self.castors, self._disks = tuple(castors), []
+        for castor in self.castors:
+            self._disks.append((len(rows), len(rows) + 1))
+            rows += [tuple(r) for r in castor.rows(params)]
+            limits += [castor.drag, castor.drag]
+            soft += [False, False]
+        self._friction_rows = np.array(rows) if rows else None
+        self._friction_limits, self._soft_rows = self.timestep * np.array(limits), np.array(soft)
         self._state = np.zeros((batch_size, 5))
         self._time = 0.0
         self.diverged_at = np.full(batch_size, np.nan)  # [s], NaN while the state stays finite
@@ -172,22 +199,26 @@ class AnalyticPlant:
             torque = torque + as_batch(disturbance_torque, self.batch_size, 2, "disturbance_torque")
         with np.errstate(over="ignore", invalid="ignore"):  # a diverging run becomes NaN, flagged below
             state = self._rk4(self._state, torque)
-            if self._friction is not None:
-                impulse = friction_impulse(
-                    self._state[:, 3:],
-                    state[:, 3:],
-                    self.params.inverse_wheel_space_inertia,
-                    self.timestep * self._friction,
-                    impedance=self.joint_terms.friction_impedance,
-                    damping_rate=self.joint_terms.friction_damping_rate,
-                    timestep=self.timestep,
-                )
+            if self._friction_rows is not None:
+                impulse = self._friction(self._state[:, 3:], state[:, 3:])
                 state = self._rk4(self._state, torque - impulse / self.timestep)
         self._state = state
         self._time += self.timestep
         blown = ~np.all(np.isfinite(self._state), axis=1) & np.isnan(self.diverged_at)
         self.diverged_at[blown] = self._time
         self._state[~np.isnan(self.diverged_at)] = np.nan
+
+    def _friction(self, start_speeds: np.ndarray, free_speeds: np.ndarray) -> np.ndarray:
+        """Wheel-space friction impulse of the step [N m s], (batch, 2), from every dry-friction row."""
+        rows = self._friction_rows
+        start, free = start_speeds @ rows.T, free_speeds @ rows.T
+        terms = self.joint_terms
+        soft = stuck_target(start, free, terms.friction_impedance, terms.friction_damping_rate, self.timestep)
+        target = np.where(self._soft_rows, soft, 0.0)
+        impulse = friction_impulse(
+            free_speeds, self.params.inverse_wheel_space_inertia, rows, self._friction_limits, target, self._disks
+        )
+        return impulse @ rows
 
     def _rk4(self, state: np.ndarray, torque: np.ndarray) -> np.ndarray:
         h = self.timestep

@@ -17,7 +17,7 @@ With them the wheel-space dynamics read
 
 where :math:`\boldsymbol\phi` is the friction-loss torque, set-valued at rest. :class:`WheelJointTerms`
 holds the numbers (read off a compiled model by :func:`ddmr_mj.mj.extraction.read_joint_terms`);
-:func:`friction_impulse` resolves :math:`\boldsymbol\phi` over one timestep as MuJoCo's solver does
+:func:`ddmr_mj.core.friction.friction_impulse` resolves :math:`\boldsymbol\phi` over one timestep as MuJoCo's solver does
 in its hard limit. Every term can be switched off on its own (:meth:`WheelJointTerms.only`), so a
 validation can show what each one changes.
 """
@@ -25,7 +25,6 @@ validation can show what each one changes.
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import math
 
 import numpy as np
@@ -123,65 +122,3 @@ class WheelJointTerms:
             (lr, ur), (ll, ul) = self.torque_range
             lines.append(f"applied torque range [{lr:g}, {ur:g}], [{ll:g}, {ul:g}] N m (right, left)")
         return lines
-
-
-def friction_impulse(
-    start_velocity: np.ndarray,
-    free_velocity: np.ndarray,
-    inverse_inertia: np.ndarray,
-    impulse_limit: np.ndarray,
-    *,
-    impedance: float = 1.0,
-    damping_rate: float = 0.0,
-    timestep: float = 0.0,
-) -> np.ndarray:
-    r"""One step's dry-friction impulse :math:`\mathbf p = h\boldsymbol\phi` [N m s], (batch, 2).
-
-    From the speeds :math:`\boldsymbol\omega` at the start of the step and
-    :math:`\boldsymbol\omega_f` that the step reaches without friction, the impulse,
-    :math:`|p_i| \le h f_i`, gives :math:`\boldsymbol\omega^+ = \boldsymbol\omega_f - \mathbf M^{-1}\mathbf p`
-    with, per wheel, either *stuck*: :math:`\omega^+_i = \omega^*_i`, :math:`|p_i| \le h f_i`, or
-    *sliding*: :math:`p_i = \pm h f_i` and :math:`\pm(\omega^+_i - \omega^*_i) \ge 0`.
-
-    The stuck target is MuJoCo's soft constraint (``docs/derivation.md``): with impedance
-    :math:`d` and reference damping rate :math:`b = 2/(d_{max}\,\tau)` of the joint's
-    ``solreffriction``/``solimpfriction``, the constrained acceleration is
-    :math:`(1-d)\,a_{free} - d\,b\,\omega`, so :math:`\omega^*_i = \omega_i + (1-d)(\omega_{f,i}-\omega_i)
-    - h\,d\,b\,\omega_i`; ``impedance=1`` is hard Coulomb friction (:math:`\omega^* = 0`). The
-    conditions form a 2-D linear complementarity problem with a positive-definite matrix
-    :math:`\mathbf M^{-1}`, so its solution is unique; it is found exactly by trying the nine
-    active sets.
-
-    Args:
-        start_velocity, free_velocity: :math:`\boldsymbol\omega`, :math:`\boldsymbol\omega_f`, (batch, 2) [rad/s].
-        inverse_inertia: :math:`\mathbf M^{-1}`, (2, 2).
-        impulse_limit: :math:`h f_i`, (2,) [N m s].
-        impedance, damping_rate, timestep: :math:`d` [-], :math:`b` [1/s], :math:`h` [s].
-    """
-    start_velocity = np.asarray(start_velocity, dtype=float)
-    free_velocity = np.asarray(free_velocity, dtype=float)
-    result = np.zeros_like(free_velocity)
-    if not np.any(impulse_limit > 0):
-        return result
-    target = start_velocity + (1 - impedance) * (free_velocity - start_velocity)
-    target = target - timestep * impedance * damping_rate * start_velocity
-    solved = np.zeros(free_velocity.shape[0], dtype=bool)
-    for signs in itertools.product((0.0, -1.0, 1.0), repeat=2):
-        signs = np.array(signs)
-        fixed = signs != 0
-        impulse = np.zeros_like(free_velocity)
-        impulse[:, fixed] = signs[fixed] * impulse_limit[fixed]
-        free = ~fixed
-        if free.any():
-            # Stuck wheels reach their target: solve for their impulses given the fixed ones.
-            rest = free_velocity - impulse @ inverse_inertia.T - target
-            block = inverse_inertia[np.ix_(free, free)]
-            impulse[:, free] = np.linalg.solve(block, rest[:, free].T).T
-        after = free_velocity - impulse @ inverse_inertia.T
-        valid = np.all(np.abs(impulse[:, free]) <= impulse_limit[free] * (1 + 1e-12), axis=1)
-        if fixed.any():
-            valid &= np.all(signs[fixed] * (after - target)[:, fixed] >= -1e-12, axis=1)
-        take = valid & ~solved
-        result[take] = impulse[take]
-        solved |= take
-    return result

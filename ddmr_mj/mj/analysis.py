@@ -13,7 +13,9 @@ import dataclasses
 import mujoco
 import numpy as np
 
+from ddmr_mj.core.castor import CastorDrag
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.scrub import TyreScrub
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.robot import RobotModel
 
@@ -74,6 +76,63 @@ def grip_torque(robot: RobotModel) -> np.ndarray:
     """
     contacts = wheel_contacts(robot, settled(robot))
     return np.array([c.friction[0] * c.normal_force for c in contacts]) * robot.params.wheel_radius
+
+
+def tyre_scrub(robot: RobotModel) -> TyreScrub | None:
+    """The scrub of the robot's cylinder tyres at rest (:class:`ddmr_mj.core.scrub.TyreScrub`); none for spheres.
+
+    The width of a cylinder tyre is its length along the axle; mu and N are those of the
+    contacts MuJoCo resolves with the robot at rest.
+    """
+    model = robot.model
+    widths = [
+        2.0 * float(model.geom_size[g, 1])
+        for wheel in robot.wheels
+        for g in wheel.collision_geoms[:1]
+        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER
+    ]
+    if len(widths) < 2:
+        return None
+    contacts = wheel_contacts(robot, settled(robot))
+    return TyreScrub(
+        friction=float(min(c.friction[0] for c in contacts)),
+        tyre_width=float(np.mean(widths)),
+        wheel_loads=tuple(float(c.normal_force) for c in contacts),
+    )
+
+
+def castor_drags(robot: RobotModel) -> tuple[CastorDrag, ...]:
+    """The castors with friction at rest (:class:`ddmr_mj.core.castor.CastorDrag`), one per floor contact.
+
+    Every floor contact of the robot that is not a wheel's and whose resolved contact has
+    sliding friction (``condim`` 3 or more, mu > 0); its position is taken from P in the robot's
+    frame, its load from the contact force at rest. Empty for frictionless castors.
+    """
+    model, data = robot.model, settled(robot)
+    wheel_geoms = {g for wheel in robot.wheels for g in wheel.collision_geoms}
+    bodies = set(range(model.nbody)) - {0}
+    rotation = data.xmat[robot.base_body_id].reshape(3, 3)
+    heading = rotation @ robot.heading
+    lateral = np.cross(_UP, heading)
+    midpoint = data.xpos[robot.base_body_id] + rotation @ robot.axle_midpoint
+    castors, wrench = [], np.zeros(6)
+    for index in range(data.ncon):
+        contact = data.contact[index]
+        geoms = {int(contact.geom1), int(contact.geom2)}
+        if geoms & wheel_geoms or not any(model.geom_bodyid[g] in bodies for g in geoms):
+            continue
+        if contact.dim < 3 or contact.friction[0] <= 0:
+            continue
+        mujoco.mj_contactForce(model, data, index, wrench)
+        offset = contact.pos - midpoint
+        castors.append(
+            CastorDrag(
+                friction=float(contact.friction[0]),
+                normal_force=float(wrench[0]),
+                position=(float(offset @ heading), float(offset @ lateral)),
+            )
+        )
+    return tuple(castors)
 
 
 def tyre_friction(robot: RobotModel) -> float:

@@ -147,7 +147,7 @@ def _contact_assumptions(robot: RobotModel, chassis_bodies) -> list[str]:
                 kind = mujoco.mjtGeom(model.geom_type[geom]).name.removeprefix("mjGEOM_").lower()
                 size = f" {2 * model.geom_size[geom, 1] * 1e3:.0f} mm wide" if kind == "cylinder" else ""
                 notes.append(
-                    f"wheel {wheel.joint_name!r} collides as a{size} {kind}, whose contact patch scrubs in turns (both models assume a point contact)"
+                    f"wheel {wheel.joint_name!r} collides as a{size} {kind}, whose contact patch scrubs in turns (the ideal model assumes a point contact; the extended model covers its scrub, docs/derivation.md)"
                 )
                 break
     for body in chassis_bodies:
@@ -157,7 +157,7 @@ def _contact_assumptions(robot: RobotModel, chassis_bodies) -> list[str]:
         if model.geom_bodyid[geom] in chassis_bodies and (model.geom_contype[geom] or model.geom_conaffinity[geom]):
             if model.geom_condim[geom] > 1 and model.geom_friction[geom, 0] > 0:
                 notes.append(
-                    f"castor/contact geom {model.geom(geom).name!r} has friction {model.geom_friction[geom, 0]:g} (both models assume none)"
+                    f"castor/contact geom {model.geom(geom).name!r} has friction {model.geom_friction[geom, 0]:g} (the ideal model assumes none; the extended model covers its drag)"
                 )
     return notes
 

@@ -23,7 +23,7 @@ def write_report(folder: pathlib.Path, result: Validation, structure: dict, stud
         "model": str(robot.path),
         "params": dataclasses.asdict(robot.params),
         "joint_terms": dataclasses.asdict(robot.joint_terms),
-        "joint_terms_described": robot.joint_terms.describe(),
+        "extended_terms": result.extended_terms,
         "analytic_model": result.headline,
         "assumptions_broken": list(robot.assumptions),
         "timestep_s": robot.timestep,
@@ -57,9 +57,9 @@ def _markdown(payload: dict) -> str:
         "",
         f"Analytic model: `{payload['analytic_model']}`"
         + (
-            " (the derived Lagrange model with the wheel joints' terms: " + "; ".join(payload["joint_terms_described"]) + ")."
+            " (the derived Lagrange model with the robot's own terms: " + "; ".join(payload["extended_terms"]) + ")."
             if payload["analytic_model"] == "extended"
-            else " (the derived Lagrange model; the wheel joints add nothing to it)."
+            else " (the derived Lagrange model; the robot adds nothing to it)."
         ),
         "",
         "| profile | path length [m] | max position gap [mm] | gap / path | max heading gap [mrad] | max wheel-speed gap [rad/s] | max slip [mm/s] |",
@@ -92,9 +92,9 @@ def _structure_lines(payload: dict) -> list[str]:
         lines.append(f"- Coriolis `{model}`: {error:.1e}")
     lines += [
         "",
-        "Open-loop position gap / path length with each analytic variant: each Coriolis term with ideal joints, "
-        "and where the robot's wheel joints have damping, friction loss or a torque range, the extended model and "
-        "each of those terms alone:",
+        "Open-loop position gap / path length with each analytic variant: each Coriolis term with ideal joints "
+        "and point-contact tyres, and where the robot has joint damping, friction loss, a torque range or "
+        "cylinder tyres, the extended model and each of those terms alone:",
         "",
     ]
     names = list(payload["profiles"])

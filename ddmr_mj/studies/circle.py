@@ -22,7 +22,7 @@ from ddmr_mj.core.disturbance import disturbance_samples
 from ddmr_mj.core.metrics import indices, path_length, position_gap, reaching_time
 from ddmr_mj.core.references import ReferenceSamples, sample_reference
 from ddmr_mj.core.traces import Traces
-from ddmr_mj.mj.analysis import grip_torque, tyre_friction
+from ddmr_mj.mj.analysis import castor_drags, grip_torque, tyre_friction, tyre_scrub
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.robot import RobotModel
@@ -180,6 +180,8 @@ def run_circle(
 def _paper_runs(config, robots, limits, reference, starts, disturbance, progress, snapshot_every):
     """((plant, torque setting, outer, inner), traces) of the paper's cascade, every combination."""
     params, timestep = robots["unlimited"].params, robots["unlimited"].timestep
+    scrubs = {setting: tyre_scrub(robot) for setting, robot in robots.items()}
+    castors = {setting: castor_drags(robot) for setting, robot in robots.items()}
     for setting, limit in limits.items():
         for outer in config.outer_laws:
             for inner in config.inner_laws:
@@ -194,6 +196,8 @@ def _paper_runs(config, robots, limits, reference, starts, disturbance, progress
                             batch_size=len(starts),
                             coriolis=config.analytic_coriolis,
                             joint_terms=robots[setting].joint_terms,  # extended model: the file's joint terms
+                            scrub=scrubs[setting],  # its tyres' scrub
+                            castors=castors[setting],  # and its castor's drag
                         )
                     traces = simulate(
                         plant,

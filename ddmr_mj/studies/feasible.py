@@ -21,6 +21,7 @@ from ddmr_mj.core.disturbance import disturbance_samples
 from ddmr_mj.core.feasible import FEASIBLE_LAWS, ReferenceFunction, TractionLimits
 from ddmr_mj.core.metrics import convergence_time, indices, path_length, position_gap
 from ddmr_mj.core.references import ReferenceSamples, sample_reference
+from ddmr_mj.mj.analysis import castor_drags, tyre_scrub
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.robot import RobotModel
 
@@ -92,6 +93,8 @@ def run_feasible(
     )
     gaussian, rho = disturbance_samples(config.disturbance, reference.time, np.random.default_rng(config.seed))
     initial = starts(reference)
+    # The extended analytic model: the tyres' scrub where they are cylinders, castor drag where it has friction.
+    scrub, castors = tyre_scrub(robot), castor_drags(robot)
     runs = []
     for law in config.feasible.laws:
         for plant_name in plants:
@@ -105,6 +108,8 @@ def run_feasible(
                     batch_size=len(initial),
                     coriolis=config.analytic_coriolis,
                     joint_terms=robot.joint_terms,  # the extended model: the robot file's damping, friction, limits
+                    scrub=scrub,
+                    castors=castors,
                 )
             )
             cascade = FEASIBLE_LAWS[law](robot.params, limits, function, timestep)

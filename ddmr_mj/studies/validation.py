@@ -2,8 +2,8 @@
 
 :func:`validate` runs the open-loop profiles of :mod:`ddmr_mj.core.open_loop` on the MuJoCo robot
 and on the analytic model built from parameters read off the same compiled MJCF, for every
-Coriolis variant and, where the robot's wheel joints have them, with its joint damping, friction
-loss and actuator torque range (the extended model); :func:`structural_check` compares MuJoCo's projected dynamics with the analytic
+Coriolis variant and, where the robot has them, with its joint damping, friction loss, actuator
+torque range, cylinder-tyre scrub and castor drag (the extended model); :func:`structural_check` compares MuJoCo's projected dynamics with the analytic
 terms directly; :func:`settings_study` repeats the comparison under other contact and solver
 settings. :mod:`ddmr_mj.reports.validation` writes the files.
 """
@@ -16,10 +16,12 @@ import time
 import numpy as np
 
 from ddmr_mj.core.analytic import CORIOLIS_MODELS, AnalyticPlant, coriolis_torque
+from ddmr_mj.core.castor import CastorDrag
 from ddmr_mj.core.metrics import path_length, position_gap
 from ddmr_mj.core.open_loop import PROFILES, Profile, default_torque_scale, run_open_loop
+from ddmr_mj.core.scrub import TyreScrub
 from ddmr_mj.core.traces import Traces
-from ddmr_mj.mj.analysis import wheel_space_dynamics
+from ddmr_mj.mj.analysis import castor_drags, tyre_scrub, wheel_space_dynamics
 from ddmr_mj.mj.loading import DEFAULT_ROBOT, DEFAULT_WHEELS, load_robot
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.robot import RobotModel
@@ -68,6 +70,7 @@ class Validation:
     rows: dict  # analytic variant -> list of per-profile gap dicts
     wall_time: float  # MuJoCo run [s]
     direction: float  # +1: profiles drive forward, -1: backward
+    extended_terms: list[str]  # what the extended model adds for this robot, one line each
 
     @property
     def headline(self) -> str:
@@ -75,20 +78,24 @@ class Validation:
         return EXTENDED if EXTENDED in self.rows else "derived"
 
 
-def analytic_variants(robot: RobotModel) -> dict:
-    """Analytic variant name -> (Coriolis model, joint terms) for ``robot``.
+def analytic_variants(robot: RobotModel, scrub: TyreScrub | None, castors: tuple[CastorDrag, ...]) -> dict:
+    """Analytic variant name -> AnalyticPlant keyword arguments (coriolis, joint_terms, scrub) for ``robot``.
 
-    Every Coriolis term with the ideal joints; where the robot's wheel joints have damping,
-    friction loss or a torque range, the extended model (derived Coriolis term, all of them) and,
-    where it has more than one, the derived model with each alone, to show what each changes.
+    Every Coriolis term with ideal joints, point-contact tyres and a frictionless castor; where the
+    robot's wheel joints have damping, friction loss or a torque range, its tyres are cylinders or
+    its castor has friction, the extended model (derived Coriolis term, all of them) and, where
+    there is more than one, each alone, to show what each changes.
     """
-    variants = {model: (model, None) for model in CORIOLIS_MODELS}
-    present = robot.joint_terms.present
-    if present:
-        variants[EXTENDED] = ("derived", robot.joint_terms)
-    if len(present) > 1:
-        for term in present:
-            variants[f"derived + {term}"] = ("derived", robot.joint_terms.only([term]))
+    variants = {model: dict(coriolis=model) for model in CORIOLIS_MODELS}
+    parts = {term: dict(joint_terms=robot.joint_terms.only([term])) for term in robot.joint_terms.present}
+    if scrub is not None:
+        parts["scrub"] = dict(scrub=scrub)
+    if castors:
+        parts["castor drag"] = dict(castors=castors)
+    if parts:
+        variants[EXTENDED] = dict(coriolis="derived", joint_terms=robot.joint_terms, scrub=scrub, castors=castors)
+    if len(parts) > 1:
+        variants.update({f"derived + {name}": dict(coriolis="derived", **extra) for name, extra in parts.items()})
     return variants
 
 
@@ -125,16 +132,17 @@ def validate(
     )
     wall = time.perf_counter() - start
     analytic, rows = {}, {}
-    for name, (model, terms) in analytic_variants(robot).items():
-        plant = AnalyticPlant(
-            robot.params, timestep=robot.timestep, batch_size=len(profiles), coriolis=model, joint_terms=terms
-        )
+    scrub, castors = tyre_scrub(robot), castor_drags(robot)
+    for name, options in analytic_variants(robot, scrub, castors).items():
+        plant = AnalyticPlant(robot.params, timestep=robot.timestep, batch_size=len(profiles), **options)
         with np.errstate(over="ignore", invalid="ignore"):  # "eq33" injects energy and may blow up
             analytic[name] = run_open_loop(plant, profiles, duration=duration, torque_scale=scale)
         rows[name] = gaps(analytic[name], mujoco_traces)
         for row, slip in zip(rows[name], np.max(mujoco_traces.slip, axis=(0, 2))):
             row["max_wheel_slip_m_s"] = float(slip)
-    return Validation(robot, profiles, duration, scale, mujoco_traces, analytic, rows, wall, direction)
+    extended = robot.joint_terms.describe() + ([scrub.describe()] if scrub is not None else [])
+    extended += [castor.describe() for castor in castors]
+    return Validation(robot, profiles, duration, scale, mujoco_traces, analytic, rows, wall, direction, extended)
 
 
 def structural_check(robot: RobotModel, *, states: int = 20, seed: int = 0, max_wheel_speed: float = 40.0) -> dict:
