@@ -114,3 +114,38 @@ def test_feasible_gftsmc_converges_on_the_other_references_from_far_and_reversed
     assert np.max(mujoco.slip[mujoco.time >= SLIP_GRACE]) < 0.05
     if name == "figure8":  # at 2 m/s its turn-rate changes need more yaw acceleration than the tyres give
         assert result.speed_factor < 1 and result.demand["peak_torque_Nm"] > result.demand["torque_budget_Nm"]
+
+
+@pytest.mark.parametrize("name", ["circle", "circle-cw", "line", "figure8"])
+def test_feasible_gftsmc_converges_on_the_turtlebot_with_its_own_limits(name):
+    """The same cascade, no retuning: point-contact tyres, the disturbance sized by the robot's inertia."""
+    from ddmr_mj.core.config import GridConfig
+    from ddmr_mj.core.schema import with_overrides
+    from ddmr_mj.studies.grid import _settings, grid_starts
+
+    overrides = {
+        "robot.model": "turtlebot3_burger",
+        "robot.wheels": "wheel_right_joint,wheel_left_joint",
+        "robot.wheel_shape": "sphere",
+        "reference.name": name,
+        "reference.speed": "0.1",
+        "reference.turn_rate": "1",
+        "disturbance.scaling": "inertia",
+        "distances": "3",
+        "bearings": "1",
+        "heading_errors": "3.13",
+        "feasible.duration": "20",
+    }
+    config = with_overrides(GridConfig(), overrides)
+    starts, _, _ = grid_starts(config)
+    robot = dd.load_robot(config.robot.model, wheels=config.robot.wheels, settings=_settings(config))
+    motor = torque_limits(config, robot)["motor"]
+    limited = dd.load_robot(config.robot.model, wheels=config.robot.wheels, settings=_settings(config, motor))
+    limits = traction_limits(robot, motor, grip_torque(robot), tyre_friction(robot))
+    result = run_feasible(config, limited, limits, lambda reference: starts, plants=("mujoco",))
+    assert result.disturbance_factor == pytest.approx(0.01436, rel=1e-3)  # M_11 / M_11 of Table 1
+    mujoco = result.run(plant="mujoco", law="gftsmc").traces
+    converged = convergence_time(mujoco.time, mujoco.error, position_tolerance=0.01, heading_tolerance=0.01)
+    assert np.all(converged < config.feasible.duration), converged
+    assert np.max(np.abs(mujoco.torque)) <= limits.motor_torque + 1e-12
+    assert np.max(mujoco.slip[mujoco.time >= SLIP_GRACE]) < 0.05

@@ -19,9 +19,11 @@ Three Coriolis terms are implemented, because the paper's are not the derived on
 
 The MuJoCo robot follows ``"derived"`` (``tests/test_structure.py``, ``experiments.validate``).
 
-A robot file's joint damping, friction loss and actuator torque range enter through
-:class:`~ddmr_mj.core.joint_terms.WheelJointTerms` (the *extended* model); without them the plant
-is the paper's ideal one.
+A robot file's joint damping, friction loss and actuator torque range
+(:class:`~ddmr_mj.core.joint_terms.WheelJointTerms`), the scrub of cylinder tyres
+(:class:`~ddmr_mj.core.scrub.TyreScrub`) and the drag of a castor with friction
+(:class:`~ddmr_mj.core.castor.CastorDrag`) make the *extended* model; without them the plant is
+the paper's ideal one.
 """
 
 from __future__ import annotations
@@ -139,7 +141,8 @@ class AnalyticPlant:
         self._damping = np.array(self.joint_terms.damping) if "damping" in present else None
         self._clips = "torque_range" in present
         self.scrub = scrub
-        # Dry-friction rows in wheel space: each wheel joint's friction loss, and the tyres' scrub on the yaw rate.
+        # Dry-friction rows in wheel space: each wheel joint's friction loss, the tyres' scrub on the yaw
+        # rate, and each castor's contact point (a disk of two rows).
         rows, limits, soft = [], [], []
         if "frictionloss" in present:
             rows += [(1.0, 0.0), (0.0, 1.0)]
@@ -188,7 +191,7 @@ class AnalyticPlant:
         """Advance one timestep under wheel torque plus disturbance [N m], each (batch, 2).
 
         The torque is first limited to the actuators' range (extended model). Dry friction is
-        resolved as an impulse over the step (:func:`~ddmr_mj.core.joint_terms.friction_impulse`)
+        resolved as an impulse over the step (:func:`~ddmr_mj.core.friction.friction_impulse`)
         from the speeds the step would reach without it, then applied as a constant torque during
         a second pass, so that a wheel held by friction stays at rest within the step.
         """

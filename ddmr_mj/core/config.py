@@ -38,6 +38,9 @@ class RobotConfig:
         ("right_wheel", "left_wheel"), "RIGHT_JOINT,LEFT_JOINT hinge names", flag="--wheels"
     )
     timestep: float | None = setting(None, "physics and control step [s]; none keeps the MJCF's", flag="--timestep")
+    wheel_shape: str | None = setting(
+        None, "tyre collision: sphere (point contact) or cylinder; none keeps the MJCF's", flag="--wheel-shape"
+    )
 
     def __post_init__(self):
         if not self.model:
@@ -46,6 +49,8 @@ class RobotConfig:
             raise DdmrError(f"robot wheels take two joint names RIGHT,LEFT, got {','.join(self.wheels)!r}")
         if self.timestep is not None and not self.timestep > 0:
             raise DdmrError(f"timestep must be a positive number of seconds, got {self.timestep}")
+        if self.wheel_shape is not None and self.wheel_shape not in ("sphere", "cylinder"):
+            raise DdmrError(f"wheel shape must be sphere or cylinder, got {self.wheel_shape!r}")
 
 
 @dataclasses.dataclass(frozen=True)

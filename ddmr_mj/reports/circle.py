@@ -64,10 +64,12 @@ def report_payload(result: CircleResult) -> dict:
         "timestep_s": result.timestep,
         "torque_limits_Nm": result.torque_limits,
         "grip_torque_Nm": result.grip,
+        "disturbance_as_run": dataclasses.asdict(result.disturbance),
+        "disturbance_factor": result.disturbance_factor,
         "tyre_friction": result.friction,
         "starts": result.start_rows,
         "params": dataclasses.asdict(result.robot.params),
-        "joint_terms": result.robot.joint_terms.describe(),
+        "extended_terms": result.extended_terms,
         "assumptions_broken": list(result.robot.assumptions),
         "runs": rows,
         "claim_check": claim_check(rows, result, result.config.outer_laws[0]),
@@ -113,7 +115,7 @@ def write_figures(folder: pathlib.Path, result: CircleResult) -> dict[str, str]:
     time = result.reference.time
     figures = {
         "fig04": plots.disturbance(
-            folder / "fig04_disturbance.png", time, result.gaussian, result.uncertainty, result.config.disturbance
+            folder / "fig04_disturbance.png", time, result.gaussian, result.uncertainty, result.disturbance
         )
     }
     figures.update(_index_figures(folder, result))
@@ -271,16 +273,40 @@ def _contact_figures(folder, result: CircleResult) -> dict:
 # --- report.md -------------------------------------------------------------------------------
 
 
+def _analytic_plant_words(result: CircleResult) -> str:
+    params = result.robot.params
+    words = (
+        f"Analytic plant: Table 1's symbols read off the MJCF (m_c {params.chassis_mass:.4g} kg, m_w {params.wheel_mass:.4g} kg, "
+        f"I_c {params.chassis_yaw_inertia:.4g} kg m^2, I_w {params.wheel_spin_inertia:.4g} kg m^2, R {params.wheel_radius:.4g} m, "
+        f"L {params.half_track:.4g} m, a {params.com_offset:+.4g} m)"
+    )
+    if result.extended_terms:
+        return words + ", extended with " + "; ".join(result.extended_terms) + "."
+    return words + "; the robot adds nothing to the ideal model."
+
+
+def _disturbance_words(result: CircleResult) -> str:
+    words = result.disturbance.describe()
+    if result.config.disturbance.scaling != "none":
+        words += (
+            f" (the configured one x {result.disturbance_factor:.4g}, sized by the robot's "
+            f"{result.config.disturbance.scaling})"
+        )
+    return words
+
+
 def markdown(result: CircleResult, payload: dict, figures: dict[str, str], *, video: str | None, command: str) -> str:
     config = result.config
     lines = [
         f"# Cascaded GFTSMC / SMC on a differential-drive robot: {config.reference.name} reference",
         "",
         f"Reproduce with `{command}` (or `--config` with this folder's `config.json`). Outer law `{config.outer_laws[0]}`; "
-        f"timestep {result.timestep * 1e3:g} ms; {config.duration:g} s; seed {config.seed}; {config.disturbance.describe()}. "
+        f"timestep {result.timestep * 1e3:g} ms; {config.duration:g} s; seed {config.seed}; {_disturbance_words(result)}. "
         "Two torque settings: **unlimited** (as the paper ran it) and "
         f"**motor** (|tau| <= {result.torque_limits['motor']:.3g} N m per wheel, within the tyres' grip of "
         f"{float(np.min(result.grip)):.3g} N m at rest).",
+        "",
+        _analytic_plant_words(result),
         "",
     ]
     if video:

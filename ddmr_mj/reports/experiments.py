@@ -165,7 +165,7 @@ def _paper_actors(result: CircleResult, setting: str, stride: int):
 
 def run_validation_experiment(config: ValidationConfig, *, out) -> tuple[pathlib.Path, dict]:
     """Open-loop validation, structural check and (if configured) the settings study; returns (folder, payload)."""
-    robot = load_robot(config.robot.model, wheels=config.robot.wheels)
+    robot = load_robot(config.robot.model, wheels=config.robot.wheels, settings=robot_settings(config))
     with new_run_dir(out, "validate") as run:
         write_config(run.work, "validate", config)
         result = validate(robot, duration=config.duration, torque_scale=config.torque_scale)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import pathlib
 
 from ddmr_mj.core.config import GridConfig
@@ -25,6 +26,8 @@ def write_grid_report(folder: pathlib.Path, config: GridConfig, results: list[Gr
             for i in range(len(r.starts))
         ],
         "converged_at_s": {r.reference: r.converged_at for r in results},
+        "disturbance_as_run": dataclasses.asdict(results[0].feasible.disturbance) if results else None,
+        "disturbance_factor": results[0].feasible.disturbance_factor if results else None,
     }
     write_json(folder / "grid.json", payload)
     pictures = {
@@ -60,6 +63,8 @@ def write_grid_report(folder: pathlib.Path, config: GridConfig, results: list[Gr
         f"to the end of the {config.feasible.duration:g} s run. A speed factor below 1 is the one the robot's limits allow "
         "(computed, not chosen).",
         "",
+        f"Disturbance: {_disturbance_words(config, results)}.",
+        "",
         *table(header, body),
         "",
         *[f"![{plant}]({name})" for plant, name in pictures.items()],
@@ -67,3 +72,13 @@ def write_grid_report(folder: pathlib.Path, config: GridConfig, results: list[Gr
     ]
     (folder / "grid.md").write_text("\n".join(lines))
     return payload
+
+
+def _disturbance_words(config: GridConfig, results: list[GridResult]) -> str:
+    if not results:
+        return config.disturbance.describe()
+    feasible = results[0].feasible
+    words = feasible.disturbance.describe()
+    if config.disturbance.scaling != "none":
+        words += f" (the configured one x {feasible.disturbance_factor:.4g}, sized by the robot's {config.disturbance.scaling})"
+    return words

@@ -122,15 +122,20 @@ def _study_lines(study: list[dict]) -> list[str]:
         "",
         "## What makes MuJoCo depart from the analytic model",
         "",
-        "Each row changes one setting of the shipped model (derived Coriolis term in the analytic plant). Contact "
-        "settings are those of the wheel and castor geoms, which reach the floor contact through their contact priority.",
+        "Each row changes one setting of the shipped model. The gap is the worst profile's, with the ideal "
+        "model (derived Coriolis term, point-contact tyres, frictionless castor) and with the extended one "
+        "where the setting gives the robot something it adds (cylinder tyres' scrub, castor drag). Contact "
+        "settings are those of the wheel and castor geoms, which reach the floor contact through their "
+        "contact priority.",
         "",
-        "| variant | settings | worst gap / path | worst profile | max heading gap [mrad] | max slip [mm/s] | wall time vs default |",
-        "|---|---|---|---|---|---|---|",
+        "| variant | settings | ideal model | extended model | worst profile | max heading gap [mrad] | max slip [mm/s] | wall time vs default |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for row in study:
+        extended = percent(row["max_position_gap_fraction"]) if row["analytic_model"] == "extended" else "same"
         lines.append(
-            f"| {row['variant']} | {row['settings']} | {percent(row['max_position_gap_fraction'])} | {row['worst_profile']} | "
-            f"{row['max_heading_gap_rad'] * 1e3:.2f} | {row['max_wheel_slip_m_s'] * 1e3:.2f} | {row['wall_time_ratio']:.2f} |"
+            f"| {row['variant']} | {row['settings']} | {percent(row['ideal_max_position_gap_fraction'])} | {extended} | "
+            f"{row['worst_profile']} | {row['max_heading_gap_rad'] * 1e3:.2f} | {row['max_wheel_slip_m_s'] * 1e3:.2f} | "
+            f"{row['wall_time_ratio']:.2f} |"
         )
     return lines

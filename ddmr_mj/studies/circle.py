@@ -18,7 +18,7 @@ from ddmr_mj.core.analytic import AnalyticPlant
 from ddmr_mj.core.closed_loop import simulate, start_array
 from ddmr_mj.core.config import PLANTS, ExperimentConfig
 from ddmr_mj.core.controllers import INNER_LAWS, Cascade, finite_reaching_time
-from ddmr_mj.core.disturbance import disturbance_samples
+from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
 from ddmr_mj.core.metrics import indices, path_length, position_gap, reaching_time
 from ddmr_mj.core.references import ReferenceSamples, sample_reference
 from ddmr_mj.core.traces import Traces
@@ -76,6 +76,9 @@ class CircleResult:
     torque_limits: dict[str, float]  # setting -> wheel torque limit [N m]
     grip: np.ndarray  # mu N R of each wheel at rest [N m]
     friction: float  # tyre-floor sliding friction of the contacts [-]
+    disturbance: DisturbanceConfig  # the disturbance as run: the configured one sized for this robot
+    disturbance_factor: float  # its factor on the configured N m (1 unless config.disturbance.scaling)
+    extended_terms: list[str]  # what the analytic plant adds to the ideal model for this robot, one line each
     feasible: FeasibleResult | None = None  # the traction-feasible cascades, under the motor limit
 
     def run(self, *, plant: str, torque_setting: str, outer: str, inner: str) -> Run:
@@ -99,8 +102,9 @@ def experiment_starts(config: ExperimentConfig, reference: ReferenceSamples) -> 
     return starts
 
 
-def robot_settings(config: ExperimentConfig) -> ModelSettings:
-    return ModelSettings(timestep=config.robot.timestep) if config.robot.timestep is not None else ModelSettings()
+def robot_settings(config) -> ModelSettings:
+    """The physics overrides the configuration's robot section asks for (timestep, tyre shape)."""
+    return ModelSettings(timestep=config.robot.timestep, wheel_shape=config.robot.wheel_shape)
 
 
 def torque_limits(config: ExperimentConfig, robot: RobotModel) -> dict[str, float]:
@@ -133,7 +137,8 @@ def run_circle(
         for name, limit in limits.items()
     }
     reference = sample_reference(config.reference, duration=config.duration, timestep=robot.timestep)
-    gaussian, uncertainty = disturbance_samples(config.disturbance, reference.time, np.random.default_rng(config.seed))
+    disturbance, disturbance_factor = for_robot(config.disturbance, robot.params)
+    gaussian, uncertainty = disturbance_samples(disturbance, reference.time, np.random.default_rng(config.seed))
     starts = experiment_starts(config, reference)
     runs = [
         Run(plant, setting, limits[setting], outer, inner, traces)
@@ -173,8 +178,18 @@ def run_circle(
         limits,
         grip,
         friction,
+        disturbance,
+        disturbance_factor,
+        extended_terms(robot),
         feasible,
     )
+
+
+def extended_terms(robot: RobotModel) -> list[str]:
+    """What the extended analytic model adds for ``robot`` (joint terms, tyre scrub, castor drag), one line each."""
+    scrub = tyre_scrub(robot)
+    lines = robot.joint_terms.describe() + ([scrub.describe()] if scrub is not None else [])
+    return lines + [castor.describe() for castor in castor_drags(robot)]
 
 
 def _paper_runs(config, robots, limits, reference, starts, disturbance, progress, snapshot_every):

@@ -17,7 +17,7 @@ import numpy as np
 from ddmr_mj.core.analytic import AnalyticPlant
 from ddmr_mj.core.closed_loop import simulate
 from ddmr_mj.core.config import PLANTS, ExperimentConfig
-from ddmr_mj.core.disturbance import disturbance_samples
+from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
 from ddmr_mj.core.feasible import FEASIBLE_LAWS, ReferenceFunction, TractionLimits
 from ddmr_mj.core.metrics import convergence_time, indices, path_length, position_gap
 from ddmr_mj.core.references import ReferenceSamples, sample_reference
@@ -48,6 +48,8 @@ class FeasibleResult:
     reference: ReferenceSamples
     starts: np.ndarray  # (n, 5)
     runs: list[FeasibleRun]
+    disturbance: DisturbanceConfig  # as run: the configured one sized for this robot
+    disturbance_factor: float  # its factor on the configured N m
 
     def run(self, *, plant: str, law: str) -> FeasibleRun:
         for run in self.runs:
@@ -91,7 +93,8 @@ def run_feasible(
         turn_rate=function.turn_rate,
         start=paper.start,
     )
-    gaussian, rho = disturbance_samples(config.disturbance, reference.time, np.random.default_rng(config.seed))
+    disturbance, disturbance_factor = for_robot(config.disturbance, robot.params)
+    gaussian, rho = disturbance_samples(disturbance, reference.time, np.random.default_rng(config.seed))
     initial = starts(reference)
     # The extended analytic model: the tyres' scrub where they are cylinders, castor drag where it has friction.
     scrub, castors = tyre_scrub(robot), castor_drags(robot)
@@ -126,7 +129,9 @@ def run_feasible(
             )
             runs.append(FeasibleRun(plant_name, law, traces))
     factor = float(getattr(function, "speed_factor", 1.0))
-    return FeasibleResult(limits, factor, reference_demand(limits, full), reference, initial, runs)
+    return FeasibleResult(
+        limits, factor, reference_demand(limits, full), reference, initial, runs, disturbance, disturbance_factor
+    )
 
 
 def reference_demand(limits: TractionLimits, function: ReferenceFunction) -> dict:

@@ -107,4 +107,4 @@ def grid_rows(config: GridConfig, results: list[GridResult]) -> list[dict]:
 
 
 def _settings(config: GridConfig, torque_limit: float | None = None) -> ModelSettings:
-    return ModelSettings(timestep=config.robot.timestep, torque_limit=torque_limit)
+    return ModelSettings(timestep=config.robot.timestep, wheel_shape=config.robot.wheel_shape, torque_limit=torque_limit)

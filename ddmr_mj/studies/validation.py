@@ -181,13 +181,16 @@ def settings_study(
         result = validate(robot, duration=duration)
         derived = result.rows[result.headline]
         worst = int(np.argmax([r["position_gap_fraction"] for r in derived]))
+        ideal = max(r["position_gap_fraction"] for r in result.rows["derived"])
         per_second = result.wall_time / duration
         base_wall = base_wall or per_second
         rows.append(
             {
                 "variant": label,
                 "settings": description,
+                "analytic_model": result.headline,
                 "max_position_gap_fraction": derived[worst]["position_gap_fraction"],
+                "ideal_max_position_gap_fraction": ideal,
                 "worst_profile": result.profiles[worst].name,
                 "max_heading_gap_rad": max(r["max_heading_gap_rad"] for r in derived),
                 "max_wheel_slip_m_s": max(r["max_wheel_slip_m_s"] for r in derived),
