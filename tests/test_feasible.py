@@ -92,7 +92,7 @@ def test_grid_experiment_writes_its_picture_and_table(tmp_path):
     assert all(r["max_abs_torque_Nm"] <= r["motor_limit_Nm"] + 1e-12 for r in rows)
 
 
-@pytest.mark.parametrize("name", ["line", "figure8"])
+@pytest.mark.parametrize("name", ["circle-cw", "line", "figure8"])
 def test_feasible_gftsmc_converges_on_the_other_references_from_far_and_reversed(name):
     """A start 3 m away facing nearly backwards (theta_e = pi - 0.01), on MuJoCo, within 20 s."""
     from ddmr_mj.core.config import GridConfig
