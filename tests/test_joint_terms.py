@@ -1,8 +1,9 @@
 """The extended analytic model: each joint-level term of a robot file, tyre scrub and castor drag, against MuJoCo.
 
-Every robot here is the paper's, edited through ``mujoco.MjSpec`` so that exactly one term is on.
-The bar is the paper robot's: open-loop gap within 0.5 % of the path on every profile, while the
-ideal model (the term ignored) misses it, so each test shows the term matters and is covered.
+Every robot here is the paper's, edited through ``mujoco.MjSpec`` so that one term is on (and, in
+the "everything" case, all of them). The bar is the paper robot's: open-loop gap within 0.5 % of
+the path on every profile, while the ideal model (the term ignored) misses it, so each test shows
+the term matters and is covered.
 """
 
 import math
@@ -17,7 +18,7 @@ from ddmr_mj.core.friction import friction_impulse
 from ddmr_mj.core.joint_terms import WheelJointTerms
 from ddmr_mj.core.open_loop import Profile, run_open_loop
 from ddmr_mj.core.scrub import TyreScrub
-from ddmr_mj.mj.analysis import castor_drags, tyre_scrub
+from ddmr_mj.mj.analysis import castor_drags, settled, tyre_scrub
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.studies.validation import EXTENDED, validate
@@ -96,6 +97,36 @@ def test_extended_model_meets_the_bar_where_the_ideal_one_does_not(edited_scene,
     assert max(ideal) > 10 * BAR, (case, ideal)
 
 
+def test_gain_gear_ctrlrange_forcerange_and_actuatorfrcrange_compose_to_their_intersection(edited_scene):
+    """joint torque = gear x gain x ctrl; ctrl in ctrlrange, gain x ctrl in forcerange, the sum in actuatorfrcrange."""
+
+    def edit(spec):
+        for actuator in spec.actuators:
+            actuator.gear = [3, 0, 0, 0, 0, 0]
+            actuator.gainprm = [2.0] + [0.0] * 9
+            actuator.ctrlrange, actuator.ctrllimited = [-0.05, 0.04], 1  # x 6: [-0.30, 0.24]
+            actuator.forcerange, actuator.forcelimited = [-0.09, 0.2], 1  # x 3: [-0.27, 0.60]
+        for joint in _joints(spec):
+            joint.actfrcrange, joint.actfrclimited = [-1.0, 0.22], 1
+
+    (right, left) = load_robot(edited_scene(edit)).joint_terms.torque_range
+    assert right == pytest.approx((-0.27, 0.22)) and left == pytest.approx((-0.27, 0.22))
+
+
+@pytest.mark.parametrize(
+    ("solref", "rate"),
+    [((0.02, 1.0), 2 / (0.95 * 0.02)), ((0.001, 1.0), 2 / (0.95 * 0.002)), ((-300.0, -40.0), 40 / 0.95)],
+    ids=["time constant", "clamped to 2 dt", "direct"],
+)
+def test_friction_loss_softness_follows_mujocos_reference_acceleration(edited_scene, solref, rate):
+    def edit(spec):
+        for joint in _joints(spec):
+            joint.frictionloss, joint.solref_friction = 0.1, list(solref)
+
+    terms = load_robot(edited_scene(edit)).joint_terms
+    assert terms.friction_impedance == pytest.approx(0.9) and terms.friction_damping_rate == pytest.approx(rate)
+
+
 def test_a_wheel_whose_joint_axis_is_reversed_gets_its_range_mirrored(edited_scene):
     def edit(spec):
         _forcerange(spec)
@@ -140,8 +171,10 @@ def test_friction_impulse_obeys_coulombs_law(rows):
 def test_joint_terms_refuse_bad_numbers():
     with pytest.raises(DdmrError, match="joint damping takes two finite non-negative numbers"):
         WheelJointTerms(damping=(-1.0, 0.0))
+    with pytest.raises(DdmrError, match="joint damping takes two finite non-negative numbers"):
+        WheelJointTerms(damping=0.5)
     with pytest.raises(DdmrError, match="torque_range takes two"):
-        WheelJointTerms(torque_range=((1.0, 2.0), (-math.inf, math.inf)))
+        WheelJointTerms(torque_range=((2.0, 1.0), (-math.inf, math.inf)))
     with pytest.raises(DdmrError, match="unknown joint term 'gears'"):
         WheelJointTerms().only(["gears"])
 
@@ -160,8 +193,10 @@ def _cylinder_tyres(spec):
 def test_scrub_of_cylinder_tyres_is_covered_by_the_extended_model(edited_scene):
     robot = load_robot(edited_scene(_cylinder_tyres))
     scrub = tyre_scrub(robot)
-    assert scrub.tyre_width == pytest.approx(0.03)
-    assert scrub.moment == pytest.approx(0.5 * 0.03 * sum(scrub.wheel_loads) * scrub.friction)
+    # The width the model uses is the spread of the contact points MuJoCo generates for a tyre.
+    data = settled(robot)
+    points = [data.contact[i].pos[1] for i in range(data.ncon) if robot.right.collision_geoms[0] in (data.contact[i].geom1, data.contact[i].geom2)]
+    assert len(points) == 2 and scrub.tyre_widths == pytest.approx((max(points) - min(points),) * 2, rel=1e-6)
     result = validate(robot)
     assert result.headline == EXTENDED and any("tyre scrub" in line for line in result.extended_terms)
     extended = [row["position_gap_fraction"] for row in result.rows[EXTENDED]]
@@ -192,7 +227,7 @@ def test_scrub_holds_a_turn_below_its_limit_and_slides_above_it(edited_scene, fa
 
 def test_scrub_refuses_bad_numbers():
     with pytest.raises(DdmrError, match="scrub tyre width must be a finite non-negative number"):
-        TyreScrub(friction=1.0, tyre_width=-0.01, wheel_loads=(1.0, 1.0))
+        TyreScrub(friction=1.0, tyre_widths=(-0.01, 0.01), wheel_loads=(1.0, 1.0))
 
 
 def _castor_friction(friction):
@@ -236,5 +271,6 @@ def test_disk_friction_obeys_coulombs_law():
     for k in (0, 1):  # the joint rows obey the 1-D law as before
         held = np.abs(impulse[:, k]) < limit[k] * (1 - 1e-7)
         assert np.all(np.abs(after[held, k]) < 1e-7)
-        assert np.all(impulse[~held, k] * np.sign(after[~held, k]) >= -1e-9)
+        sliding = ~held & (np.abs(after[:, k]) > 1e-9)  # at the limit and moving: the impulse opposes the motion
+        assert np.all(impulse[sliding, k] * np.sign(after[sliding, k]) > 0)
     assert 0 < stuck.sum() < len(stuck)

@@ -128,7 +128,7 @@ class AnalyticPlant:
         coriolis: str = "derived",
         joint_terms: WheelJointTerms | None = None,
         scrub: TyreScrub | None = None,
-        castors: tuple[CastorDrag, ...] = (),
+        castors: tuple[CastorDrag, ...] | CastorDrag = (),
     ):
         if not isinstance(batch_size, int) or batch_size < 1:
             raise DdmrError(f"batch_size must be a positive integer, got {batch_size!r}")
@@ -152,7 +152,10 @@ class AnalyticPlant:
             rows.append(tuple(params.forward_kinematics[1]))
             limits.append(scrub.moment)
             soft.append(False)
-        self.castors, self._disks = tuple(castors), []
+        castors = (castors,) if isinstance(castors, CastorDrag) else tuple(castors)
+        if not all(isinstance(castor, CastorDrag) for castor in castors):
+            raise DdmrError(f"castors takes CastorDrag objects, got {castors!r}")
+        self.castors, self._disks = tuple(c for c in castors if c.drag > 0), []
         for castor in self.castors:
             self._disks.append((len(rows), len(rows) + 1))
             rows += [tuple(r) for r in castor.rows(params)]
@@ -186,6 +189,7 @@ class AnalyticPlant:
             np.zeros(2) if wheel_speeds is None else wheel_speeds, self.batch_size, 2, "wheel_speeds"
         )
         self._time = 0.0
+        self.diverged_at[:] = np.nan
 
     def step(self, wheel_torque, disturbance_torque=None) -> None:
         """Advance one timestep under wheel torque plus disturbance [N m], each (batch, 2).

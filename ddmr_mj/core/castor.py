@@ -30,7 +30,7 @@ from ddmr_mj.core.params import RobotParams
 
 @dataclasses.dataclass(frozen=True)
 class CastorDrag:
-    """A castor's dry friction, for the analytic plant (``AnalyticPlant(..., castor=...)``).
+    """A castor's dry friction, for the analytic plant (``AnalyticPlant(..., castors=...)``).
 
     Attributes:
         friction: mu_c of the castor-floor contact [-].

@@ -17,7 +17,7 @@ import itertools
 
 import numpy as np
 
-_SWEEPS = 200  # block Gauss-Seidel sweeps at most, where a disk is present
+_SWEEPS = 1000  # block Gauss-Seidel sweeps at most, where a disk is present
 _TOLERANCE = 1e-13  # [relative] change of the impulses that ends the sweeps
 
 
@@ -88,16 +88,23 @@ def friction_impulse(
         take = valid & ~solved
         result[take] = impulse[take]
         solved |= take
+    if not solved.all():  # round-off defeated every active set's test: solve those robots iteratively
+        rest = ~solved
+        bias = (free_velocity[rest] @ rows.T) - target[rest]
+        result[rest] = _block_gauss_seidel(delassus, bias, impulse_limit[rest], (), sweeps=_SWEEPS)
     return result
 
 
-def _block_gauss_seidel(delassus, bias, limit, disks) -> np.ndarray:
-    """Minimise 1/2 p'Dp - p'bias over boxes and disks, one block at a time, each block exactly."""
+def _block_gauss_seidel(delassus, bias, limit, disks, sweeps: int | None = None) -> np.ndarray:
+    """Minimise 1/2 p'Dp - p'bias over boxes and disks, one block at a time, each block exactly.
+
+    Rows whose limit is zero carry no impulse. One block alone is solved exactly in one sweep.
+    """
     blocks = [list(d) for d in disks]
     in_disk = {i for d in disks for i in d}
-    blocks += [[k] for k in range(len(delassus)) if k not in in_disk]
+    blocks += [[k] for k in range(len(delassus)) if k not in in_disk and delassus[k, k] > 0]
     impulse = np.zeros_like(bias)
-    for _ in range(1 if len(blocks) == 1 else _SWEEPS):  # one block alone is solved exactly at once
+    for _ in range(1 if len(blocks) == 1 else sweeps or _SWEEPS):
         previous = impulse.copy()
         for block in blocks:
             others = bias[:, block] - impulse @ delassus[block].T + impulse[:, block] @ delassus[np.ix_(block, block)].T
@@ -113,18 +120,27 @@ def _block_gauss_seidel(delassus, bias, limit, disks) -> np.ndarray:
 
 
 def _disk_solve(matrix: np.ndarray, rhs: np.ndarray, radius: np.ndarray) -> np.ndarray:
-    """argmin 1/2 q'Aq - q'r over |q| <= c, (batch, 2): A q = r inside, else (A + l I) q = r with |q| = c."""
-    inside = rhs @ np.linalg.inv(matrix).T
+    """argmin 1/2 q'Aq - q'r over |q| <= c, (batch, 2): A q = r inside, else (A + l I) q = r with |q| = c.
+
+    A is positive semi-definite (singular for a castor on the axle, x_c = 0); a zero radius gives zero.
+    """
+    eigenvalues, vectors = np.linalg.eigh(matrix)
+    eigenvalues = np.maximum(eigenvalues, 0.0)
+    inside = rhs @ np.linalg.pinv(matrix).T
     norm = np.linalg.norm(inside, axis=1)
     out = norm > radius
+    singular = eigenvalues[0] <= 1e-12 * max(eigenvalues[1], 1e-300)
+    if singular:  # the unconstrained minimum is unbounded along the null direction unless r is orthogonal to it
+        out |= np.abs(rhs @ vectors[:, 0]) > 1e-12 * (1.0 + np.linalg.norm(rhs, axis=1))
+    out &= radius > 0
+    result = np.where((radius > 0)[:, None], inside, 0.0)
     if not out.any():
-        return inside
+        return result
     r, c = rhs[out], radius[out]
-    eigenvalues, vectors = np.linalg.eigh(matrix)
     projected = r @ vectors  # components along A's eigenvectors
-    # Newton on the secular equation 1/|q(l)| = 1/c (More and Sorensen): from l = 0, where
-    # |q| > c, it increases l monotonically to the root.
-    lam = np.zeros(len(r))
+    # Newton on the secular equation 1/|q(l)| = 1/c (More and Sorensen): from l at or just above
+    # 0, where |q| > c, it increases l monotonically to the root.
+    lam = np.full(len(r), 1e-12 * max(eigenvalues[1], 1e-300) if singular else 0.0)
     for _ in range(50):
         shifted = eigenvalues + lam[:, None]
         size = np.linalg.norm(projected / shifted, axis=1)
@@ -133,7 +149,5 @@ def _disk_solve(matrix: np.ndarray, rhs: np.ndarray, radius: np.ndarray) -> np.n
         lam = lam + step
         if np.all(np.abs(step) <= 1e-14 * (1.0 + lam)):
             break
-    q = (projected / (eigenvalues + lam[:, None])) @ vectors.T
-    result = inside.copy()
-    result[out] = q
+    result[out] = (projected / (eigenvalues + lam[:, None])) @ vectors.T
     return result

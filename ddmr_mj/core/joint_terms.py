@@ -66,13 +66,15 @@ class WheelJointTerms:
     def __post_init__(self):
         for name in ("damping", "frictionloss"):
             values = getattr(self, name)
-            if len(values) != 2 or not all(math.isfinite(v) and v >= 0 for v in values):
-                raise DdmrError(f"joint {name} takes two finite non-negative numbers (right, left), got {values}")
-        if len(self.torque_range) != 2 or not all(
-            len(r) == 2 and not math.isnan(r[0]) and not math.isnan(r[1]) and r[0] <= 0 <= r[1]
-            for r in self.torque_range
+            if not _numbers(values, 2) or not all(math.isfinite(v) and v >= 0 for v in values):
+                raise DdmrError(f"joint {name} takes two finite non-negative numbers (right, left), got {values!r}")
+        pairs = self.torque_range
+        if not (
+            isinstance(pairs, (tuple, list))
+            and len(pairs) == 2
+            and all(_numbers(r, 2) and not math.isnan(r[0]) and not math.isnan(r[1]) and r[0] <= r[1] for r in pairs)
         ):
-            raise DdmrError(f"joint torque_range takes two (lower <= 0 <= upper) pairs, got {self.torque_range}")
+            raise DdmrError(f"joint torque_range takes two (lower <= upper) pairs [N m], got {pairs!r}")
         if not 0 < self.friction_impedance <= 1 or not self.friction_damping_rate >= 0:
             raise DdmrError(
                 "friction impedance must be in (0, 1] and its damping rate non-negative, got "
@@ -122,3 +124,12 @@ class WheelJointTerms:
             (lr, ur), (ll, ul) = self.torque_range
             lines.append(f"applied torque range [{lr:g}, {ur:g}], [{ll:g}, {ul:g}] N m (right, left)")
         return lines
+
+
+def _numbers(values, count: int) -> bool:
+    """Whether ``values`` is a sequence of ``count`` real numbers."""
+    return (
+        isinstance(values, (tuple, list))
+        and len(values) == count
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+    )

@@ -47,28 +47,32 @@ def scrub_moment(friction: float, tyre_width: float, wheel_loads) -> float:
 
 @dataclasses.dataclass(frozen=True)
 class TyreScrub:
-    """The scrub of two cylinder tyres, for the analytic plant (``AnalyticPlant(..., scrub=...)``).
+    """The scrub of a robot's tyres, for the analytic plant (``AnalyticPlant(..., scrub=...)``).
 
     Attributes:
         friction: mu of the tyre-floor contact [-].
-        tyre_width: w [m].
+        tyre_widths: w of the (right, left) tyre [m]; 0 for a point-contact tyre.
         wheel_loads: normal force N on the (right, left) tyre [N].
     """
 
     friction: float
-    tyre_width: float
+    tyre_widths: tuple[float, float]
     wheel_loads: tuple[float, float]
 
     def __post_init__(self):
-        scrub_moment(self.friction, self.tyre_width, self.wheel_loads)  # checks the numbers
+        if len(self.tyre_widths) != 2 or len(self.wheel_loads) != 2:
+            raise DdmrError("scrub takes two tyre widths and two wheel loads (right, left)")
+        for width, load in zip(self.tyre_widths, self.wheel_loads):
+            scrub_moment(self.friction, width, [load])  # checks the numbers
 
     @property
     def moment(self) -> float:
-        """The couple of both tyres, mu w (N_r + N_l) / 2 [N m]."""
-        return scrub_moment(self.friction, self.tyre_width, self.wheel_loads)
+        """The couple of both tyres, mu (w_r N_r + w_l N_l) / 2 [N m]."""
+        return sum(scrub_moment(self.friction, w, [n]) for w, n in zip(self.tyre_widths, self.wheel_loads))
 
     def describe(self) -> str:
+        widths = " / ".join(f"{w * 1e3:.0f}" for w in self.tyre_widths)
         return (
-            f"tyre scrub: {self.tyre_width * 1e3:.0f} mm cylinders, mu {self.friction:g}, loads "
+            f"tyre scrub: {widths} mm cylinders, mu {self.friction:g}, loads "
             f"{self.wheel_loads[0]:.3g} / {self.wheel_loads[1]:.3g} N: a dry yaw friction of {self.moment:.4g} N m"
         )

@@ -16,6 +16,7 @@ import numpy as np
 from ddmr_mj.core.castor import CastorDrag
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.scrub import TyreScrub
+from ddmr_mj.mj.extraction import subtree
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.robot import RobotModel
 
@@ -78,39 +79,40 @@ def grip_torque(robot: RobotModel) -> np.ndarray:
     return np.array([c.friction[0] * c.normal_force for c in contacts]) * robot.params.wheel_radius
 
 
-def tyre_scrub(robot: RobotModel) -> TyreScrub | None:
+def tyre_scrub(robot: RobotModel, data: mujoco.MjData | None = None) -> TyreScrub | None:
     """The scrub of the robot's cylinder tyres at rest (:class:`ddmr_mj.core.scrub.TyreScrub`); none for spheres.
 
-    The width of a cylinder tyre is its length along the axle; mu and N are those of the
-    contacts MuJoCo resolves with the robot at rest.
+    The width of a cylinder tyre is its length along the axle (0 for a point-contact tyre); mu and
+    N are those of the contacts MuJoCo resolves with the robot at rest (``data``, default
+    :func:`settled`).
     """
     model = robot.model
-    widths = [
-        2.0 * float(model.geom_size[g, 1])
-        for wheel in robot.wheels
-        for g in wheel.collision_geoms[:1]
-        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER
-    ]
-    if len(widths) < 2:
+    widths = tuple(
+        2.0 * float(model.geom_size[g, 1]) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER else 0.0
+        for g in (wheel.collision_geoms[0] for wheel in robot.wheels)
+    )
+    if not any(widths):
         return None
-    contacts = wheel_contacts(robot, settled(robot))
+    contacts = wheel_contacts(robot, settled(robot) if data is None else data)
     return TyreScrub(
         friction=float(min(c.friction[0] for c in contacts)),
-        tyre_width=float(np.mean(widths)),
+        tyre_widths=widths,
         wheel_loads=tuple(float(c.normal_force) for c in contacts),
     )
 
 
-def castor_drags(robot: RobotModel) -> tuple[CastorDrag, ...]:
+def castor_drags(robot: RobotModel, data: mujoco.MjData | None = None) -> tuple[CastorDrag, ...]:
     """The castors with friction at rest (:class:`ddmr_mj.core.castor.CastorDrag`), one per floor contact.
 
-    Every floor contact of the robot that is not a wheel's and whose resolved contact has
-    sliding friction (``condim`` 3 or more, mu > 0); its position is taken from P in the robot's
-    frame, its load from the contact force at rest. Empty for frictionless castors.
+    Every contact between one of the robot's own bodies (not a wheel) and the world whose resolved
+    contact has sliding friction (``condim`` 3 or more, mu > 0) and carries load; its position is
+    taken from P in the robot's frame, its load from the contact force at rest (``data``, default
+    :func:`settled`). Empty for frictionless castors.
     """
-    model, data = robot.model, settled(robot)
+    model = robot.model
+    data = settled(robot) if data is None else data
     wheel_geoms = {g for wheel in robot.wheels for g in wheel.collision_geoms}
-    bodies = set(range(model.nbody)) - {0}
+    robot_bodies = set(subtree(model, robot.base_body_id))
     rotation = data.xmat[robot.base_body_id].reshape(3, 3)
     heading = rotation @ robot.heading
     lateral = np.cross(_UP, heading)
@@ -118,12 +120,14 @@ def castor_drags(robot: RobotModel) -> tuple[CastorDrag, ...]:
     castors, wrench = [], np.zeros(6)
     for index in range(data.ncon):
         contact = data.contact[index]
-        geoms = {int(contact.geom1), int(contact.geom2)}
-        if geoms & wheel_geoms or not any(model.geom_bodyid[g] in bodies for g in geoms):
-            continue
+        bodies = {int(model.geom_bodyid[contact.geom1]), int(model.geom_bodyid[contact.geom2])}
+        if {int(contact.geom1), int(contact.geom2)} & wheel_geoms or 0 not in bodies or not bodies & robot_bodies:
+            continue  # only the robot's own non-wheel geoms against the world (the floor)
         if contact.dim < 3 or contact.friction[0] <= 0:
             continue
         mujoco.mj_contactForce(model, data, index, wrench)
+        if wrench[0] <= 0:
+            continue
         offset = contact.pos - midpoint
         castors.append(
             CastorDrag(
@@ -133,6 +137,20 @@ def castor_drags(robot: RobotModel) -> tuple[CastorDrag, ...]:
             )
         )
     return tuple(castors)
+
+
+def extended_terms(robot: RobotModel, *, torque_range: bool = True) -> tuple[list[str], TyreScrub | None, tuple[CastorDrag, ...]]:
+    """(what the extended analytic model adds for ``robot``, one line each; its tyre scrub; its castor drags).
+
+    ``torque_range=False`` leaves out the actuators' range, for studies that set their own.
+    """
+    data = settled(robot)
+    scrub, castors = tyre_scrub(robot, data), castor_drags(robot, data)
+    lines = robot.joint_terms.describe()
+    if not torque_range:
+        lines = robot.joint_terms.only([t for t in robot.joint_terms.present if t != "torque_range"]).describe()
+    lines += [scrub.describe()] if scrub is not None else []
+    return lines + [castor.describe() for castor in castors], scrub, castors
 
 
 def tyre_friction(robot: RobotModel) -> float:

@@ -187,9 +187,9 @@ def read_joint_terms(robot: RobotModel) -> tuple[WheelJointTerms, tuple[str, ...
             lower, upper = _tighter((lower, upper), tuple(model.jnt_actfrcrange[wheel.joint_id]))
         if wheel.sign < 0:
             lower, upper = -upper, -lower
-        if not lower <= 0 <= upper:
+        if not lower <= upper:
             raise DdmrError(
-                f"wheel joint {wheel.joint_name!r}: its actuator's torque range [{lower:g}, {upper:g}] N m excludes zero"
+                f"wheel joint {wheel.joint_name!r}: its actuator's ctrlrange, forcerange and actuatorfrcrange leave no torque"
             )
         ranges.append((float(lower), float(upper)))
     wheel_joints = {w.joint_id for w in robot.wheels}
@@ -202,11 +202,21 @@ def read_joint_terms(robot: RobotModel) -> tuple[WheelJointTerms, tuple[str, ...
                 f"tendon {name!r} couples the wheels with damping {model.tendon_damping[tendon]:g} and friction loss "
                 f"{model.tendon_frictionloss[tendon]:g} (neither model covers it)"
             )
-    # MuJoCo's soft friction-loss constraint (velocity only, so its impedance is dmin and its
-    # reference acceleration -b v, b = 2 / (dmax timeconst)); the wheels share the right one's.
+    # MuJoCo's soft friction-loss constraint: velocity only, so its impedance is dmin and its
+    # reference acceleration -b v, b = 2 / (dmax timeconst), or -solref[1] / dmax in direct form
+    # (engine_core_constraint.c). Both wheels take the right one's; a difference is reported.
     solref, solimp = model.dof_solref[robot.right.dof], model.dof_solimp[robot.right.dof]
-    timeconst = max(float(solref[0]), 2 * float(model.opt.timestep))  # MuJoCo clamps it to 2 dt
-    rate = 2.0 / (float(solimp[1]) * timeconst) if solref[0] > 0 else -float(solref[1])
+    dmax = max(float(solimp[1]), 1e-15)
+    if solref[1] > 0:
+        timeconst = float(solref[0])
+        if not model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_REFSAFE:
+            timeconst = max(timeconst, 2 * float(model.opt.timestep))  # MuJoCo's safety clamp
+        rate = 2.0 / (dmax * timeconst)
+    else:
+        rate = -float(solref[1]) / dmax
+    left = robot.left.dof
+    if not (np.allclose(model.dof_solref[left], solref) and np.allclose(model.dof_solimp[left], solimp)):
+        notes.append("the wheel joints' friction-loss solref/solimp differ; the extended model uses the right one's")
     terms = WheelJointTerms(
         damping=tuple(float(model.dof_damping[w.dof]) for w in robot.wheels),
         frictionloss=tuple(float(model.dof_frictionloss[w.dof]) for w in robot.wheels),

@@ -280,9 +280,10 @@ def _analytic_plant_words(result: CircleResult) -> str:
         f"I_c {params.chassis_yaw_inertia:.4g} kg m^2, I_w {params.wheel_spin_inertia:.4g} kg m^2, R {params.wheel_radius:.4g} m, "
         f"L {params.half_track:.4g} m, a {params.com_offset:+.4g} m)"
     )
+    words += "; each torque setting's range applies to both plants"
     if result.extended_terms:
-        return words + ", extended with " + "; ".join(result.extended_terms) + "."
-    return words + "; the robot adds nothing to the ideal model."
+        return words + "; extended with " + "; ".join(result.extended_terms) + "."
+    return words + "; the robot adds nothing else to the ideal model."
 
 
 def _disturbance_words(result: CircleResult) -> str:

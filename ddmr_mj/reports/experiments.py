@@ -171,7 +171,9 @@ def run_validation_experiment(config: ValidationConfig, *, out) -> tuple[pathlib
         result = validate(robot, duration=config.duration, torque_scale=config.torque_scale)
         structure = structural_check(robot)
         study = (
-            settings_study(config.robot.model, wheels=config.robot.wheels, duration=config.duration)
+            settings_study(
+                config.robot.model, wheels=config.robot.wheels, duration=config.duration, base=robot_settings(config)
+            )
             if config.study
             else None
         )

@@ -93,8 +93,8 @@ def _structure_lines(payload: dict) -> list[str]:
     lines += [
         "",
         "Open-loop position gap / path length with each analytic variant: each Coriolis term with ideal joints "
-        "and point-contact tyres, and where the robot has joint damping, friction loss, a torque range or "
-        "cylinder tyres, the extended model and each of those terms alone:",
+        "and point-contact tyres, and where the robot has joint damping, friction loss, a torque range, "
+        "cylinder tyres or a castor with friction, the extended model and each of those terms alone:",
         "",
     ]
     names = list(payload["profiles"])

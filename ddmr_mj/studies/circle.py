@@ -22,7 +22,7 @@ from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for
 from ddmr_mj.core.metrics import indices, path_length, position_gap, reaching_time
 from ddmr_mj.core.references import ReferenceSamples, sample_reference
 from ddmr_mj.core.traces import Traces
-from ddmr_mj.mj.analysis import castor_drags, grip_torque, tyre_friction, tyre_scrub
+from ddmr_mj.mj.analysis import extended_terms, grip_torque, tyre_friction
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.robot import RobotModel
@@ -78,7 +78,7 @@ class CircleResult:
     friction: float  # tyre-floor sliding friction of the contacts [-]
     disturbance: DisturbanceConfig  # the disturbance as run: the configured one sized for this robot
     disturbance_factor: float  # its factor on the configured N m (1 unless config.disturbance.scaling)
-    extended_terms: list[str]  # what the analytic plant adds to the ideal model for this robot, one line each
+    extended_terms: list[str]  # what the analytic plant adds for this robot besides each setting's torque range
     feasible: FeasibleResult | None = None  # the traction-feasible cascades, under the motor limit
 
     def run(self, *, plant: str, torque_setting: str, outer: str, inner: str) -> Run:
@@ -180,23 +180,15 @@ def run_circle(
         friction,
         disturbance,
         disturbance_factor,
-        extended_terms(robot),
+        extended_terms(robot, torque_range=False)[0],
         feasible,
     )
-
-
-def extended_terms(robot: RobotModel) -> list[str]:
-    """What the extended analytic model adds for ``robot`` (joint terms, tyre scrub, castor drag), one line each."""
-    scrub = tyre_scrub(robot)
-    lines = robot.joint_terms.describe() + ([scrub.describe()] if scrub is not None else [])
-    return lines + [castor.describe() for castor in castor_drags(robot)]
 
 
 def _paper_runs(config, robots, limits, reference, starts, disturbance, progress, snapshot_every):
     """((plant, torque setting, outer, inner), traces) of the paper's cascade, every combination."""
     params, timestep = robots["unlimited"].params, robots["unlimited"].timestep
-    scrubs = {setting: tyre_scrub(robot) for setting, robot in robots.items()}
-    castors = {setting: castor_drags(robot) for setting, robot in robots.items()}
+    _, scrub, castors = extended_terms(robots["unlimited"])  # the torque setting changes neither
     for setting, limit in limits.items():
         for outer in config.outer_laws:
             for inner in config.inner_laws:
@@ -211,8 +203,8 @@ def _paper_runs(config, robots, limits, reference, starts, disturbance, progress
                             batch_size=len(starts),
                             coriolis=config.analytic_coriolis,
                             joint_terms=robots[setting].joint_terms,  # extended model: the file's joint terms
-                            scrub=scrubs[setting],  # its tyres' scrub
-                            castors=castors[setting],  # and its castor's drag
+                            scrub=scrub,  # its tyres' scrub
+                            castors=castors,  # and its castor's drag
                         )
                     traces = simulate(
                         plant,

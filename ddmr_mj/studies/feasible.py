@@ -21,7 +21,7 @@ from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for
 from ddmr_mj.core.feasible import FEASIBLE_LAWS, ReferenceFunction, TractionLimits
 from ddmr_mj.core.metrics import convergence_time, indices, path_length, position_gap
 from ddmr_mj.core.references import ReferenceSamples, sample_reference
-from ddmr_mj.mj.analysis import castor_drags, tyre_scrub
+from ddmr_mj.mj.analysis import extended_terms
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.robot import RobotModel
 
@@ -97,7 +97,7 @@ def run_feasible(
     gaussian, rho = disturbance_samples(disturbance, reference.time, np.random.default_rng(config.seed))
     initial = starts(reference)
     # The extended analytic model: the tyres' scrub where they are cylinders, castor drag where it has friction.
-    scrub, castors = tyre_scrub(robot), castor_drags(robot)
+    _, scrub, castors = extended_terms(robot)
     runs = []
     for law in config.feasible.laws:
         for plant_name in plants:

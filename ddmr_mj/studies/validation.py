@@ -21,7 +21,7 @@ from ddmr_mj.core.metrics import path_length, position_gap
 from ddmr_mj.core.open_loop import PROFILES, Profile, default_torque_scale, run_open_loop
 from ddmr_mj.core.scrub import TyreScrub
 from ddmr_mj.core.traces import Traces
-from ddmr_mj.mj.analysis import castor_drags, tyre_scrub, wheel_space_dynamics
+from ddmr_mj.mj.analysis import extended_terms, wheel_space_dynamics
 from ddmr_mj.mj.loading import DEFAULT_ROBOT, DEFAULT_WHEELS, load_robot
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.robot import RobotModel
@@ -56,7 +56,7 @@ STUDY_VARIANTS: tuple[tuple[str, str, ModelSettings], ...] = (
 )
 
 
-EXTENDED = "extended"  # the derived model plus every joint term the robot has
+EXTENDED = "extended"  # the derived model plus the robot's joint terms, tyre scrub and castor drag
 
 
 @dataclasses.dataclass
@@ -79,7 +79,7 @@ class Validation:
 
 
 def analytic_variants(robot: RobotModel, scrub: TyreScrub | None, castors: tuple[CastorDrag, ...]) -> dict:
-    """Analytic variant name -> AnalyticPlant keyword arguments (coriolis, joint_terms, scrub) for ``robot``.
+    """Analytic variant name -> AnalyticPlant keyword arguments (coriolis, joint_terms, scrub, castors) for ``robot``.
 
     Every Coriolis term with ideal joints, point-contact tyres and a frictionless castor; where the
     robot's wheel joints have damping, friction loss or a torque range, its tyres are cylinders or
@@ -132,7 +132,7 @@ def validate(
     )
     wall = time.perf_counter() - start
     analytic, rows = {}, {}
-    scrub, castors = tyre_scrub(robot), castor_drags(robot)
+    extended, scrub, castors = extended_terms(robot)
     for name, options in analytic_variants(robot, scrub, castors).items():
         plant = AnalyticPlant(robot.params, timestep=robot.timestep, batch_size=len(profiles), **options)
         with np.errstate(over="ignore", invalid="ignore"):  # "eq33" injects energy and may blow up
@@ -140,8 +140,6 @@ def validate(
         rows[name] = gaps(analytic[name], mujoco_traces)
         for row, slip in zip(rows[name], np.max(mujoco_traces.slip, axis=(0, 2))):
             row["max_wheel_slip_m_s"] = float(slip)
-    extended = robot.joint_terms.describe() + ([scrub.describe()] if scrub is not None else [])
-    extended += [castor.describe() for castor in castors]
     return Validation(robot, profiles, duration, scale, mujoco_traces, analytic, rows, wall, direction, extended)
 
 
@@ -171,16 +169,34 @@ def structural_check(robot: RobotModel, *, states: int = 20, seed: int = 0, max_
 
 
 def settings_study(
-    path=DEFAULT_ROBOT, *, wheels=DEFAULT_WHEELS, duration: float = 5.0, variants=STUDY_VARIANTS
+    path=DEFAULT_ROBOT,
+    *,
+    wheels=DEFAULT_WHEELS,
+    duration: float = 5.0,
+    variants=STUDY_VARIANTS,
+    base: ModelSettings | None = None,
 ) -> list[dict]:
-    """The validation under each variant of the contact and solver settings, one row each."""
+    """The validation under each variant of the contact and solver settings, one row each.
+
+    ``base`` holds the overrides of the run being studied (its timestep, tyre shape); a variant's
+    own settings take precedence over it.
+    """
     rows = []
     base_wall = None
     for label, description, settings in variants:
+        if base is not None:
+            settings = dataclasses.replace(
+                base,
+                **{
+                    f.name: getattr(settings, f.name)
+                    for f in dataclasses.fields(settings)
+                    if getattr(settings, f.name) != f.default
+                },
+            )
         robot = load_robot(path, wheels=wheels, settings=settings)
         result = validate(robot, duration=duration)
-        derived = result.rows[result.headline]
-        worst = int(np.argmax([r["position_gap_fraction"] for r in derived]))
+        headline = result.rows[result.headline]
+        worst = int(np.argmax([r["position_gap_fraction"] for r in headline]))
         ideal = max(r["position_gap_fraction"] for r in result.rows["derived"])
         per_second = result.wall_time / duration
         base_wall = base_wall or per_second
@@ -189,11 +205,11 @@ def settings_study(
                 "variant": label,
                 "settings": description,
                 "analytic_model": result.headline,
-                "max_position_gap_fraction": derived[worst]["position_gap_fraction"],
+                "max_position_gap_fraction": headline[worst]["position_gap_fraction"],
                 "ideal_max_position_gap_fraction": ideal,
                 "worst_profile": result.profiles[worst].name,
-                "max_heading_gap_rad": max(r["max_heading_gap_rad"] for r in derived),
-                "max_wheel_slip_m_s": max(r["max_wheel_slip_m_s"] for r in derived),
+                "max_heading_gap_rad": max(r["max_heading_gap_rad"] for r in headline),
+                "max_wheel_slip_m_s": max(r["max_wheel_slip_m_s"] for r in headline),
                 "wall_time_ratio": per_second / base_wall,
             }
         )
