@@ -15,6 +15,7 @@ import dataclasses
 import json
 import os
 import pathlib
+import signal
 import sys
 import types
 import typing
@@ -113,11 +114,37 @@ def select_renderer(name: str) -> None:
         ) from None
 
 
+class Interrupted(BaseException):
+    """A SIGINT (Ctrl-C) or SIGTERM arrived: unwinds like KeyboardInterrupt, so run folders clean up."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _interrupt(signum, _frame):
+    raise Interrupted(signum)
+
+
 def run_main(main, argv=None) -> int:
-    """Call ``main(argv)``; a DdmrError becomes 'error: ...' on stderr and exit status 2."""
+    """Call ``main(argv)``; a DdmrError becomes 'error: ...' on stderr and exit status 2.
+
+    Ctrl-C and SIGTERM stop the run: its unfinished folder is removed (``new_run_dir``), one line
+    says so, and the exit status is 128 + the signal number (130, 143), as a shell reports it.
+    A ``kill -9`` cannot be caught; it leaves the hidden ``.<name>.partial`` folder with its
+    ``INCOMPLETE`` marker, never a folder that looks finished.
+    """
+    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         main(argv)
     except DdmrError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    except Interrupted as stop:
+        name = signal.Signals(stop.signum).name
+        print(f"error: interrupted by {name}; the unfinished run folder was removed", file=sys.stderr)
+        return 128 + stop.signum
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return 0

@@ -11,6 +11,9 @@ import shutil
 from ddmr_mj.core.errors import DdmrError
 
 
+INCOMPLETE = "INCOMPLETE"  # marker file of a run folder that has not finished
+
+
 @dataclasses.dataclass(frozen=True)
 class RunDir:
     work: pathlib.Path  # where files are written while the run is going
@@ -22,7 +25,9 @@ def new_run_dir(out: str | pathlib.Path, prefix: str):
     """Yield a :class:`RunDir` for a fresh folder ``out/<prefix>-<timestamp>[-n]``.
 
     The work happens in a hidden ``.partial`` sibling that is renamed into place at the end and
-    removed on any error, so a failed run leaves nothing behind and an earlier run is never touched.
+    removed on any error or interruption, so a failed run leaves nothing behind and an earlier run
+    is never touched. The sibling holds an ``INCOMPLETE`` file until the rename, so a run killed
+    where nothing can clean up (``kill -9``) is marked as such.
     """
     out = pathlib.Path(out)
     if out.exists() and not out.is_dir():
@@ -36,6 +41,7 @@ def new_run_dir(out: str | pathlib.Path, prefix: str):
             name = f"{prefix}-{stamp}-{n}"
         run = RunDir(work=out / f".{name}.partial", final=out / name)
         run.work.mkdir()
+        (run.work / INCOMPLETE).write_text("this run did not finish: nothing in this folder is a result\n")
     except OSError as error:
         raise DdmrError(f"--out {out} cannot be written: {error.strerror or error}") from None
     try:
@@ -43,6 +49,7 @@ def new_run_dir(out: str | pathlib.Path, prefix: str):
     except BaseException:
         shutil.rmtree(run.work, ignore_errors=True)
         raise
+    (run.work / INCOMPLETE).unlink()
     run.work.rename(run.final)
 
 
