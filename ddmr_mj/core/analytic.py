@@ -32,7 +32,7 @@ import numpy as np
 
 from ddmr_mj.core.castor import CastorDrag
 from ddmr_mj.core.errors import DdmrError
-from ddmr_mj.core.friction import friction_impulse, stuck_target
+from ddmr_mj.core.friction import DryFriction, stuck_target
 from ddmr_mj.core.joint_terms import WheelJointTerms
 from ddmr_mj.core.params import RobotParams, apply_2x2
 from ddmr_mj.core.plant import as_batch, check_timestep, torque_input
@@ -163,6 +163,9 @@ class AnalyticPlant:
             soft += [False, False]
         self._friction_rows = np.array(rows) if rows else None
         self._friction_limits, self._soft_rows = self.timestep * np.array(limits), np.array(soft)
+        self._dry_friction = (
+            DryFriction(params.inverse_wheel_space_inertia, self._friction_rows, self._disks) if rows else None
+        )
         self._state = np.zeros((batch_size, 5))
         self._time = 0.0
         self.diverged_at = np.full(batch_size, np.nan)  # [s], NaN while the state stays finite
@@ -195,7 +198,7 @@ class AnalyticPlant:
         """Advance one timestep under wheel torque plus disturbance [N m], each (batch, 2).
 
         The torque is first limited to the actuators' range (extended model). Dry friction is
-        resolved as an impulse over the step (:func:`~ddmr_mj.core.friction.friction_impulse`)
+        resolved as an impulse over the step (:meth:`~ddmr_mj.core.friction.DryFriction.impulse`)
         from the speeds the step would reach without it, then applied as a constant torque during
         a second pass, so that a wheel held by friction stays at rest within the step.
         """
@@ -222,10 +225,7 @@ class AnalyticPlant:
         terms = self.joint_terms
         soft = stuck_target(start, free, terms.friction_impedance, terms.friction_damping_rate, self.timestep)
         target = np.where(self._soft_rows, soft, 0.0)
-        impulse = friction_impulse(
-            free_speeds, self.params.inverse_wheel_space_inertia, rows, self._friction_limits, target, self._disks
-        )
-        return impulse @ rows
+        return self._dry_friction.impulse(free_speeds, self._friction_limits, target) @ rows
 
     def _rk4(self, state: np.ndarray, torque: np.ndarray) -> np.ndarray:
         h = self.timestep

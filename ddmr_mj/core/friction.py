@@ -32,6 +32,77 @@ def stuck_target(start_velocity, free_velocity, impedance: float, damping_rate: 
     return target - timestep * impedance * damping_rate * start_velocity
 
 
+class DryFriction:
+    r"""The dry-friction rows of one robot, set up once (the per-step solve is :meth:`impulse`).
+
+    Args:
+        inverse_inertia: :math:`\mathbf M^{-1}`, (2, 2).
+        rows: :math:`\mathbf J`, (n, 2), one velocity of the wheel coordinates per row.
+        disks: pairs (i, j) of rows that form one isotropic 2-D friction (a castor's contact).
+    """
+
+    def __init__(self, inverse_inertia: np.ndarray, rows: np.ndarray, disks=()):
+        self.rows = np.asarray(rows, dtype=float)
+        self.disks = tuple(tuple(d) for d in disks)
+        self.delassus = self.rows @ inverse_inertia @ self.rows.T  # row velocity change per unit impulse
+        # Every active set of the exact solve, with the inverse of its stuck block (constant).
+        self._active_sets = []
+        for signs in itertools.product((0.0, -1.0, 1.0), repeat=len(self.rows)) if not self.disks else ():
+            signs = np.array(signs)
+            fixed, free = signs != 0, signs == 0
+            inverse = np.linalg.pinv(self.delassus[np.ix_(free, free)]) if free.any() else None
+            self._active_sets.append((signs, fixed, free, inverse))
+
+    def impulse(self, free_velocity: np.ndarray, impulse_limit: np.ndarray, target: np.ndarray) -> np.ndarray:
+        r"""One step's dry-friction impulses :math:`\mathbf p` [N m s], (batch, n), on n friction rows.
+
+        Row :math:`k` is a velocity :math:`u_k = \mathbf j_k^\top\boldsymbol\omega` of the wheel
+        coordinates (a wheel's speed for joint friction loss; the yaw rate for tyre scrub). From the
+        speeds :math:`\boldsymbol\omega_f` the step reaches without friction, the impulses give
+        :math:`\boldsymbol\omega^+ = \boldsymbol\omega_f - \mathbf M^{-1}\mathbf J^\top\mathbf p`
+        with, per row, either *stuck*: :math:`u^+_k = u^*_k`, :math:`|p_k| \le h f_k`, or *sliding*:
+        :math:`p_k = \pm h f_k` and :math:`\pm(u^+_k - u^*_k) \ge 0` (Coulomb's law). That is a linear
+        complementarity problem with matrix :math:`\mathbf J\mathbf M^{-1}\mathbf J^\top`, positive
+        semi-definite, so the speeds it gives are unique (the impulses too where the rows are
+        independent); it is solved exactly by trying every active set (3^n, their stuck blocks
+        inverted once in the constructor). With a disk (limited by ``impulse_limit[:, i]`` of its
+        first row) it is solved by block Gauss-Seidel instead, each block exactly.
+
+        Args:
+            free_velocity: :math:`\boldsymbol\omega_f`, (batch, 2) [rad/s].
+            impulse_limit: :math:`h f_k`, (n,) or (batch, n) [N m s].
+            target: :math:`u^*_k`, (batch, n) (:func:`stuck_target`; zero for hard friction).
+        """
+        free_velocity = np.asarray(free_velocity, dtype=float)
+        rows, delassus = self.rows, self.delassus
+        impulse_limit = np.broadcast_to(np.asarray(impulse_limit, dtype=float), (free_velocity.shape[0], len(rows)))
+        if self.disks:
+            return _block_gauss_seidel(delassus, free_velocity @ rows.T - target, impulse_limit, self.disks)
+        result = np.zeros((free_velocity.shape[0], len(rows)))
+        solved = np.zeros(free_velocity.shape[0], dtype=bool)
+        row_velocity = free_velocity @ rows.T
+        for signs, fixed, free, inverse in self._active_sets:
+            impulse = np.zeros_like(result)
+            impulse[:, fixed] = signs[fixed] * impulse_limit[:, fixed]
+            if inverse is not None:
+                # Stuck rows reach their target: solve for their impulses given the fixed ones.
+                rest = row_velocity - impulse @ delassus.T - target
+                impulse[:, free] = rest[:, free] @ inverse.T
+            after = row_velocity - impulse @ delassus.T
+            valid = np.all(np.abs(impulse[:, free]) <= impulse_limit[:, free] * (1 + 1e-9) + 1e-15, axis=1)
+            valid &= np.all(np.abs((after - target)[:, free]) <= 1e-9 * (1 + np.abs(target[:, free])), axis=1)
+            if fixed.any():
+                valid &= np.all(signs[fixed] * (after - target)[:, fixed] >= -1e-12, axis=1)
+            take = valid & ~solved
+            result[take] = impulse[take]
+            solved |= take
+        if not solved.all():  # round-off defeated every active set's test: solve those robots iteratively
+            rest = ~solved
+            bias = (free_velocity[rest] @ rows.T) - target[rest]
+            result[rest] = _block_gauss_seidel(delassus, bias, impulse_limit[rest], (), sweeps=_SWEEPS)
+        return result
+
+
 def friction_impulse(
     free_velocity: np.ndarray,
     inverse_inertia: np.ndarray,
@@ -40,59 +111,8 @@ def friction_impulse(
     target: np.ndarray,
     disks=(),
 ) -> np.ndarray:
-    r"""One step's dry-friction impulses :math:`\mathbf p` [N m s], (batch, n), on n friction rows.
-
-    Row :math:`k` is a velocity :math:`u_k = \mathbf j_k^\top\boldsymbol\omega` of the wheel
-    coordinates (a wheel's speed for joint friction loss; the yaw rate for tyre scrub). From the
-    speeds :math:`\boldsymbol\omega_f` the step reaches without friction, the impulses give
-    :math:`\boldsymbol\omega^+ = \boldsymbol\omega_f - \mathbf M^{-1}\mathbf J^\top\mathbf p`
-    with, per row, either *stuck*: :math:`u^+_k = u^*_k`, :math:`|p_k| \le h f_k`, or *sliding*:
-    :math:`p_k = \pm h f_k` and :math:`\pm(u^+_k - u^*_k) \ge 0` (Coulomb's law). That is a linear
-    complementarity problem with matrix :math:`\mathbf J\mathbf M^{-1}\mathbf J^\top`, positive
-    semi-definite, so the speeds it gives are unique (the impulses too where the rows are
-    independent); it is solved exactly by trying every active set (3^n, n <= 3 here).
-
-    Args:
-        free_velocity: :math:`\boldsymbol\omega_f`, (batch, 2) [rad/s].
-        inverse_inertia: :math:`\mathbf M^{-1}`, (2, 2).
-        rows: :math:`\mathbf J`, (n, 2).
-        impulse_limit: :math:`h f_k`, (n,) or (batch, n) [N m s].
-        target: :math:`u^*_k`, (batch, n) (:func:`stuck_target`; zero for hard friction).
-        disks: pairs (i, j) of rows that form one isotropic 2-D friction, limited by
-            ``impulse_limit[:, i]``; solved by block Gauss-Seidel (exact per block) instead.
-    """
-    free_velocity = np.asarray(free_velocity, dtype=float)
-    rows = np.asarray(rows, dtype=float)
-    impulse_limit = np.broadcast_to(np.asarray(impulse_limit, dtype=float), (free_velocity.shape[0], len(rows)))
-    count = len(rows)
-    delassus = rows @ inverse_inertia @ rows.T  # velocity change of each row per unit impulse
-    if disks:
-        return _block_gauss_seidel(delassus, free_velocity @ rows.T - target, impulse_limit, disks)
-    result = np.zeros((free_velocity.shape[0], count))
-    solved = np.zeros(free_velocity.shape[0], dtype=bool)
-    row_velocity = free_velocity @ rows.T
-    for signs in itertools.product((0.0, -1.0, 1.0), repeat=count):
-        signs = np.array(signs)
-        fixed, free = signs != 0, signs == 0
-        impulse = np.zeros_like(result)
-        impulse[:, fixed] = signs[fixed] * impulse_limit[:, fixed]
-        if free.any():
-            # Stuck rows reach their target: solve for their impulses given the fixed ones.
-            rest = row_velocity - impulse @ delassus.T - target
-            impulse[:, free] = rest[:, free] @ np.linalg.pinv(delassus[np.ix_(free, free)]).T
-        after = row_velocity - impulse @ delassus.T
-        valid = np.all(np.abs(impulse[:, free]) <= impulse_limit[:, free] * (1 + 1e-9) + 1e-15, axis=1)
-        valid &= np.all(np.abs((after - target)[:, free]) <= 1e-9 * (1 + np.abs(target[:, free])), axis=1)
-        if fixed.any():
-            valid &= np.all(signs[fixed] * (after - target)[:, fixed] >= -1e-12, axis=1)
-        take = valid & ~solved
-        result[take] = impulse[take]
-        solved |= take
-    if not solved.all():  # round-off defeated every active set's test: solve those robots iteratively
-        rest = ~solved
-        bias = (free_velocity[rest] @ rows.T) - target[rest]
-        result[rest] = _block_gauss_seidel(delassus, bias, impulse_limit[rest], (), sweeps=_SWEEPS)
-    return result
+    """:meth:`DryFriction.impulse` for a problem solved once (builds the :class:`DryFriction`)."""
+    return DryFriction(inverse_inertia, rows, disks).impulse(free_velocity, impulse_limit, target)
 
 
 def _block_gauss_seidel(delassus, bias, limit, disks, sweeps: int | None = None) -> np.ndarray:

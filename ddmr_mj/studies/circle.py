@@ -137,13 +137,14 @@ def run_circle(
         for name, limit in limits.items()
     }
     reference = sample_reference(config.reference, duration=config.duration, timestep=robot.timestep)
+    extended = extended_terms(robot, torque_range=False)  # (lines, tyre scrub, castor drags): no setting changes them
     disturbance, disturbance_factor = for_robot(config.disturbance, robot.params)
     gaussian, uncertainty = disturbance_samples(disturbance, reference.time, np.random.default_rng(config.seed))
     starts = experiment_starts(config, reference)
     runs = [
         Run(plant, setting, limits[setting], outer, inner, traces)
         for (plant, setting, outer, inner), traces in _paper_runs(
-            config, robots, limits, reference, starts, gaussian + uncertainty, progress, snapshot_every
+            config, robots, limits, reference, starts, gaussian + uncertainty, progress, snapshot_every, extended[1:]
         )
     ]
     params, timestep = robot.params, robot.timestep
@@ -180,15 +181,15 @@ def run_circle(
         friction,
         disturbance,
         disturbance_factor,
-        extended_terms(robot, torque_range=False)[0],
+        extended[0],
         feasible,
     )
 
 
-def _paper_runs(config, robots, limits, reference, starts, disturbance, progress, snapshot_every):
+def _paper_runs(config, robots, limits, reference, starts, disturbance, progress, snapshot_every, contact_terms):
     """((plant, torque setting, outer, inner), traces) of the paper's cascade, every combination."""
     params, timestep = robots["unlimited"].params, robots["unlimited"].timestep
-    _, scrub, castors = extended_terms(robots["unlimited"])  # the torque setting changes neither
+    scrub, castors = contact_terms
     for setting, limit in limits.items():
         for outer in config.outer_laws:
             for inner in config.inner_laws:
