@@ -10,7 +10,7 @@ rolling speed, and their friction forces, :math:`\mp\mu N_{1,2}`, form a couple
 .. math:: M_{tyre} = \mu N_1 \tfrac{w}{2} + \mu N_2 \tfrac{w}{2} = \tfrac12\mu N w ,
 
 whatever the split :math:`N_1 + N_2 = N` of the wheel's load across the width. For the robot,
-:math:`M_s = \tfrac12\mu w (N_r + N_l)` opposes the yaw rate: a dry friction on :math:`\omega`
+:math:`M_s = \tfrac12\mu (w_r N_r + w_l N_l)` (:math:`w = 0` for a point-contact tyre) opposes the yaw rate: a dry friction on :math:`\omega`
 with limit :math:`M_s`, set-valued at :math:`\omega = 0` (the robot does not turn while the yaw
 moment of the wheel forces stays below :math:`M_s`). MuJoCo's soft friction reaches the full
 force at a slip of :math:`f R_f / b`, a yaw rate of order 1e-3 rad/s for the shipped tyres, so the
