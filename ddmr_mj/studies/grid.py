@@ -19,7 +19,7 @@ from ddmr_mj.core.metrics import convergence_time
 from ddmr_mj.mj.analysis import grip_torque, tyre_friction
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.settings import ModelSettings
-from ddmr_mj.studies.circle import torque_limits
+from ddmr_mj.studies.circle import robot_settings, torque_limits
 from ddmr_mj.studies.feasible import SLIP_GRACE, FeasibleResult, feasible_steps, run_feasible, traction_limits
 
 
@@ -107,4 +107,5 @@ def grid_rows(config: GridConfig, results: list[GridResult]) -> list[dict]:
 
 
 def _settings(config: GridConfig, torque_limit: float | None = None) -> ModelSettings:
-    return ModelSettings(timestep=config.robot.timestep, wheel_shape=config.robot.wheel_shape, torque_limit=torque_limit)
+    """The robot section's overrides (:func:`~ddmr_mj.studies.circle.robot_settings`), with a motor limit."""
+    return dataclasses.replace(robot_settings(config), torque_limit=torque_limit)
