@@ -42,7 +42,7 @@ def simulate(
     snapshot_every: int | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> Traces:
-    """Run ``cascade`` on ``plant`` from each of ``starts`` along ``reference``.
+    """Run ``cascade`` on ``plant`` from each of ``starts`` along ``reference``; every signal recorded.
 
     Args:
         plant: a batch of robots; its batch size is the number of starts.
@@ -53,48 +53,96 @@ def simulate(
         starts: (batch, 3) poses (x [m], y [m], theta [rad]) of robots at rest, or (batch, 5)
             with the initial body velocities (v [m/s], omega [rad/s]) appended. Default: on the
             reference and moving with it.
-        disturbance: wheel torque added by the plant at each sample, (T, 2) [N m]; default none.
+        disturbance: wheel torque added by the plant at each sample [N m], (T, 2) for every
+            robot alike or (T, batch, 2) per robot; default none.
         torque_limit: symmetric limit on the controller's torque [N m].
         measure_contacts: record wheel slip and normal force (MuJoCo plants).
         snapshot_every: record the MuJoCo state every this many steps (for video).
         progress: called with the number of steps done since the last call.
     """
-    time = reference.time
-    steps = len(time)
     starts, disturbance = _check_inputs(plant, reference, starts, disturbance, torque_limit)
-    plant.reset(starts[:, :3], apply_2x2(plant.params.inverse_kinematics, starts[:, 3:]))
-    cascade.reset()
-    traces = _empty_traces(time, plant.batch_size, disturbance, measure_contacts, snapshot_every)
+    traces = _empty_traces(reference.time, plant.batch_size, disturbance, measure_contacts, snapshot_every)
     snapshots = []
-    for k in range(steps):
-        pose, speeds = plant.pose, plant.wheel_speeds
-        reference_pose = np.broadcast_to(reference.pose[k], pose.shape)
-        reference_velocity = np.broadcast_to(reference.velocity[k], speeds.shape)
-        torque_command, command, wheel_reference = cascade(pose, speeds, reference_pose, reference_velocity)
-        torque = np.clip(torque_command, -torque_limit, torque_limit)
+
+    def record(k, pose, speeds, command, wheel_reference, torque_command, torque):
         traces.pose[k], traces.wheel_speeds[k] = pose, speeds
         traces.error[k], traces.command[k], traces.outer_surface[k] = command.error, command.velocity, command.surface
         traces.wheel_reference[k], traces.torque_command[k], traces.torque[k] = wheel_reference, torque_command, torque
-        if measure_contacts:
-            traces.slip[k], traces.normal_force[k] = plant.wheel_slip(), plant.wheel_normal_force()
         if snapshot_every and k % snapshot_every == 0:
             snapshots.append(plant.snapshot())
-        if k + 1 < steps:
-            plant.step(torque, disturbance[k])
-        if progress and (k % _PROGRESS_EVERY == _PROGRESS_EVERY - 1 or k + 1 == steps):
-            progress(k % _PROGRESS_EVERY + 1)
+
+    def record_contacts(k):
+        traces.slip[k], traces.normal_force[k] = plant.wheel_slip(), plant.wheel_normal_force()
+
+    run_closed_loop(
+        plant,
+        cascade,
+        reference,
+        starts,
+        disturbance,
+        torque_limit,
+        record,
+        record_contacts if measure_contacts else None,
+        progress,
+    )
     traces.diverged_at = plant.diverged_at.copy()
     if snapshot_every:
         traces.snapshots = np.array(snapshots)
     return traces
 
 
+def run_closed_loop(
+    plant: Plant,
+    cascade,
+    reference: ReferenceSamples,
+    starts: np.ndarray,
+    disturbance: np.ndarray,
+    torque_limit: float,
+    record: Callable,
+    record_contacts: Callable[[int], None] | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> None:
+    """The loop itself, for callers that keep their own record (:func:`simulate`,
+    :func:`ddmr_mj.core.summary.summarize`): checked ``starts`` (batch, 5) and ``disturbance``
+    (T, 2) or (T, batch, 2).
+
+    At sample k it calls ``record(k, pose, wheel_speeds, command, wheel_reference,
+    torque_command, torque)`` and, where given, ``record_contacts(k)``: before the step for a
+    plant that measures its current state, after it for one whose measurements describe the state
+    its last step started from (``plant.measures_after_step``, the batched MuJoCo plant; its last
+    sample then has none).
+    """
+    steps = len(reference.time)
+    plant.reset(starts[:, :3], apply_2x2(plant.params.inverse_kinematics, starts[:, 3:]))
+    cascade.reset()
+    after_step = getattr(plant, "measures_after_step", False)
+    for k in range(steps):
+        pose, speeds = plant.pose, plant.wheel_speeds
+        reference_pose = np.broadcast_to(reference.pose[k], pose.shape)
+        reference_velocity = np.broadcast_to(reference.velocity[k], speeds.shape)
+        torque_command, command, wheel_reference = cascade(pose, speeds, reference_pose, reference_velocity)
+        torque = np.clip(torque_command, -torque_limit, torque_limit)
+        record(k, pose, speeds, command, wheel_reference, torque_command, torque)
+        if record_contacts and not after_step:
+            record_contacts(k)
+        if k + 1 < steps:
+            plant.step(torque, disturbance[k])
+            if record_contacts and after_step:
+                record_contacts(k)
+        if progress and (k % _PROGRESS_EVERY == _PROGRESS_EVERY - 1 or k + 1 == steps):
+            progress(k % _PROGRESS_EVERY + 1)
+
+
 def _check_inputs(plant: Plant, reference: ReferenceSamples, starts, disturbance, torque_limit: float):
     """(starts (batch, 5), disturbance (T, 2)) with their defaults; one-line errors for what does not fit."""
     steps = len(reference.time)
     disturbance = np.zeros((steps, 2)) if disturbance is None else np.asarray(disturbance, dtype=float)
-    if disturbance.shape != (steps, 2):
-        raise DdmrError(f"disturbance must have shape ({steps}, 2), got {disturbance.shape}")
+    if disturbance.shape not in ((steps, 2), (steps, plant.batch_size, 2)):
+        raise DdmrError(
+            f"disturbance must have shape ({steps}, 2) or ({steps}, {plant.batch_size}, 2), got {disturbance.shape}"
+        )
+    if not np.all(np.isfinite(disturbance)):
+        raise DdmrError("disturbance must be finite")
     if not np.allclose(np.diff(reference.time), plant.timestep, rtol=1e-9, atol=1e-12):
         raise DdmrError("reference samples must be spaced by the plant timestep")
     if not torque_limit > 0:
@@ -120,7 +168,7 @@ def _empty_traces(time, batch, disturbance, measure_contacts, snapshot_every) ->
         outer_surface=empty(2),
         wheel_reference=empty(2),
         disturbance=disturbance,
-        slip=empty(2) if measure_contacts else None,
-        normal_force=empty(2) if measure_contacts else None,
+        slip=np.full((len(time), batch, 2), np.nan) if measure_contacts else None,
+        normal_force=np.full((len(time), batch, 2), np.nan) if measure_contacts else None,
         snapshot_every=snapshot_every,
     )

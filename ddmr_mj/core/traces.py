@@ -26,7 +26,7 @@ class Traces:
     command: np.ndarray | None = None  # (T, B, 2) outer command v [m/s], omega [rad/s]
     outer_surface: np.ndarray | None = None  # (T, B, 2) the outer sliding variables
     wheel_reference: np.ndarray | None = None  # (T, B, 2) wheel-speed reference [rad/s]
-    disturbance: np.ndarray | None = None  # (T, 2) disturbance torque [N m], the same for every robot
+    disturbance: np.ndarray | None = None  # (T, 2) disturbance torque [N m] for every robot, or (T, B, 2) per robot
     # measured by plants that have contacts (MuJoCo)
     slip: np.ndarray | None = None  # (T, B, 2) tyre slip speed [m/s]
     normal_force: np.ndarray | None = None  # (T, B, 2) floor normal force on each wheel [N]

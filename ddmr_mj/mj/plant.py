@@ -55,32 +55,22 @@ class MujocoPlant:
         """Simulated time [s] (each MjData's own clock restarts if MuJoCo resets it)."""
         return self._time
 
-    def _base_frame(self, data) -> tuple[np.ndarray, np.ndarray]:
-        """Base position [m] and rotation matrix from qpos (xpos/xmat lag one step behind mj_step)."""
-        q = self.robot.base_qpos_address
-        rotation = np.empty(9)
-        mujoco.mju_quat2Mat(rotation, data.qpos[q + 3 : q + 7])
-        return data.qpos[q : q + 3], rotation.reshape(3, 3)
-
-    def _measured_yaw(self, data) -> float:
-        heading = self._base_frame(data)[1] @ self.robot.heading
-        return float(np.arctan2(heading[1], heading[0]))
+    def _qpos(self) -> np.ndarray:
+        return np.array([data.qpos for data in self.datas])
 
     @property
     def pose(self) -> np.ndarray:
         """(x [m], y [m], theta [rad], unwrapped) of P, shape (batch, 3)."""
         pose = np.empty((self.batch_size, 3))
-        for i, data in enumerate(self.datas):
-            position, rotation = self._base_frame(data)
-            pose[i, :2] = (position + rotation @ self.robot.axle_midpoint)[:2]
-            pose[i, 2] = self._yaw[i]
+        pose[:, :2] = axle_position(self.robot, self._qpos())
+        pose[:, 2] = self._yaw
         pose[~np.isnan(self.diverged_at)] = np.nan
         return pose
 
     @property
     def wheel_speeds(self) -> np.ndarray:
         """(right, left) wheel speeds [rad/s], positive forward, shape (batch, 2)."""
-        speeds = np.array([data.qvel[self._dofs] * self._signs for data in self.datas])
+        speeds = np.array([data.qvel[self._dofs] for data in self.datas]) * self._signs
         speeds[~np.isnan(self.diverged_at)] = np.nan
         return speeds
 
@@ -93,22 +83,7 @@ class MujocoPlant:
         speeds = as_batch(np.zeros(2) if wheel_speeds is None else wheel_speeds, self.batch_size, 2, "wheel_speeds")
         velocities = apply_2x2(self.params.forward_kinematics, speeds)  # exact whatever the batch size
         for i, data in enumerate(self.datas):
-            mujoco.mj_resetData(self.model, data)
-            data.qpos[:] = self.robot.home_qpos
-            quat, rotation = self.robot.base_orientation(poses[i, 2])
-            offset = rotation @ self.robot.axle_midpoint
-            q = self.robot.base_qpos_address
-            data.qpos[q : q + 3] = [poses[i, 0] - offset[0], poses[i, 1] - offset[1], self.robot.base_height]
-            data.qpos[q + 3 : q + 7] = quat
-            linear, angular = velocities[i]
-            heading = np.array([np.cos(poses[i, 2]), np.sin(poses[i, 2]), 0.0])
-            omega = np.array([0.0, 0.0, angular])
-            base_velocity = linear * heading - np.cross(omega, offset)  # base origin, world frame
-            dof = self.robot.base_dof_address
-            data.qvel[dof : dof + 3] = base_velocity
-            data.qvel[dof + 3 : dof + 6] = rotation.T @ omega  # free-joint angular velocity is in the base frame
-            data.qvel[self._dofs] = speeds[i] * self._signs
-            mujoco.mj_forward(self.model, data)
+            place_robot(self.robot, self.model, data, poses[i], speeds[i], velocities[i])
             self._yaw[i] = poses[i, 2]
         self.diverged_at[:] = np.nan
         self._time = 0.0
@@ -133,10 +108,9 @@ class MujocoPlant:
             mujoco.mj_step(self.model, data)
             if any(data.warning[w].number for w in _INSTABILITY_WARNINGS):  # MuJoCo reset this data
                 self.diverged_at[i] = self._time + self.timestep
-                continue
-            yaw = self._measured_yaw(data)
-            self._yaw[i] += (yaw - self._yaw[i] + np.pi) % (2 * np.pi) - np.pi
         self._time += self.timestep
+        live = np.isnan(self.diverged_at)
+        self._yaw[live] = unwrap_yaw(self._yaw[live], heading_angle(self.robot, self._qpos()[live]))
 
     def snapshot(self) -> np.ndarray:
         """qpos of every robot of the batch, shape (batch, nq): enough to render a frame."""
@@ -190,3 +164,58 @@ class MujocoPlant:
             else:
                 limits.append(float("inf"))
         return np.array(limits)
+
+
+def place_robot(robot: RobotModel, model: mujoco.MjModel, data: mujoco.MjData, pose, wheel_speeds, velocity) -> None:
+    """Reset ``data`` to the robot at rest height with P at ``pose`` (x [m], y [m], theta [rad]),
+    wheel speeds (right, left) [rad/s], and the chassis moving at the rolling body velocity
+    ``velocity`` (v [m/s], omega [rad/s]) those speeds imply; then ``mj_forward``."""
+    mujoco.mj_resetData(model, data)
+    data.qpos[:] = robot.home_qpos
+    quat, rotation = robot.base_orientation(pose[2])
+    offset = rotation @ robot.axle_midpoint
+    q = robot.base_qpos_address
+    data.qpos[q : q + 3] = [pose[0] - offset[0], pose[1] - offset[1], robot.base_height]
+    data.qpos[q + 3 : q + 7] = quat
+    linear, angular = velocity
+    heading = np.array([np.cos(pose[2]), np.sin(pose[2]), 0.0])
+    omega = np.array([0.0, 0.0, angular])
+    base_velocity = linear * heading - np.cross(omega, offset)  # base origin, world frame
+    dof = robot.base_dof_address
+    data.qvel[dof : dof + 3] = base_velocity
+    data.qvel[dof + 3 : dof + 6] = rotation.T @ omega  # free-joint angular velocity is in the base frame
+    dofs = [w.dof for w in robot.wheels]
+    data.qvel[dofs] = np.asarray(wheel_speeds) * [w.sign for w in robot.wheels]
+    mujoco.mj_forward(model, data)
+
+
+def _rotation(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrices (B, 3, 3) of unit quaternions (B, 4) (w, x, y, z)."""
+    w, x, y, z = quat.T
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
+        ],
+        axis=-2,
+    )
+
+
+def axle_position(robot: RobotModel, qpos: np.ndarray) -> np.ndarray:
+    """(x, y) of P [m], (B, 2), from qpos (B, nq); the plants' one formula, so that they agree to the bit."""
+    q = robot.base_qpos_address
+    rotation = _rotation(qpos[:, q + 3 : q + 7])
+    return (qpos[:, q : q + 3] + rotation @ robot.axle_midpoint)[:, :2]
+
+
+def heading_angle(robot: RobotModel, qpos: np.ndarray) -> np.ndarray:
+    """Heading of the robot's forward axis f in (-pi, pi] [rad], (B,), from qpos (B, nq)."""
+    q = robot.base_qpos_address
+    heading = _rotation(qpos[:, q + 3 : q + 7]) @ robot.heading
+    return np.arctan2(heading[:, 1], heading[:, 0])
+
+
+def unwrap_yaw(previous: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """The unwrapped yaw [rad] nearest ``previous`` whose angle is ``heading``."""
+    return previous + (heading - previous + np.pi) % (2 * np.pi) - np.pi

@@ -50,6 +50,10 @@ class ModelSettings:
         timestep: physics step [s].
         integrator: ``"euler"``, ``"implicit"``, ``"implicitfast"`` or ``"rk4"``.
         torque_limit: wheel actuator limit [N m] (``ctrlrange`` and ``forcerange``); ``inf`` lifts it.
+        warmstart: ``False`` disables the constraint solver's warm start (``mjDSBL_WARMSTART``), as
+            the batched plant needs (:mod:`ddmr_mj.mj.batch`).
+        contact_sensors: add per-wheel sensors of the wheel body's velocity and of the floor's
+            normal force (:data:`CONTACT_SENSORS`), which the batched plant reads for slip and grip.
     """
 
     wheel_shape: str | None = None
@@ -62,6 +66,8 @@ class ModelSettings:
     timestep: float | None = None
     integrator: str | None = None
     torque_limit: float | None = None
+    warmstart: bool | None = None
+    contact_sensors: bool = False
 
     def __post_init__(self):
         if self.wheel_shape is not None:
@@ -104,11 +110,49 @@ def apply_settings(spec: mujoco.MjSpec, settings: ModelSettings, wheels: tuple[s
         for geom in castor_geoms:
             geom.friction = [settings.castor_friction, 0.005, 0.0001]
             geom.condim = 3 if settings.castor_friction > 0 else 1
+    if settings.warmstart is not None:
+        flag = mujoco.mjtDisableBit.mjDSBL_WARMSTART.value
+        option.disableflags = (option.disableflags | flag) if not settings.warmstart else (option.disableflags & ~flag)
+    if settings.contact_sensors:
+        _add_contact_sensors(spec, wheels, wheel_geoms)
     if settings.torque_limit is not None:
         for name in wheels:
             actuator = next((a for a in spec.actuators if a.target == name), None)
             if actuator is not None:
                 _limit_actuator(actuator, settings.torque_limit)
+
+
+# Sensor names, per wheel side, that contact_sensors adds (the wheel body's frame velocity in the
+# world frame, and the floor's normal force on the tyre).
+CONTACT_SENSORS = ("linvel", "angvel", "touch")
+SENSOR_SIDES = ("right", "left")
+
+
+def contact_sensor_name(side: str, kind: str) -> str:
+    return f"ddmr_{side}_wheel_{kind}"
+
+
+def _add_contact_sensors(spec: mujoco.MjSpec, wheels: tuple[str, str], wheel_geoms) -> None:
+    """Per wheel: framelinvel and frameangvel of its body frame, and a touch sensor on a site that
+    holds the whole tyre (its contacts with anything, the floor in practice)."""
+    for side, name in zip(SENSOR_SIDES, wheels):
+        joint = spec.joint(name)
+        body = joint.parent
+        if not body.name:
+            body.name = f"ddmr_{side}_wheel_body"
+        tyres = [g for g in wheel_geoms if g.parent.name == body.name]
+        reach = max((float(np.linalg.norm(g.pos - joint.pos)) + float(np.linalg.norm(g.size[:2])) for g in tyres), default=0.5)
+        site = body.add_site(
+            name=f"ddmr_{side}_wheel_touch_site", pos=list(joint.pos), size=[1.5 * reach, 0, 0], group=5
+        )
+        site.type = mujoco.mjtGeom.mjGEOM_SPHERE
+        for kind, sensor_type in (("linvel", mujoco.mjtSensor.mjSENS_FRAMELINVEL), ("angvel", mujoco.mjtSensor.mjSENS_FRAMEANGVEL)):
+            spec.add_sensor(
+                name=contact_sensor_name(side, kind), type=sensor_type, objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=body.name
+            )
+        spec.add_sensor(
+            name=contact_sensor_name(side, "touch"), type=mujoco.mjtSensor.mjSENS_TOUCH, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site.name
+        )
 
 
 def _reshape_wheel(spec: mujoco.MjSpec, geom, settings: ModelSettings, wheels: tuple[str, str]) -> None:
