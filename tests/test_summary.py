@@ -1,0 +1,79 @@
+"""The sweep's running summary equals the same numbers computed from the full traces."""
+
+import numpy as np
+import pytest
+
+import ddmr_mj as dd
+from ddmr_mj.core.metrics import convergence_time, indices
+from ddmr_mj.core.summary import INDEX_NAMES, SIGNALS, summarize
+from ddmr_mj.mj.batch import RolloutPlant
+from ddmr_mj.mj.settings import ModelSettings
+
+
+
+def _starts(reference):
+    """The paper's two starts and one on the reference, moving with it (the one that converges)."""
+    on_reference = np.concatenate([reference.pose[0], reference.velocity[0]])
+    return np.array([(1.0, -1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0, 0.0), tuple(on_reference)])
+
+
+def _offline(traces, grip_coefficient, load, slip_grace=0.1):
+    time = traces.time
+    error, wheel_error = traces.error, traces.wheel_speed_error
+    signals = dict(theta=error[..., 2], x=error[..., 0], y=error[..., 1], right=wheel_error[..., 0], left=wheel_error[..., 1])
+    applied = traces.torque[:-1]
+    hold = np.diff(time)[:, None]
+    over = np.any(np.abs(applied) > grip_coefficient * load[:-1], axis=-1)
+    late = time >= slip_grace
+    return {
+        "indices": {name: indices(time, value) for name, value in signals.items()},
+        "converged_at": convergence_time(time, error, position_tolerance=0.01, heading_tolerance=0.01),
+        "final_error": error[-1],
+        "peak_torque": np.max(np.abs(traces.torque), axis=(0, 2)),
+        "time_over_grip": np.sum(over * hold, axis=0),
+        "torque_variation": np.sum(np.abs(np.diff(applied, axis=0)), axis=(0, 2)),
+        "torque_energy": np.sum(np.sum(applied**2, axis=-1) * hold, axis=0),
+        "peak_slip": np.nanmax(traces.slip[late], axis=(0, 2)) if traces.slip is not None else None,
+    }
+
+
+def _compare(summary, expected):
+    for signal in SIGNALS:
+        for name in INDEX_NAMES:
+            assert summary.indices[signal][name] == pytest.approx(expected["indices"][signal][name], rel=1e-12, abs=1e-15)
+    for name in ("converged_at", "final_error", "peak_torque", "time_over_grip", "torque_variation", "torque_energy"):
+        assert np.allclose(getattr(summary, name), expected[name], rtol=1e-12, atol=1e-12), name
+    if expected["peak_slip"] is not None:
+        assert np.allclose(summary.peak_slip, expected["peak_slip"], rtol=1e-12)
+
+
+def test_summary_of_the_analytic_plant_equals_the_traces():
+    params = dd.paper_table1()
+    reference = dd.sample_reference("circle", duration=6.0, timestep=1e-3)
+    disturbance = np.random.default_rng(3).normal(0, 0.02, (len(reference.time), 3, 2))
+    runs = []
+    for record in (dd.simulate, summarize):
+        plant = dd.AnalyticPlant(params, timestep=1e-3, batch_size=3)
+        cascade = dd.Cascade.from_names(params, period=1e-3)
+        kwargs = {} if record is dd.simulate else dict(grip_coefficient=np.full(2, 0.9 * params.wheel_radius), static_load=np.full(2, 30.0))
+        runs.append(record(plant, cascade, reference, _starts(reference), disturbance, torque_limit=2.0, **kwargs))
+    traces, summary = runs
+    expected = _offline(traces, 0.9 * params.wheel_radius, np.full(traces.torque.shape, 30.0))
+    assert np.isfinite(summary.converged_at).any() and np.isinf(summary.converged_at).sum() < 3
+    assert summary.time_over_grip.max() > 0  # the limit is above the grip: the check is live
+    _compare(summary, expected)
+
+
+def test_summary_of_the_batched_mujoco_plant_equals_the_traces():
+    robot = dd.load_robot(settings=ModelSettings(warmstart=False, contact_sensors=True))
+    reference = dd.sample_reference("circle", duration=2.0, timestep=robot.timestep)
+    runs = []
+    for record in (dd.simulate, summarize):
+        plant = RolloutPlant(robot, batch_size=3, nthread=0)
+        cascade = dd.Cascade.from_names(robot.params, period=robot.timestep)
+        kwargs = {} if record is dd.simulate else dict(grip_coefficient=np.full(2, 1.0 * robot.params.wheel_radius))
+        runs.append(record(plant, cascade, reference, _starts(reference), torque_limit=1.0, measure_contacts=True, **kwargs))
+    traces, summary = runs
+    expected = _offline(traces, 1.0 * robot.params.wheel_radius, traces.normal_force)
+    assert summary.time_over_grip.max() > 0 and np.isfinite(summary.peak_slip).all()
+    _compare(summary, expected)
