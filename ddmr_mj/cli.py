@@ -120,6 +120,7 @@ class Interrupted(BaseException):
     def __init__(self, signum: int):
         super().__init__(signum)
         self.signum = signum
+        self.note = "the unfinished run folder was removed"  # what became of the run, for the one line
 
 
 def _interrupt(signum, _frame):
@@ -142,7 +143,7 @@ def run_main(main, argv=None) -> int:
         return 2
     except Interrupted as stop:
         name = signal.Signals(stop.signum).name
-        print(f"error: interrupted by {name}; the unfinished run folder was removed", file=sys.stderr)
+        print(f"error: interrupted by {name}; {stop.note}", file=sys.stderr)
         return 128 + stop.signum
     finally:
         for sig, handler in previous.items():

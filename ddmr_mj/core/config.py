@@ -232,3 +232,72 @@ class GridConfig:
         if self.bearings < 1 or not self.heading_errors:
             raise DdmrError("the grid needs at least one bearing and one heading error")
         CORIOLIS_MODELS.check(self.analytic_coriolis)
+
+
+SWEEP_CASCADES = ("paper", "feasible")
+START_DESIGNS = ("paper", "grid", "lhs")
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepConfig:
+    """A Monte Carlo study: the laws against each other over disturbance seeds, starts and model errors.
+
+    Every combination of ``vary`` point, model error, reference, cascade, inner law and plant is
+    run from every start under every disturbance seed. The ``paper`` cascade is the paper's outer
+    law with the inner law, unlimited torque, for ``duration``; the ``feasible`` one is the
+    traction-feasible cascade with that inner law under the motor limit, for ``feasible.duration``.
+    Runs with the same seed see the same disturbance, so the laws are compared in pairs.
+    """
+
+    robot: RobotConfig = RobotConfig()
+    reference: ReferenceConfig = ReferenceConfig()
+    references: tuple[str, ...] = setting(("circle",), "references to run", flag="--references")
+    seeds: int = setting(20, "number of disturbance seeds (spawned from --seed)", flag="--seeds")
+    seed: int = setting(0, "root of the numpy SeedSequence every run's seeds are spawned from", flag="--seed")
+    cascades: tuple[str, ...] = setting(SWEEP_CASCADES, "cascades: paper (as printed), feasible", flag="--cascades")
+    outer_law: str = setting("paper", "outer law of the paper cascade: paper, corrected")
+    inner_laws: tuple[str, ...] = setting(("gftsmc", "smc"), "inner laws to compare: gftsmc, smc", flag="--inner")
+    plants: tuple[str, ...] = setting(PLANTS, "plants: analytic, mujoco", flag="--plants")
+    starts: str = setting("paper", "start design: paper (its two starts), grid, lhs (Latin hypercube)", flag="--starts")
+    start_count: int = setting(16, "starts of the grid (rounded to a square) or the Latin hypercube")
+    max_position_error: float = setting(2.0, "grid/lhs: largest distance from the reference's start [m]")
+    max_heading_error: float = setting(3.131592653589793, "grid/lhs: largest |heading error| [rad]")
+    duration: float = setting(10.0, "simulated time of the paper cascade's runs [s]", flag="--duration")
+    vary: tuple[str, ...] = setting(
+        (), "FIELD=V1,V2,...: a dotted config field and its values (repeat: every combination)", flag="--vary", repeat=True
+    )
+    model_errors: tuple[str, ...] = setting(
+        (),
+        "NAME=FRACTION: the controller's model off from the plant's, one point each beside the nominal: "
+        "m, I, a, R, Iw (chassis mass, yaw inertia, COM offset, wheel radius, wheel inertia), or coriolis=eq10|eq33",
+        flag="--model-error",
+        repeat=True,
+    )
+    outer: OuterLawConfig = OuterLawConfig()
+    inner: InnerLawConfig = InnerLawConfig()
+    disturbance: DisturbanceConfig = DisturbanceConfig()
+    torque_limit: TorqueLimitConfig = TorqueLimitConfig()
+    feasible: FeasibleConfig = FeasibleConfig(laws=("gftsmc",))
+    analytic_coriolis: str = setting("derived", "Coriolis term of the analytic plant: derived, eq10, eq33")
+
+    def __post_init__(self):
+        _check_names("reference", self.references, REFERENCES)
+        _check_names("inner law", self.inner_laws, INNER_LAWS)
+        OUTER_LAWS.check(self.outer_law)
+        for kind, names, known in (("cascade", self.cascades, SWEEP_CASCADES), ("plant", self.plants, PLANTS)):
+            if not names:
+                raise DdmrError(f"give at least one {kind}")
+            for name in names:
+                if name not in known:
+                    raise DdmrError(f"unknown {kind} {name!r}; choose from {', '.join(known)}")
+        if self.starts not in START_DESIGNS:
+            raise DdmrError(f"unknown start design {self.starts!r}; choose from {', '.join(START_DESIGNS)}")
+        if not isinstance(self.seeds, int) or self.seeds < 1:
+            raise DdmrError(f"seeds must be a positive integer, got {self.seeds!r}")
+        if self.start_count < 1:
+            raise DdmrError(f"start count must be positive, got {self.start_count}")
+        for name in ("duration", "max_position_error", "max_heading_error"):
+            value = getattr(self, name)
+            if not (value > 0 and math.isfinite(value)):
+                raise DdmrError(f"{name.replace('_', ' ')} must be a positive number, got {value}")
+        CORIOLIS_MODELS.check(self.analytic_coriolis)

@@ -20,7 +20,7 @@ from ddmr_mj.core.config import PLANTS, ExperimentConfig
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
 from ddmr_mj.core.feasible import FEASIBLE_LAWS, ReferenceFunction, TractionLimits
 from ddmr_mj.core.metrics import convergence_time, indices, path_length, position_gap
-from ddmr_mj.core.references import ReferenceSamples, sample_reference
+from ddmr_mj.core.references import ReferenceConfig, ReferenceSamples, sample_reference
 from ddmr_mj.mj.analysis import extended_terms
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.robot import RobotModel
@@ -79,20 +79,8 @@ def run_feasible(
         starts: the (n, 5) starts for a reference (so that a start on the reference moves with the slowed one).
         plants: which plants to run (both by default; the gap between them needs both).
     """
-    paper = config.reference
-    full = ReferenceFunction(
-        sample_reference, paper.name, speed=paper.speed, turn_rate=paper.turn_rate, start=paper.start
-    )
-    function = full.scaled(limits, REFERENCE_TORQUE_SHARE, REFERENCE_LATERAL_SHARE)
+    full, function, reference = feasible_reference(config.reference, limits, config.feasible.duration, robot.timestep)
     timestep = robot.timestep
-    reference = sample_reference(
-        paper.name,
-        duration=config.feasible.duration,
-        timestep=timestep,
-        speed=function.speed,
-        turn_rate=function.turn_rate,
-        start=paper.start,
-    )
     disturbance, disturbance_factor = for_robot(config.disturbance, robot.params)
     gaussian, rho = disturbance_samples(disturbance, reference.time, np.random.default_rng(config.seed))
     initial = starts(reference)
@@ -132,6 +120,25 @@ def run_feasible(
     return FeasibleResult(
         limits, factor, reference_demand(limits, full), reference, initial, runs, disturbance, disturbance_factor
     )
+
+
+def feasible_reference(
+    paper: ReferenceConfig, limits: TractionLimits, duration: float, timestep: float
+) -> tuple[ReferenceFunction, ReferenceFunction, ReferenceSamples]:
+    """(the configured reference as a function, the same slowed to fit the limits, its samples over ``duration`` [s])."""
+    full = ReferenceFunction(
+        sample_reference, paper.name, speed=paper.speed, turn_rate=paper.turn_rate, start=paper.start
+    )
+    function = full.scaled(limits, REFERENCE_TORQUE_SHARE, REFERENCE_LATERAL_SHARE)
+    reference = sample_reference(
+        paper.name,
+        duration=duration,
+        timestep=timestep,
+        speed=function.speed,
+        turn_rate=function.turn_rate,
+        start=paper.start,
+    )
+    return full, function, reference
 
 
 def reference_demand(limits: TractionLimits, function: ReferenceFunction) -> dict:

@@ -1,0 +1,219 @@
+"""What a sweep runs: every run named, seeded and grouped into batches before anything runs. Pure NumPy.
+
+A run is one start under one disturbance seed at one point of the sweep (``vary`` values, model
+error, reference, cascade, inner law, plant). Its id is a hash of everything that determines its
+numbers (the configuration less the seed count, the point, the start and the seed), so a sweep
+extended by more seeds, or resumed, recognises the runs it has. Seeds come from
+``numpy.random.SeedSequence(config.seed)``: its first child spawns one sequence per disturbance
+seed, its second the Latin hypercube of starts. Which batch, worker or executor runs a run does
+not change its numbers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+
+import numpy as np
+
+from ddmr_mj.core.config import SweepConfig
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.params import RobotParams
+from ddmr_mj.core.schema import leaves, to_dict, with_overrides
+
+# Model errors: the controller's parameter that is off, by its short name.
+MODEL_ERROR_FIELDS = {
+    "m": "chassis_mass",
+    "I": "chassis_yaw_inertia",
+    "a": "com_offset",
+    "R": "wheel_radius",
+    "Iw": "wheel_axle_inertia",
+}
+NOMINAL = "nominal"
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """One run of a sweep."""
+
+    run_id: str
+    point: tuple[tuple[str, str], ...]  # the ``vary`` values of this run: (dotted field, value text)
+    model_error: str  # "nominal", "m=+0.1", "coriolis=eq33", ...
+    reference: str
+    cascade: str  # "paper" or "feasible"
+    law: str  # inner law
+    plant: str
+    start_index: int
+    start: tuple[float, float, float, float, float]  # x [m], y [m], theta [rad], v [m/s], omega [rad/s]
+    seed_index: int
+
+    @property
+    def batch_key(self) -> tuple:
+        """Runs that can share one plant and one cascade: all but the start and the seed alike."""
+        return (self.point, self.model_error, self.reference, self.cascade, self.law, self.plant)
+
+
+@dataclasses.dataclass(frozen=True)
+class BatchTask:
+    """The unit a worker runs: runs of one batch key, with the configuration to rebuild everything from."""
+
+    config: dict  # to_dict(SweepConfig)
+    runs: tuple[RunSpec, ...]
+    nthread: int = 1  # threads of the worker's MuJoCo rollout pool
+
+
+def parse_vary(config: SweepConfig) -> list[tuple[str, list[str]]]:
+    """(dotted field, values) of each ``--vary``, checked against the configuration's fields."""
+    known = {leaf.path for leaf in leaves(SweepConfig)}
+    parsed = []
+    for text in config.vary:
+        field, sep, values = text.partition("=")
+        field = field.strip().replace("-", "_")
+        if not sep or not values.strip():
+            raise DdmrError(f"--vary {text!r}: write FIELD=V1,V2,...")
+        if field not in known:
+            raise DdmrError(f"--vary {text!r}: no config field {field!r}")
+        if field.split(".")[0] in ("vary", "model_errors", "seeds", "seed"):
+            raise DdmrError(f"--vary {text!r}: {field} is not a field a sweep can vary")
+        values = [v.strip() for v in values.split(",")] if not field.endswith(("start", "wheels")) else [values]
+        for value in values:
+            with_overrides(config, {field: value})  # a bad value fails here, before any run
+        parsed.append((field, values))
+    return parsed
+
+
+def parse_model_error(text: str) -> tuple[str, float | str]:
+    """("m", 0.1) from "m=0.1", ("coriolis", "eq33") from "coriolis=eq33"; one-line errors otherwise."""
+    name, sep, value = text.partition("=")
+    name, value = name.strip(), value.strip()
+    if name == "coriolis":
+        from ddmr_mj.core.analytic import CORIOLIS_MODELS
+
+        CORIOLIS_MODELS.check(value)
+        return name, value
+    if not sep or name not in MODEL_ERROR_FIELDS:
+        raise DdmrError(
+            f"--model-error {text!r}: write NAME=FRACTION with NAME one of {', '.join(MODEL_ERROR_FIELDS)}, or coriolis=eq10|eq33"
+        )
+    try:
+        fraction = float(value)
+    except ValueError:
+        raise DdmrError(f"--model-error {text!r}: {value!r} is not a number") from None
+    if not math.isfinite(fraction) or fraction <= -1:
+        raise DdmrError(f"--model-error {text!r}: the fraction must be finite and above -1")
+    return name, fraction
+
+
+def model_error_label(text: str) -> str:
+    name, value = parse_model_error(text)
+    return f"{name}={value}" if isinstance(value, str) else f"{name}={value:+g}"
+
+
+def controller_params(params: RobotParams, model_error: str) -> RobotParams:
+    """The controller's model: the plant's parameters with ``model_error`` applied (``nominal``: as they are)."""
+    if model_error == NOMINAL:
+        return params
+    name, value = parse_model_error(model_error)
+    if name == "coriolis":
+        return params
+    field = MODEL_ERROR_FIELDS[name]
+    return dataclasses.replace(params, **{field: getattr(params, field) * (1.0 + value)})
+
+
+def seed_sequences(config: SweepConfig) -> tuple[list[np.random.SeedSequence], np.random.SeedSequence]:
+    """(one SeedSequence per disturbance seed, the one of the start design)."""
+    disturbance_root, start_root = np.random.SeedSequence(config.seed).spawn(2)
+    return disturbance_root.spawn(config.seeds), start_root
+
+
+def sweep_starts(config: SweepConfig, reference_start) -> np.ndarray:
+    """(n, 5) starts of the design around the reference's start.
+
+    ``paper``: the paper's two starts, at rest. ``grid``: a square grid over position offsets of
+    up to ``max_position_error`` in x and y, times headings evenly spread over
+    +-``max_heading_error``. ``lhs``: a Latin hypercube (scipy.stats.qmc) over distance in
+    [0, max_position_error], bearing and heading error in [-max, max].
+    """
+    from ddmr_mj.core.config import PAPER_STARTS
+
+    x0, y0, theta0 = reference_start
+    if config.starts == "paper":
+        return np.array([tuple(s) + (0.0, 0.0) for s in PAPER_STARTS])
+    if config.starts == "grid":
+        side = max(1, round(config.start_count ** (1 / 3)))
+        offsets = np.linspace(-config.max_position_error, config.max_position_error, side) if side > 1 else [0.0]
+        headings = np.linspace(-config.max_heading_error, config.max_heading_error, side) if side > 1 else [0.0]
+        rows = [(x0 + dx, y0 + dy, theta0 - h, 0.0, 0.0) for dx in offsets for dy in offsets for h in headings]
+        return np.array(rows)
+    from scipy.stats import qmc
+
+    _, start_root = seed_sequences(config)
+    sample = qmc.LatinHypercube(d=3, rng=np.random.default_rng(start_root)).random(config.start_count)
+    distance = sample[:, 0] * config.max_position_error
+    bearing = 2 * np.pi * sample[:, 1]
+    heading_error = (2 * sample[:, 2] - 1) * config.max_heading_error
+    return np.stack(
+        [x0 + distance * np.cos(bearing), y0 + distance * np.sin(bearing), theta0 - heading_error, 0 * distance, 0 * distance],
+        axis=1,
+    )
+
+
+def run_identity(config: SweepConfig) -> dict:
+    """The part of the configuration that determines a run's numbers (all but the seed count and the plan fields)."""
+    table = to_dict(config)
+    for name in ("seeds", "vary", "model_errors", "references", "cascades", "inner_laws", "plants"):
+        table.pop(name)
+    return table
+
+
+def _run_id(identity: dict, run: dict) -> str:
+    text = json.dumps({"config": identity, "run": run}, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def plan_runs(config: SweepConfig) -> list[RunSpec]:
+    """Every run of the sweep, in a fixed order."""
+    vary = parse_vary(config)
+    errors = [NOMINAL] + [model_error_label(text) for text in config.model_errors]
+    if len(set(errors)) != len(errors):
+        raise DdmrError("--model-error: each model error once")
+    starts = sweep_starts(config, config.reference.start)
+    seeds, _ = seed_sequences(config)
+    runs = []
+    for values in itertools.product(*[v for _, v in vary]):
+        point = tuple(zip([f for f, _ in vary], values))
+        identity = run_identity(with_overrides(config, dict(point)))
+        for error, reference, cascade, law, plant in itertools.product(
+            errors, config.references, config.cascades, config.inner_laws, config.plants
+        ):
+            if cascade == "feasible" and error.startswith("coriolis="):
+                continue  # the feasible cascade inverts the derived Coriolis term, whatever the point
+            for start_index, start in enumerate(starts):
+                for seed_index, seed in enumerate(seeds):
+                    key = dict(point=point, model_error=error, reference=reference, cascade=cascade, law=law)
+                    key.update(plant=plant, start=[float(v) for v in start], seed=[seed.entropy, list(seed.spawn_key)])
+                    runs.append(
+                        RunSpec(
+                            _run_id(identity, key), point, error, reference, cascade, law, plant,
+                            start_index, tuple(float(v) for v in start), seed_index,
+                        )
+                    )
+    return runs
+
+
+def batch_tasks(config: SweepConfig, runs: list[RunSpec], batch_size: int, nthread: int = 1) -> list[BatchTask]:
+    """``runs`` grouped by batch key into tasks of at most ``batch_size`` runs, in plan order."""
+    if not isinstance(batch_size, int) or batch_size < 1:
+        raise DdmrError(f"batch size must be a positive integer, got {batch_size!r}")
+    groups: dict[tuple, list[RunSpec]] = {}
+    for run in runs:
+        groups.setdefault(run.batch_key, []).append(run)
+    table = to_dict(config)
+    return [
+        BatchTask(table, tuple(group[i : i + batch_size]), nthread)
+        for group in groups.values()
+        for i in range(0, len(group), batch_size)
+    ]

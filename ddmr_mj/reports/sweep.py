@@ -1,0 +1,345 @@
+"""A sweep from configuration to finished run folder, resumable at any moment, and its report.
+
+The folder (``sweep-<stamp>``, hidden as ``.sweep-<stamp>.partial`` with an ``INCOMPLETE`` file
+until the last run is in) holds
+
+* ``config.json``: the configuration and versions (written first: it defines the plan);
+* ``parts/part-<run id>.parquet``: the rows of one finished batch, each written to a temporary
+  name and renamed, so a part is whole or absent whenever the sweep is killed;
+* once every run is in: ``runs.parquet`` and ``runs.csv`` (one row per run, in plan order),
+  ``summary.json``, ``sweep.md`` and its figures; ``timings.json`` (wall times, kept out of the
+  result files so that those are the same at every rerun).
+
+``--resume FOLDER`` reads the configuration back, skips every run whose id is in a part, and
+runs the rest; a finished folder has nothing left and is not touched.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import json
+import math
+import os
+import pathlib
+import time
+
+from ddmr_mj.core.config import SweepConfig
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.schema import from_dict
+from ddmr_mj.core.sweep_plan import batch_tasks, plan_runs
+from ddmr_mj.reports.format import write_json
+from ddmr_mj.reports.rundir import INCOMPLETE, write_config
+from ddmr_mj.studies import sweep_stats
+from ddmr_mj.studies.sweep import COLUMNS
+from ddmr_mj.workers import executor, run_batch_task
+
+PARTS = "parts"
+_INTEGER_COLUMNS = ("start_index", "seed_index")
+_TEXT_COLUMNS = ("run_id", "status", "reason", "point", "model_error", "reference", "cascade", "law", "plant")
+
+
+@dataclasses.dataclass(frozen=True)
+class Execution:
+    """How a sweep runs (not what it computes: none of this changes a number)."""
+
+    executor: str = "process"
+    workers: int | None = None  # processes; default every core
+    batch_size: int = 128  # runs per task
+    threads: int = 1  # rollout threads per worker
+    scheduler: str | None = None  # a Dask scheduler's address
+
+
+def _schema():
+    import pyarrow as pa
+
+    def kind(name):
+        if name in _INTEGER_COLUMNS:
+            return pa.int64()
+        return pa.string() if name in _TEXT_COLUMNS else pa.float64()
+
+    return pa.schema([(name, kind(name)) for name in COLUMNS])
+
+
+def write_rows(path: pathlib.Path, rows: list[dict]) -> None:
+    """``rows`` as a Parquet file at ``path``, written whole or not at all."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pylist(rows, schema=_schema())
+    temporary = path.with_name(path.name + ".tmp")
+    pq.write_table(table, temporary)
+    os.replace(temporary, path)
+
+
+def read_rows(folder: pathlib.Path) -> list[dict]:
+    """Every row in the folder's parts, each run once (a temporary file left by a kill is removed)."""
+    import pyarrow.parquet as pq
+
+    parts = folder / PARTS
+    rows, seen = [], set()
+    for stray in sorted(parts.glob("*.tmp")):
+        stray.unlink()
+    for path in sorted(parts.glob("part-*.parquet")):
+        for row in pq.read_table(path).to_pylist():
+            if row["run_id"] not in seen:
+                seen.add(row["run_id"])
+                rows.append(row)
+    return rows
+
+
+def _new_folder(out) -> pathlib.Path:
+    out = pathlib.Path(out)
+    if out.exists() and not out.is_dir():
+        raise DdmrError(f"--out {out} exists and is not a folder")
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    name, n = f"sweep-{stamp}", 1
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        while (out / name).exists() or (out / f".{name}.partial").exists():
+            n += 1
+            name = f"sweep-{stamp}-{n}"
+        folder = out / f".{name}.partial"
+        (folder / PARTS).mkdir(parents=True)
+        (folder / INCOMPLETE).write_text(
+            "this sweep did not finish: its parts are kept; resume it with "
+            f"python -m experiments.sweep --resume {folder}\n"
+        )
+    except OSError as error:
+        raise DdmrError(f"--out {out} cannot be written: {error.strerror or error}") from None
+    return folder
+
+
+def open_resume(folder) -> tuple[pathlib.Path, SweepConfig]:
+    """(the folder, its configuration) of a sweep to resume; one-line errors for anything else."""
+    folder = pathlib.Path(folder)
+    path = folder / "config.json"
+    if not path.is_file():
+        raise DdmrError(f"--resume {folder}: no config.json there (is it a sweep's run folder?)")
+    try:
+        saved = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise DdmrError(f"--resume {folder}: config.json is not JSON ({error})") from None
+    if not isinstance(saved, dict) or saved.get("experiment") != "sweep":
+        raise DdmrError(f"--resume {folder}: it is not a sweep's folder")
+    (folder / PARTS).mkdir(exist_ok=True)
+    return folder, from_dict(SweepConfig, saved["config"])
+
+
+def _final_name(folder: pathlib.Path) -> pathlib.Path:
+    name = folder.name
+    if name.startswith(".") and name.endswith(".partial"):
+        return folder.with_name(name[1 : -len(".partial")])
+    return folder
+
+
+def run_sweep(
+    config: SweepConfig | None,
+    *,
+    out="runs",
+    resume=None,
+    execution: Execution = Execution(),
+    progress: bool = True,
+) -> tuple[pathlib.Path, int]:
+    """Run (or resume) a sweep; returns (its finished folder, the number of runs this call ran).
+
+    A run that fails is a row with its status and reason. Interrupted (Ctrl-C, SIGTERM, kill -9),
+    the folder keeps every finished batch and ``--resume`` goes on from there.
+    """
+    from ddmr_mj.cli import Interrupted
+
+    if resume is not None:
+        folder, config = open_resume(resume)
+    else:
+        from ddmr_mj.mj.loading import load_robot
+
+        load_robot(config.robot.model, wheels=config.robot.wheels)  # a bad robot fails here, before any run
+        plan_runs(config)  # and a bad plan
+        folder = _new_folder(out)
+        write_config(folder, "sweep", config)
+    runs = plan_runs(config)
+    done = {row["run_id"] for row in read_rows(folder)}
+    todo = [run for run in runs if run.run_id not in done]
+    if not todo and not (folder / INCOMPLETE).exists():
+        return folder, 0  # finished: nothing to do, nothing touched
+    started = time.perf_counter()
+    try:
+        _run_tasks(config, folder, todo, len(runs), len(done), execution, progress)
+    except (Interrupted, KeyboardInterrupt) as stop:
+        if isinstance(stop, Interrupted):
+            stop.note = f"the finished runs are kept; resume with --resume {folder}"
+        raise
+    wall = time.perf_counter() - started
+    rows = read_rows(folder)
+    order = {run.run_id: i for i, run in enumerate(runs)}
+    rows = sorted((row for row in rows if row["run_id"] in order), key=lambda row: order[row["run_id"]])
+    write_report(folder, config, rows)
+    write_json(
+        folder / "timings.json",
+        {
+            "runs_this_call": len(todo),
+            "wall_s": wall,
+            "runs_per_s": len(todo) / wall if wall > 0 else None,
+            "execution": dataclasses.asdict(execution),
+        },
+    )
+    (folder / INCOMPLETE).unlink()
+    final = _final_name(folder)
+    if final != folder:
+        folder.rename(final)
+    return final, len(todo)
+
+
+def _run_tasks(config, folder, todo, total, done, execution: Execution, progress: bool) -> None:
+    import concurrent.futures
+
+    from tqdm import tqdm
+
+    tasks = batch_tasks(config, todo, execution.batch_size, execution.threads)
+    with (
+        executor(execution.executor, workers=execution.workers, scheduler=execution.scheduler) as pool,
+        tqdm(total=total, initial=done, unit="run", desc="sweep", disable=not progress, smoothing=0.1) as bar,
+    ):
+        futures = [pool.submit(run_batch_task, task) for task in tasks]
+        try:
+            for future in concurrent.futures.as_completed(futures):
+                rows = future.result()
+                write_rows(folder / PARTS / f"part-{rows[0]['run_id']}.parquet", rows)
+                bar.update(len(rows))
+        finally:
+            for future in futures:
+                future.cancel()
+
+
+# --- the report -------------------------------------------------------------------------------
+
+
+def _duration_of(config: SweepConfig):
+    return lambda cascade: config.duration if cascade == "paper" else config.feasible.duration
+
+
+def write_report(folder: pathlib.Path, config: SweepConfig, rows: list[dict]) -> None:
+    """runs.parquet, runs.csv, summary.json, sweep.md and the figures."""
+    import pyarrow as pa
+    import pyarrow.csv
+
+    write_rows(folder / "runs.parquet", rows)
+    pyarrow.csv.write_csv(pa.Table.from_pylist(rows, schema=_schema()), folder / "runs.csv")
+    laws = sweep_stats.law_summaries(rows, _duration_of(config))
+    pairs = sweep_stats.paired_comparisons(rows)
+    ranking = sweep_stats.sensitivity(rows)
+    write_json(
+        folder / "summary.json",
+        {"status": sweep_stats.status_counts(rows), "laws": laws, "paired": pairs, "sensitivity": ranking},
+    )
+    from ddmr_mj.reports import sweep_figures
+
+    figures = sweep_figures.write_figures(folder, config, rows, ranking)
+    (folder / "sweep.md").write_text(_markdown(config, rows, laws, pairs, ranking, figures))
+
+
+def _ci(value: tuple[float, float, float], fmt: str = ".4g") -> str:
+    centre, low, high = value
+    if not math.isfinite(centre):
+        return "–"
+    if not (math.isfinite(low) and math.isfinite(high)):
+        return f"{centre:{fmt}}"
+    return f"{centre:{fmt}} [{low:{fmt}}, {high:{fmt}}]"
+
+
+def _group_name(entry: dict) -> str:
+    parts = [entry["cascade"], entry["plant"], entry["reference"]]
+    if entry["model_error"] != "nominal":
+        parts.append(f"model error {entry['model_error']}")
+    if entry["point"]:
+        parts.append(entry["point"])
+    return ", ".join(parts)
+
+
+def _markdown(config: SweepConfig, rows, laws, pairs, ranking, figures) -> str:
+    seeds, starts = config.seeds, len({row["start_index"] for row in rows})
+    counts = sweep_stats.status_counts(rows)
+    lines = [
+        "# Sweep",
+        "",
+        f"{len(rows)} runs: {seeds} disturbance seeds x {starts} starts ({config.starts}) x "
+        f"{', '.join(config.cascades)} cascades x {', '.join(config.inner_laws)} x {', '.join(config.plants)}"
+        + (f" x {len(config.model_errors)} model errors besides the nominal" if config.model_errors else "")
+        + (f" x the points of {'; '.join(config.vary)}" if config.vary else "")
+        + ". Status: "
+        + ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
+        + ".",
+        "",
+        f"Robot `{config.robot.model}`; paper cascade: outer law `{config.outer_law}` with the inner law, "
+        f"unlimited torque, {config.duration:g} s; feasible cascade: the traction-feasible one under the motor limit, "
+        f"{config.feasible.duration:g} s. Disturbance: {config.disturbance.describe()}; the same draw for every law "
+        "and plant at one seed. Intervals are 95 % bootstrap intervals (BCa) of the mean; converged means within "
+        f"{config.feasible.position_tolerance * 100:g} cm and {config.feasible.heading_tolerance:g} rad from some time "
+        "to the end of the run.",
+        "",
+        "## Each law",
+        "",
+        "| group | law | runs | failed | converged | median time to converge [s] | ITAE x | ITAE y | ITAE θ | IAE right wheel | peak torque [N m] | time over grip [s] | torque variation [N m] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for entry in laws:
+        m = entry["metrics"]
+        lines.append(
+            f"| {_group_name(entry)} | {entry['law']} | {entry['runs']} | {entry['failed']} | "
+            f"{_ci(entry['converged'], '.0%')} | {_ci(entry['median_converged_at'], '.3g')} | "
+            + " | ".join(
+                _ci(m[k])
+                for k in ("ITAE_x", "ITAE_y", "ITAE_theta", "IAE_right", "peak_torque", "time_over_grip", "torque_variation")
+            )
+            + " |"
+        )
+    if pairs:
+        lines += [
+            "",
+            "## GFTSMC against SMC, pair by pair",
+            "",
+            "The same start and the same disturbance seed: the mean of GFTSMC − SMC with its interval (negative: "
+            "GFTSMC lower, i.e. better), and the share of pairs each law wins.",
+            "",
+            "| group | pairs | metric | GFTSMC − SMC | GFTSMC wins | SMC wins |",
+            "|---|---|---|---|---|---|",
+        ]
+        for entry in pairs:
+            for name, value in entry["metrics"].items():
+                lines.append(
+                    f"| {_group_name(entry)} | {entry['pairs']} | {sweep_stats.METRICS[name]} | {_ci(value['difference'])} | "
+                    f"{value['first_wins']:.0%} | {value['second_wins']:.0%} |"
+                )
+    if ranking:
+        lines += [
+            "",
+            "## Sensitivity to the controller's model",
+            "",
+            "Each model error against the nominal model on the same runs: the mean relative change of "
+            "ITAE(x_e) + ITAE(y_e) + ITAE(θ_e), and the change in the share that converges; largest first.",
+            "",
+            "| model error | pairs | ITAE change | converged change |",
+            "|---|---|---|---|",
+        ]
+        lines += [
+            f"| {e['model_error']} | {e['pairs']} | {_ci(e['itae_change'], '+.2%')} | {e['converged_change']:+.1%} |"
+            for e in ranking
+        ]
+    failed = [row for row in rows if row["status"] != "ok"]
+    if failed:
+        lines += ["", "## Runs that failed", "", "| run | group | law | start | seed | status | reason |", "|---|---|---|---|---|---|---|"]
+        for row in failed[:50]:
+            lines.append(
+                f"| {row['run_id']} | {_group_name(row)} | {row['law']} | {row['start_index']} | {row['seed_index']} | "
+                f"{row['status']} | {row['reason']} |"
+            )
+        if len(failed) > 50:
+            lines.append(f"| … | {len(failed) - 50} more in runs.csv | | | | | |")
+    lines += ["", "## Figures", ""]
+    lines += [f"![{caption}]({name})\n\n{caption}\n" for name, caption in figures]
+    lines += [
+        "",
+        "Every row is in `runs.parquet` / `runs.csv`; `summary.json` holds these tables as numbers.",
+        "",
+    ]
+    return "\n".join(lines)

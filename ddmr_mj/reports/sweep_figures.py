@@ -1,0 +1,140 @@
+"""The figures of a sweep, each read at a glance: distributions per law, the map of converged
+starts, time to converge against the initial error, and the sensitivity ranking."""
+
+from __future__ import annotations
+
+import math
+import pathlib
+
+import numpy as np
+
+from ddmr_mj.reports.plots import plt, save
+
+LAW_COLOURS = {"gftsmc": "tab:blue", "smc": "tab:orange"}
+DISTRIBUTION_METRICS = (
+    ("ITAE_x", "ITAE x_e [m s²]"),
+    ("ITAE_y", "ITAE y_e [m s²]"),
+    ("ITAE_theta", "ITAE θ_e [rad s²]"),
+    ("IAE_right", "IAE right wheel [rad]"),
+    ("peak_torque", "peak torque [N m]"),
+    ("torque_variation", "torque variation [N m]"),
+)
+
+
+def _cells(rows):
+    """(cascade, plant) pairs in the order they appear."""
+    seen = []
+    for row in rows:
+        cell = (row["cascade"], row["plant"])
+        if cell not in seen:
+            seen.append(cell)
+    return seen
+
+
+def _ok(rows, **match):
+    return [r for r in rows if r["status"] == "ok" and all(r[k] == v for k, v in match.items())]
+
+
+def write_figures(folder: pathlib.Path, config, rows: list[dict], ranking: list[dict]) -> list[tuple[str, str]]:
+    """Write the figures; returns (file name, caption) of each."""
+    nominal = [row for row in rows if row["model_error"] == "nominal"]
+    laws = sorted({row["law"] for row in rows})
+    figures = [_distributions(folder, nominal, laws), _convergence_vs_error(folder, config, nominal, laws)]
+    if config.starts != "paper":
+        figures.append(_start_map(folder, config, nominal, laws))
+    if ranking:
+        figures.append(_sensitivity(folder, ranking))
+    return figures
+
+
+def _distributions(folder, rows, laws):
+    cells = _cells(rows)
+    figure, axes = plt.subplots(
+        len(DISTRIBUTION_METRICS), len(cells), figsize=(3.2 * len(cells), 2.1 * len(DISTRIBUTION_METRICS)), squeeze=False
+    )
+    for j, (cascade, plant) in enumerate(cells):
+        for i, (metric, label) in enumerate(DISTRIBUTION_METRICS):
+            ax = axes[i, j]
+            data = [[r[metric] for r in _ok(rows, cascade=cascade, plant=plant, law=law)] for law in laws]
+            data = [np.asarray(d, dtype=float)[np.isfinite(d)] if len(d) else np.array([np.nan]) for d in data]
+            parts = ax.boxplot(data, tick_labels=laws, patch_artist=True, widths=0.6, showfliers=True)
+            for patch, law in zip(parts["boxes"], laws):
+                patch.set_facecolor(LAW_COLOURS.get(law, "tab:gray"))
+                patch.set_alpha(0.6)
+            if all(len(d) and np.all(d > 0) for d in data):
+                ax.set_yscale("log")
+            if j == 0:
+                ax.set_ylabel(label, fontsize=8)
+            if i == 0:
+                ax.set_title(f"{cascade} cascade, {plant}", fontsize=9)
+            ax.tick_params(labelsize=7)
+    figure.suptitle("Distribution over seeds and starts, per law (nominal model)", fontsize=10)
+    figure.tight_layout()
+    save(figure, folder / "sweep_distributions.png")
+    return "sweep_distributions.png", "Each metric's distribution per law, over every seed and start (box: quartiles; whiskers: 1.5 IQR)."
+
+
+def _convergence_vs_error(folder, config, rows, laws):
+    cells = _cells(rows)
+    figure, axes = plt.subplots(1, len(cells), figsize=(3.6 * len(cells), 3.2), squeeze=False)
+    for j, (cascade, plant) in enumerate(cells):
+        ax = axes[0, j]
+        end = config.duration if cascade == "paper" else config.feasible.duration
+        for law in laws:
+            runs = _ok(rows, cascade=cascade, plant=plant, law=law)
+            error = np.array([r["initial_position_error"] for r in runs])
+            time = np.array([r["converged_at"] for r in runs])
+            converged = np.isfinite(time)
+            ax.scatter(error[converged], time[converged], s=10, alpha=0.5, color=LAW_COLOURS.get(law), label=f"{law}")
+            ax.scatter(error[~converged], np.full((~converged).sum(), end), s=14, marker="x", color=LAW_COLOURS.get(law),
+                       label=f"{law}: not converged ({(~converged).sum()})")
+        ax.set_xlabel("initial position error [m]")
+        ax.set_ylabel("time to converge [s]")
+        ax.set_ylim(0, end * 1.05)
+        ax.set_title(f"{cascade} cascade, {plant}", fontsize=9)
+        ax.legend(fontsize=7)
+    figure.suptitle("Time to converge (1 cm, 0.01 rad) against the initial error; x: not converged by the end", fontsize=10)
+    figure.tight_layout()
+    save(figure, folder / "sweep_convergence.png")
+    return "sweep_convergence.png", "Time to converge against the initial position error; a cross at the top: not converged by the end of the run."
+
+
+def _start_map(folder, config, rows, laws):
+    cells = [(c, p, law) for c, p in _cells(rows) for law in laws]
+    figure, axes = plt.subplots(1, len(cells), figsize=(3.0 * len(cells), 3.2), squeeze=False)
+    x0, y0, _ = config.reference.start
+    for j, (cascade, plant, law) in enumerate(cells):
+        ax = axes[0, j]
+        runs = _ok(rows, cascade=cascade, plant=plant, law=law)
+        by_start: dict[int, list] = {}
+        for r in runs:
+            by_start.setdefault(r["start_index"], []).append(r)
+        xs = np.array([v[0]["start_x"] for v in by_start.values()])
+        ys = np.array([v[0]["start_y"] for v in by_start.values()])
+        share = np.array([np.mean([math.isfinite(r["converged_at"]) for r in v]) for v in by_start.values()])
+        points = ax.scatter(xs, ys, c=share, cmap="RdYlGn", vmin=0, vmax=1, s=30, edgecolors="k", linewidths=0.3)
+        ax.plot([x0], [y0], "k*", markersize=10)
+        ax.set_aspect("equal")
+        ax.set_title(f"{cascade}, {plant}, {law}", fontsize=8)
+        ax.tick_params(labelsize=7)
+    figure.colorbar(points, ax=axes[0].tolist(), label="share of seeds converged", shrink=0.8)
+    figure.suptitle("Which starts converge (star: the reference's start)", fontsize=10)
+    save(figure, folder / "sweep_starts.png")
+    return "sweep_starts.png", "Each start, coloured by the share of disturbance seeds from which it converged."
+
+
+def _sensitivity(folder, ranking):
+    figure, ax = plt.subplots(figsize=(6, 0.45 * len(ranking) + 1.4))
+    names = [e["model_error"] for e in ranking][::-1]
+    centre = np.array([e["itae_change"][0] for e in ranking][::-1]) * 100
+    low = np.array([e["itae_change"][1] for e in ranking][::-1]) * 100
+    high = np.array([e["itae_change"][2] for e in ranking][::-1]) * 100
+    errors = np.vstack([np.nan_to_num(centre - low), np.nan_to_num(high - centre)])
+    ax.barh(names, centre, xerr=errors, color=np.where(centre > 0, "tab:red", "tab:green"), alpha=0.7, capsize=3)
+    ax.axvline(0, color="k", linewidth=0.8)
+    ax.set_xlabel("change of ITAE(x_e) + ITAE(y_e) + ITAE(θ_e) against the nominal model [%]")
+    ax.set_title("Sensitivity to the controller's model (95 % intervals)", fontsize=10)
+    figure.tight_layout()
+    save(figure, folder / "sweep_sensitivity.png")
+    return "sweep_sensitivity.png", "The model errors ranked by how much they change the tracking error, with 95 % intervals."
+

@@ -1,0 +1,256 @@
+"""A sweep's batch of runs, run: the robot rebuilt from its file and settings, one plant and one
+cascade for the batch, one row per run. Nothing here writes a file.
+
+:func:`run_batch` is what a worker executes for a :class:`~ddmr_mj.core.sweep_plan.BatchTask`.
+It rebuilds the MuJoCo model from the robot's path and settings (cached per process), so no
+``MjModel``, renderer or GL context crosses processes. A run that diverges is a row with status
+``diverged``; a batch that raises is rerun run by run, and a run that raises on its own is a row
+with status ``error`` and the exception as its reason: a failure never stops the sweep.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+
+import numpy as np
+
+from ddmr_mj.core.analytic import AnalyticPlant
+from ddmr_mj.core.config import SweepConfig
+from ddmr_mj.core.controllers import Cascade
+from ddmr_mj.core.disturbance import disturbance_samples, for_robot
+from ddmr_mj.core.feasible import FEASIBLE_LAWS
+from ddmr_mj.core.metrics import wrap_angle
+from ddmr_mj.core.references import sample_reference
+from ddmr_mj.core.schema import from_dict, with_overrides
+from ddmr_mj.core.summary import INDEX_NAMES, SIGNALS, RunSummaries, summarize
+from ddmr_mj.core.sweep_plan import BatchTask, RunSpec, controller_params, parse_model_error, seed_sequences
+from ddmr_mj.mj.analysis import extended_terms, grip_torque, settled, tyre_friction, wheel_contacts
+from ddmr_mj.mj.batch import RolloutPlant
+from ddmr_mj.mj.loading import load_robot
+from ddmr_mj.mj.settings import ModelSettings
+from ddmr_mj.studies.circle import torque_limits
+from ddmr_mj.studies.feasible import SLIP_GRACE, feasible_reference, traction_limits
+
+STATUSES = ("ok", "diverged", "error")
+
+
+def index_column(signal: str, name: str) -> str:
+    return f"{name}_{signal}"
+
+
+# Every row's columns, in order (the table's schema): what identifies the run, then what it measured.
+KEY_COLUMNS = (
+    "run_id", "status", "reason", "point", "model_error", "reference", "cascade", "law", "plant",
+    "start_index", "start_x", "start_y", "start_theta", "start_v", "start_omega",
+    "initial_position_error", "initial_heading_error", "seed_index", "speed_factor",
+)  # fmt: skip
+MEASURE_COLUMNS = (
+    tuple(index_column(s, n) for s in SIGNALS for n in INDEX_NAMES)
+    + ("final_error_x", "final_error_y", "final_error_theta", "converged_at", "peak_torque", "time_over_grip")
+    + ("peak_slip", "torque_variation", "torque_energy", "diverged_at")
+)
+COLUMNS = KEY_COLUMNS + MEASURE_COLUMNS
+
+
+@dataclasses.dataclass(frozen=True)
+class _Setup:
+    """What the runs of one batch key share."""
+
+    robot: object  # RobotModel with the actuators' limit of the cascade
+    reference: object  # ReferenceSamples
+    make_cascade: object  # () -> cascade
+    torque_limit: float
+    speed_factor: float
+    grip_coefficient: np.ndarray  # mu R per wheel [m]
+    static_load: np.ndarray  # N per wheel at rest [N]
+    disturbance: object  # DisturbanceConfig sized for the robot
+
+
+@functools.lru_cache(maxsize=8)
+def _robot(model: str, wheels: tuple[str, str], settings: ModelSettings):
+    return load_robot(model, wheels=wheels, settings=settings)
+
+
+@functools.lru_cache(maxsize=8)
+def _contact_terms(model: str, wheels: tuple[str, str], settings: ModelSettings):
+    """(tyre scrub, castor drags, motor limit, traction limits, mu R per wheel, static loads) of the robot."""
+    robot = _robot(model, wheels, settings)
+    contacts = wheel_contacts(robot, settled(robot))
+    grip_coefficient = np.array([c.friction[0] for c in contacts]) * robot.params.wheel_radius
+    static_load = np.array([c.normal_force for c in contacts])
+    _, scrub, castors = extended_terms(robot)
+    return scrub, castors, grip_coefficient, static_load, grip_torque(robot), tyre_friction(robot)
+
+
+def sweep_point(config: SweepConfig, run: RunSpec) -> SweepConfig:
+    """The configuration of ``run``'s point: its ``vary`` values applied."""
+    return with_overrides(config, dict(run.point)) if run.point else config
+
+
+def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
+    settings = ModelSettings(
+        timestep=config.robot.timestep, wheel_shape=config.robot.wheel_shape, warmstart=False, contact_sensors=True
+    )
+    model, wheels = config.robot.model, tuple(config.robot.wheels)
+    robot = _robot(model, wheels, settings)
+    scrub, castors, grip_coefficient, static_load, grip, friction = _contact_terms(model, wheels, settings)
+    params, timestep = robot.params, robot.timestep
+    controller = controller_params(params, run.model_error)
+    inner_config = config.inner
+    if run.model_error.startswith("coriolis="):
+        inner_config = dataclasses.replace(inner_config, coriolis=parse_model_error(run.model_error)[1])
+    reference_config = dataclasses.replace(config.reference, name=run.reference)
+    disturbance, _ = for_robot(config.disturbance, params)
+    if run.cascade == "paper":
+        reference = sample_reference(reference_config, duration=config.duration, timestep=timestep)
+        limit, factor = math.inf, 1.0
+
+        def make_cascade():
+            return Cascade.from_names(
+                controller,
+                outer=config.outer_law,
+                inner=run.law,
+                period=timestep,
+                outer_config=config.outer,
+                inner_config=inner_config,
+            )
+
+        plant_robot = robot
+    else:
+        limit = torque_limits(config, robot)["motor"]
+        plant_robot = _robot(model, wheels, dataclasses.replace(settings, torque_limit=limit))
+        limits = traction_limits(robot, limit, grip, friction)
+        _, function, reference = feasible_reference(reference_config, limits, config.feasible.duration, timestep)
+        factor = float(getattr(function, "speed_factor", 1.0))
+
+        def make_cascade():
+            return FEASIBLE_LAWS[run.law](controller, limits, function, timestep)
+
+    setup = _Setup(plant_robot, reference, make_cascade, limit, factor, grip_coefficient, static_load, disturbance)
+    return setup, (scrub, castors)
+
+
+def _plant(config: SweepConfig, setup: _Setup, contact_terms, run: RunSpec, batch: int, nthread: int):
+    robot = setup.robot
+    if run.plant == "mujoco":
+        return RolloutPlant(robot, batch_size=batch, nthread=nthread)
+    scrub, castors = contact_terms
+    return AnalyticPlant(
+        robot.params,
+        timestep=robot.timestep,
+        batch_size=batch,
+        coriolis=config.analytic_coriolis,
+        joint_terms=robot.joint_terms,
+        scrub=scrub,
+        castors=castors,
+    )
+
+
+def _disturbances(config: SweepConfig, setup: _Setup, runs) -> np.ndarray:
+    """(T, batch, 2) [N m]: each run's disturbance, drawn from its seed's SeedSequence."""
+    seeds, _ = seed_sequences(config)
+    time = setup.reference.time
+    columns = []
+    for run in runs:
+        gaussian, rho = disturbance_samples(setup.disturbance, time, np.random.default_rng(seeds[run.seed_index]))
+        columns.append(gaussian + rho)
+    return np.stack(columns, axis=1)
+
+
+def run_batch(task: BatchTask) -> list[dict]:
+    """One row per run of ``task`` (:data:`COLUMNS`), in its order; failures are rows too."""
+    config = from_dict(SweepConfig, task.config)
+    runs = task.runs
+    try:
+        return _run_together(config, runs, task.nthread)
+    except Exception as error:
+        if len(runs) == 1:
+            return [_failed_row(config, runs[0], error)]
+        return [row for run in runs for row in run_batch(dataclasses.replace(task, runs=(run,)))]
+
+
+def _failed_row(config: SweepConfig, run: RunSpec, error: Exception) -> dict:
+    import traceback
+
+    where = traceback.extract_tb(error.__traceback__)[-1]
+    reason = f"{type(error).__name__}: {' '.join(str(error).split())}"[:500] + f" ({where.name}, line {where.lineno})"
+    row = _key_row(config, run, speed_factor=math.nan)
+    row.update({name: math.nan for name in MEASURE_COLUMNS}, status="error", reason=reason)
+    return row
+
+
+def _run_together(config: SweepConfig, runs, nthread: int) -> list[dict]:
+    first = runs[0]
+    point = sweep_point(config, first)
+    setup, contact_terms = _setup(point, first)
+    plant = _plant(point, setup, contact_terms, first, len(runs), nthread)
+    try:
+        summary = summarize(
+            plant,
+            setup.make_cascade(),
+            setup.reference,
+            np.array([run.start for run in runs]),
+            _disturbances(point, setup, runs),
+            torque_limit=setup.torque_limit,
+            grip_coefficient=setup.grip_coefficient,
+            static_load=setup.static_load,
+            position_tolerance=point.feasible.position_tolerance,
+            heading_tolerance=point.feasible.heading_tolerance,
+            slip_grace=SLIP_GRACE,
+            measure_contacts=first.plant == "mujoco",
+        )
+    finally:
+        if hasattr(plant, "close"):
+            plant.close()
+    return [_row(point, run, i, summary, setup.speed_factor) for i, run in enumerate(runs)]
+
+
+def _key_row(config: SweepConfig, run: RunSpec, *, speed_factor: float) -> dict:
+    x0, y0, theta0 = config.reference.start
+    x, y, theta, v, omega = run.start
+    return {
+        "run_id": run.run_id,
+        "status": "ok",
+        "reason": "",
+        "point": ";".join(f"{field}={value}" for field, value in run.point),
+        "model_error": run.model_error,
+        "reference": run.reference,
+        "cascade": run.cascade,
+        "law": run.law,
+        "plant": run.plant,
+        "start_index": run.start_index,
+        "start_x": x,
+        "start_y": y,
+        "start_theta": theta,
+        "start_v": v,
+        "start_omega": omega,
+        "initial_position_error": math.hypot(x - x0, y - y0),
+        "initial_heading_error": float(wrap_angle(np.array(theta0 - theta))),
+        "seed_index": run.seed_index,
+        "speed_factor": speed_factor,
+    }
+
+
+def _row(config: SweepConfig, run: RunSpec, i: int, summary: RunSummaries, speed_factor: float) -> dict:
+    row = _key_row(config, run, speed_factor=speed_factor)
+    for signal in SIGNALS:
+        for name in INDEX_NAMES:
+            row[index_column(signal, name)] = float(summary.indices[signal][name][i])
+    row.update(
+        final_error_x=float(summary.final_error[i, 0]),
+        final_error_y=float(summary.final_error[i, 1]),
+        final_error_theta=float(summary.final_error[i, 2]),
+        converged_at=float(summary.converged_at[i]),
+        peak_torque=float(summary.peak_torque[i]),
+        time_over_grip=float(summary.time_over_grip[i]),
+        peak_slip=float(summary.peak_slip[i]),
+        torque_variation=float(summary.torque_variation[i]),
+        torque_energy=float(summary.torque_energy[i]),
+        diverged_at=float(summary.diverged_at[i]),
+    )
+    if not math.isnan(row["diverged_at"]):
+        row["status"] = "diverged"
+        row["reason"] = f"the {run.plant} plant's state became unstable at t = {row['diverged_at']:.4g} s"
+    return row

@@ -1,0 +1,99 @@
+"""Where a sweep's batches run: an in-process loop, a local process pool, or a Dask cluster.
+
+Every executor is a ``concurrent.futures.Executor``, and the unit it runs is a batch of runs
+(:class:`~ddmr_mj.core.sweep_plan.BatchTask`), never a single run. A worker receives only the
+configuration as plain data and rebuilds the MuJoCo model from the robot's path and settings:
+no ``MjModel``, renderer or GL context crosses a process. This module imports no MuJoCo, so
+that :func:`run_batch_task` can set ``MUJOCO_GL`` in the worker before MuJoCo is first imported
+there (sweeps never render; the setting keeps a worker from probing for a display).
+
+* ``serial``: in this process, one batch after the other (tests, debugging);
+* ``process`` (default): ``concurrent.futures.ProcessPoolExecutor`` with fresh (spawned)
+  interpreters, one per core;
+* ``dask``: ``dask.distributed``, a ``LocalCluster`` started here, or the cluster whose scheduler
+  is at ``scheduler`` (``pip install 'ddmr-mj[cluster]'`` on every machine of it).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import contextlib
+import multiprocessing
+import os
+
+from ddmr_mj.core.errors import DdmrError
+
+EXECUTORS = ("serial", "process", "dask")
+
+
+def prepare_worker() -> None:
+    """Fix MuJoCo's GL backend in this process before MuJoCo is imported (egl: no display needed)."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+def run_batch_task(task):
+    """Run one batch in this worker: the rows of :func:`ddmr_mj.studies.sweep.run_batch`."""
+    prepare_worker()
+    from ddmr_mj.studies.sweep import run_batch
+
+    return run_batch(task)
+
+
+class SerialExecutor(concurrent.futures.Executor):
+    """Runs each submitted call at once, in this process."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        future = concurrent.futures.Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except Exception as error:
+            future.set_exception(error)
+        return future
+
+
+@contextlib.contextmanager
+def executor(kind: str = "process", *, workers: int | None = None, scheduler: str | None = None):
+    """A ``concurrent.futures.Executor`` of the given kind, closed on exit.
+
+    Args:
+        kind: ``serial``, ``process`` or ``dask``.
+        workers: processes (default: every core); for ``dask`` without a scheduler, the
+            ``LocalCluster``'s workers.
+        scheduler: address of a running Dask scheduler (``tcp://host:8786``); implies ``dask``.
+    """
+    if scheduler is not None:
+        kind = "dask"
+    if kind not in EXECUTORS:
+        raise DdmrError(f"unknown executor {kind!r}; choose from {', '.join(EXECUTORS)}")
+    workers = workers or os.cpu_count() or 1
+    if not isinstance(workers, int) or workers < 1:
+        raise DdmrError(f"workers must be a positive integer, got {workers!r}")
+    if kind == "serial":
+        yield SerialExecutor()
+    elif kind == "process":
+        context = multiprocessing.get_context("spawn")
+        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context, initializer=prepare_worker) as pool:
+            yield pool
+    else:
+        with _dask_client(workers, scheduler) as client:
+            yield client.get_executor(pure=False)
+
+
+@contextlib.contextmanager
+def _dask_client(workers: int, scheduler: str | None):
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise DdmrError("--executor dask needs dask.distributed: pip install 'ddmr-mj[cluster]'") from None
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except OSError as error:
+            raise DdmrError(f"--scheduler {scheduler}: cannot reach it ({error})") from None
+        with client:
+            yield client
+        return
+    with LocalCluster(
+        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+    ) as cluster, Client(cluster) as client:
+        yield client
