@@ -59,6 +59,21 @@ def _check_sphere(robot):
         assert robot.model.geom_type[wheel.collision_geoms[0]] == mujoco.mjtGeom.mjGEOM_SPHERE
 
 
+def _check_contact_sensors(robot):
+    data = mujoco.MjData(robot.model)
+    data.qpos[:] = robot.home_qpos
+    for _ in range(300):  # settle onto the floor
+        mujoco.mj_step(robot.model, data)
+    wheels, _ = _contacts(robot)
+    touch = [data.sensor(f"ddmr_{side}_wheel_touch").data[0] for side in ("right", "left")]
+    weight = mujoco.mj_getTotalmass(robot.model) * 9.81
+    assert 0.2 * weight < min(touch) and sum(touch) < weight  # each wheel carries part of the weight, the castor the rest
+    data.qvel[robot.right.dof] = 2.0
+    mujoco.mj_forward(robot.model, data)
+    spin = data.sensor("ddmr_right_wheel_angvel").data  # world frame
+    assert abs(np.linalg.norm(spin) - 2.0) < 1e-6
+
+
 CASES = {
     "wheel_shape": (ModelSettings(wheel_shape="sphere"), _check_sphere),
     "wheel_half_width": (ModelSettings(wheel_shape="cylinder", wheel_half_width=0.02), _check_cylinder),
@@ -73,6 +88,11 @@ CASES = {
         ModelSettings(torque_limit=1.5),
         lambda r: np.allclose(r.model.actuator_ctrlrange, 1.5 * np.array([-1, 1])),
     ),
+    "warmstart": (
+        ModelSettings(warmstart=False),
+        lambda r: r.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_WARMSTART,
+    ),
+    "contact_sensors": (ModelSettings(contact_sensors=True), _check_contact_sensors),
 }
 
 

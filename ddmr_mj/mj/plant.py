@@ -17,11 +17,16 @@ from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.plant import as_batch, torque_input
 from ddmr_mj.mj.robot import RobotModel
 
-_INSTABILITY_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-    mujoco.mjtWarning.mjWARN_BADQACC,
+_arctan2 = np.arctan2
+_INSTABILITY_WARNINGS = tuple(
+    int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
 )
+
+
+def unstable(warning_counts: np.ndarray) -> bool:
+    """Whether MuJoCo flagged (and reset) an unstable state: its bad qpos, qvel or qacc counters."""
+    bad_qpos, bad_qvel, bad_qacc = _INSTABILITY_WARNINGS
+    return bool(warning_counts[bad_qpos] or warning_counts[bad_qvel] or warning_counts[bad_qacc])
 
 
 class MujocoPlant:
@@ -41,10 +46,17 @@ class MujocoPlant:
         self.timestep = robot.timestep
         self.batch_size = batch_size
         self.datas = [mujoco.MjData(self.model) for _ in range(batch_size)]
+        self._warnings = [data.warning.number for data in self.datas]  # live views of the warning counters
+        data = self.datas[0]
+        self._views = (data.qpos, data.qvel, data.ctrl, data.qfrc_applied)  # live views, read once
         self._dofs = np.array([w.dof for w in robot.wheels])
         self._actuators = np.array([w.actuator_id for w in robot.wheels])
         self._signs = np.array([w.sign for w in robot.wheels])
         self._gears = self.model.actuator_gear[self._actuators, 0] * self.model.actuator_gainprm[self._actuators, 0]
+        # the same as floats, for single_state / single_step
+        self._sign_list, self._gear_list = self._signs.tolist(), self._gears.tolist()
+        self._actuator_list, self._dof_list = self._actuators.tolist(), self._dofs.tolist()
+        self._midpoint, self._heading = robot.axle_midpoint.tolist(), robot.heading.tolist()
         self._yaw = np.zeros(batch_size)
         self._velocity = np.zeros(6)
         self.diverged_at = np.full(batch_size, np.nan)  # time [s] MuJoCo flagged an unstable state
@@ -85,6 +97,7 @@ class MujocoPlant:
         for i, data in enumerate(self.datas):
             place_robot(self.robot, self.model, data, poses[i], speeds[i], velocities[i])
             self._yaw[i] = poses[i, 2]
+        self._single_yaw = float(self._yaw[0])
         self.diverged_at[:] = np.nan
         self._time = 0.0
 
@@ -106,11 +119,45 @@ class MujocoPlant:
             if disturbance is not None:
                 data.qfrc_applied[self._dofs] = disturbance[i] * self._signs
             mujoco.mj_step(self.model, data)
-            if any(data.warning[w].number for w in _INSTABILITY_WARNINGS):  # MuJoCo reset this data
+            if unstable(self._warnings[i]):  # MuJoCo reset this data
                 self.diverged_at[i] = self._time + self.timestep
         self._time += self.timestep
         live = np.isnan(self.diverged_at)
         self._yaw[live] = unwrap_yaw(self._yaw[live], heading_angle(self.robot, self._qpos()[live]))
+        self._single_yaw = float(self._yaw[0])
+
+    def single_state(self) -> tuple[float, float, float, float, float]:
+        """(x [m], y [m], theta [rad], right, left [rad/s]) of a batch of one, as floats: the numbers
+        of :attr:`pose` and :attr:`wheel_speeds`, without arrays (:mod:`ddmr_mj.core.single`)."""
+        if self.diverged_at[0] == self.diverged_at[0]:
+            return (math.nan,) * 5
+        qpos, qvel, _, _ = self._views
+        q, (dr, dl), (sr, sl) = self.robot.base_qpos_address, self._dof_list, self._sign_list
+        x0, y0, _, w, qx, qy, qz = qpos[q : q + 7].tolist()
+        px, py = _rotate_xy((w, qx, qy, qz), self._midpoint)
+        return x0 + px, y0 + py, self._single_yaw, float(qvel[dr]) * sr, float(qvel[dl]) * sl
+
+    def single_step(self, right: float, left: float, disturbance_right: float, disturbance_left: float) -> None:
+        """:meth:`step` for a batch of one, from floats."""
+        if self.diverged_at[0] == self.diverged_at[0]:
+            self._time += self.timestep
+            return
+        qpos, _, ctrl, force = self._views
+        (sr, sl), (gr, gl) = self._sign_list, self._gear_list
+        (ar, al), (dr, dl) = self._actuator_list, self._dof_list
+        ctrl[ar], ctrl[al] = right * sr / gr, left * sl / gl
+        force[dr], force[dl] = disturbance_right * sr, disturbance_left * sl
+        mujoco.mj_step(self.model, self.datas[0])
+        if unstable(self._warnings[0]):
+            self.diverged_at[0] = self._time + self.timestep
+        else:
+            q = self.robot.base_qpos_address
+            w, qx, qy, qz = qpos[q + 3 : q + 7].tolist()
+            fx, fy = _rotate_xy((w, qx, qy, qz), self._heading)
+            yaw = self._single_yaw
+            self._single_yaw = yaw + (float(_arctan2(fy, fx)) - yaw + np.pi) % (2 * np.pi) - np.pi
+            self._yaw[0] = self._single_yaw
+        self._time += self.timestep
 
     def snapshot(self) -> np.ndarray:
         """qpos of every robot of the batch, shape (batch, nq): enough to render a frame."""
@@ -189,31 +236,33 @@ def place_robot(robot: RobotModel, model: mujoco.MjModel, data: mujoco.MjData, p
     mujoco.mj_forward(model, data)
 
 
-def _rotation(quat: np.ndarray) -> np.ndarray:
-    """Rotation matrices (B, 3, 3) of unit quaternions (B, 4) (w, x, y, z)."""
-    w, x, y, z = quat.T
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
-        ],
-        axis=-2,
-    )
+def _rotate_xy(quat, vector) -> tuple:
+    """(x, y) of ``vector`` (3 floats) rotated by the unit quaternion ``quat`` = (w, x, y, z), whose
+    parts are arrays (B,) or floats: written out element by element, so that arrays of any length
+    and plain floats give the same bits (the single-robot path in :mod:`ddmr_mj.core.single`)."""
+    w, x, y, z = quat
+    vx, vy, vz = vector
+    xx = 1 - 2 * (y * y + z * z)
+    xy = 2 * (x * y - w * z)
+    xz = 2 * (x * z + w * y)
+    yx = 2 * (x * y + w * z)
+    yy = 1 - 2 * (x * x + z * z)
+    yz = 2 * (y * z - w * x)
+    return xx * vx + xy * vy + xz * vz, yx * vx + yy * vy + yz * vz
 
 
 def axle_position(robot: RobotModel, qpos: np.ndarray) -> np.ndarray:
     """(x, y) of P [m], (B, 2), from qpos (B, nq); the plants' one formula, so that they agree to the bit."""
     q = robot.base_qpos_address
-    rotation = _rotation(qpos[:, q + 3 : q + 7])
-    return (qpos[:, q : q + 3] + rotation @ robot.axle_midpoint)[:, :2]
+    px, py = _rotate_xy(qpos[:, q + 3 : q + 7].T, robot.axle_midpoint.tolist())
+    return np.stack([qpos[:, q] + px, qpos[:, q + 1] + py], axis=-1)
 
 
 def heading_angle(robot: RobotModel, qpos: np.ndarray) -> np.ndarray:
     """Heading of the robot's forward axis f in (-pi, pi] [rad], (B,), from qpos (B, nq)."""
     q = robot.base_qpos_address
-    heading = _rotation(qpos[:, q + 3 : q + 7]) @ robot.heading
-    return np.arctan2(heading[:, 1], heading[:, 0])
+    fx, fy = _rotate_xy(qpos[:, q + 3 : q + 7].T, robot.heading.tolist())
+    return np.arctan2(fy, fx)
 
 
 def unwrap_yaw(previous: np.ndarray, heading: np.ndarray) -> np.ndarray:

@@ -1,0 +1,120 @@
+"""The speed of each way to step the robot, measured in one process, in one run, on the default scene.
+
+Every figure is a wall time per (robot-)step [us] on this machine; the ratios are what carries to
+another machine. Each measurement runs the paper's default circle from the paper's starts (the
+paper cascade, GFTSMC inner loop, under the paper's disturbance where a closed loop runs), after
+one untimed warm-up. Nothing here writes a file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from ddmr_mj.core.analytic import AnalyticPlant
+from ddmr_mj.core.closed_loop import simulate
+from ddmr_mj.core.config import PAPER_STARTS, FeasibleConfig, SweepConfig
+from ddmr_mj.core.controllers import Cascade
+from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples
+from ddmr_mj.core.references import sample_reference
+from ddmr_mj.core.summary import summarize
+from ddmr_mj.mj.batch import RolloutPlant
+from ddmr_mj.mj.loading import load_robot
+from ddmr_mj.mj.plant import MujocoPlant
+from ddmr_mj.mj.settings import ModelSettings
+
+
+@dataclasses.dataclass(frozen=True)
+class BenchConfig:
+    steps: int = 2000  # closed-loop steps of each timed run
+    batch: int = 256  # robots of the closed-loop MuJoCo batch
+    analytic_batch: int = 1024  # robots of the analytic batch
+    sweep_seeds: int = 25  # the sweep: 25 seeds x 2 starts x 2 laws x 2 plants = 200 runs
+    sweep_duration: float = 10.0  # [s] of each sweep run
+
+
+def _starts(batch: int) -> np.ndarray:
+    """``batch`` starts cycling through the paper's two."""
+    paper = np.array([tuple(s) + (0.0, 0.0) for s in PAPER_STARTS])
+    return paper[np.arange(batch) % len(paper)]
+
+
+def _disturbance(steps: int, batch: int, timestep: float) -> np.ndarray:
+    time = np.arange(steps) * timestep
+    gaussian, rho = disturbance_samples(
+        dataclasses.replace(DisturbanceConfig(), start=0.0), time, np.random.default_rng(0)
+    )
+    return np.repeat((gaussian + rho)[:, None, :], batch, axis=1)
+
+
+def raw_step_us(robot, steps: int) -> float:
+    """A plain ``mj_step`` loop on one MjData, the robot driving on the floor."""
+    plant = MujocoPlant(robot)
+    plant.reset(np.zeros(3), [20.0, 10.0])
+    data = plant.datas[0]
+    begin = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(robot.model, data)
+    return (time.perf_counter() - begin) / steps * 1e6
+
+
+def rollout_step_us(robot, batch: int, steps: int, nthread: int) -> float:
+    """Open-loop ``mujoco.rollout`` of ``batch`` robots for ``steps`` steps on ``nthread`` threads, per robot-step."""
+    plant = RolloutPlant(robot, batch_size=batch, nthread=nthread)  # its cold model and initial states
+    plant.reset(_starts(batch)[:, :3])
+    model = plant.model
+    control = np.zeros((batch, steps, model.nu))
+    datas = [mujoco.MjData(model) for _ in range(max(nthread, 1))]
+    with rollout.Rollout(nthread=nthread) as pool:
+        pool.rollout(model, datas, plant._state, control[:, :10])  # warm-up
+        begin = time.perf_counter()
+        pool.rollout(model, datas, plant._state, control)
+        elapsed = time.perf_counter() - begin
+    plant.close()
+    return elapsed / (batch * steps) * 1e6
+
+
+def _closed_loop(plant, params, steps: int, *, full_traces: bool) -> float:
+    reference = sample_reference("circle", duration=(steps - 1) * plant.timestep, timestep=plant.timestep)
+    starts = _starts(plant.batch_size)
+    disturbance = _disturbance(steps, plant.batch_size, plant.timestep)
+    cascade = Cascade.from_names(params, period=plant.timestep)
+    record = simulate if full_traces else summarize
+    begin = time.perf_counter()
+    record(plant, cascade, reference, starts, disturbance)
+    return (time.perf_counter() - begin) / (steps * plant.batch_size) * 1e6
+
+
+def bench(config: BenchConfig = BenchConfig()) -> dict:
+    """Every figure of ``python -m experiments.bench`` (see its docstring)."""
+    threads = os.cpu_count() or 1
+    warm = load_robot()
+    cold = load_robot(settings=ModelSettings(warmstart=False, contact_sensors=True))
+    params, steps = warm.params, config.steps
+    result = {"cpu_count": threads, "mujoco": mujoco.__version__, "steps": steps}
+    raw_step_us(warm, 200)
+    result["raw_step_us"] = raw_step_us(warm, 5 * steps)
+    result["rollout_step_us"] = rollout_step_us(cold, config.batch, steps, threads)
+    _closed_loop(MujocoPlant(warm), params, 200, full_traces=True)
+    result["closed_loop_step_us"] = _closed_loop(MujocoPlant(warm), params, steps, full_traces=True)
+    batch = RolloutPlant(cold, batch_size=config.batch, nthread=threads)
+    _closed_loop(batch, params, 50, full_traces=False)
+    result["batch_step_us"] = _closed_loop(batch, params, steps, full_traces=False)
+    batch.close()
+    analytic = AnalyticPlant(params, timestep=warm.timestep, batch_size=config.analytic_batch)
+    result["analytic_step_us"] = _closed_loop(analytic, params, steps // 4, full_traces=False)
+    result["closed_loop_over_raw"] = result["closed_loop_step_us"] / result["raw_step_us"]
+    result["batch_over_rollout"] = result["batch_step_us"] / result["rollout_step_us"]
+    return result
+
+
+def sweep_config(config: BenchConfig) -> SweepConfig:
+    """The sweep ``sweep_runs_per_s`` times: the default study's paper cascade over ``sweep_seeds`` seeds."""
+    return SweepConfig(
+        seeds=config.sweep_seeds, cascades=("paper",), duration=config.sweep_duration, feasible=FeasibleConfig()
+    )

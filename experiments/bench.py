@@ -1,0 +1,38 @@
+"""How fast each way of stepping the robot runs, as ratios taken in one run on this machine.
+
+    python -m experiments.bench [--out runs] [--no-sweep]
+
+Prints, and writes to bench.json in its run folder, one JSON object on its last line:
+raw_step_us (a plain mj_step loop), rollout_step_us (open-loop mujoco.rollout, all cores, per
+robot-step), closed_loop_step_us (one closed-loop MuJoCo run with the cascade and full traces, per
+step), batch_step_us (the closed-loop MuJoCo batch of 256 on mujoco.rollout, all cores, per
+robot-step), analytic_step_us (the analytic plant, batch of 1024, per robot-step), the ratios
+closed_loop_over_raw and batch_over_rollout, and sweep_runs_per_s (a 200-run sweep of 10 s runs,
+end to end). Not a test: the figures depend on the machine; the ratios less so.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from ddmr_mj.cli import run_main, select_renderer
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m experiments.bench", description=__doc__.split("\n")[0])
+    parser.add_argument("--out", default="runs", help="folder that receives the new run folder (default: runs)")
+    parser.add_argument("--no-sweep", action="store_true", help="skip the 200-run sweep")
+    args = parser.parse_args(argv)
+    select_renderer("none")
+    from ddmr_mj.reports.bench import run_bench_experiment
+    from ddmr_mj.studies.bench import BenchConfig
+
+    folder, result = run_bench_experiment(BenchConfig(), out=args.out, sweep=not args.no_sweep)
+    print(f"run folder: {folder}")
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    sys.exit(run_main(main))
