@@ -32,11 +32,11 @@ def prepare_worker() -> None:
 
 
 def run_batch_task(task):
-    """Run one batch in this worker: the rows of :func:`ddmr_mj.studies.sweep.run_batch`."""
+    """Run one batch in this worker: (rows, traces or None) of :func:`ddmr_mj.studies.sweep.run_batch_traces`."""
     prepare_worker()
-    from ddmr_mj.studies.sweep import run_batch
+    from ddmr_mj.studies.sweep import run_batch_traces
 
-    return run_batch(task)
+    return run_batch_traces(task)
 
 
 class SerialExecutor(concurrent.futures.Executor):

@@ -75,7 +75,7 @@ def test_plant_copies_the_model_and_refuses_bad_batches(robot):
         RolloutPlant(warm).wheel_slip()
 
 
-def test_a_robot_mujoco_resets_is_marked_diverged_and_frozen(robot):
+def test_a_robot_mujoco_resets_is_marked_diverged_and_reads_nan(robot):
     plant = RolloutPlant(robot, batch_size=2, nthread=0)
     plant.reset(np.zeros((2, 3)))
     plant.step(np.zeros((2, 2)))
@@ -83,3 +83,5 @@ def test_a_robot_mujoco_resets_is_marked_diverged_and_frozen(robot):
     plant.step(np.zeros((2, 2)))
     assert np.isnan(plant.diverged_at[0]) and plant.diverged_at[1] == pytest.approx(2 * plant.timestep)
     assert np.isfinite(plant.pose[0]).all() and np.isnan(plant.pose[1]).all()
+    plant.step(np.zeros((2, 2)))  # it is stepped on from its start, silently, and still reads NaN
+    assert np.isnan(plant.pose[1]).all() and plant.diverged_at[1] == pytest.approx(2 * plant.timestep)

@@ -67,7 +67,7 @@ def simulate(
         return _simulate_one(
             plant, scalar, reference, starts, disturbance, torque_limit, measure_contacts, snapshot_every, progress
         )
-    traces = _empty_traces(reference.time, plant.batch_size, disturbance, measure_contacts, snapshot_every)
+    traces = empty_traces(reference.time, plant.batch_size, disturbance, measure_contacts, snapshot_every)
     snapshots = []
 
     def record(k, pose, speeds, command, wheel_reference, torque_command, torque):
@@ -110,7 +110,7 @@ def _simulate_one(plant, scalar, reference, starts, disturbance, torque_limit, m
     steps = len(time)
     plant.reset(starts[:, :3], apply_2x2(plant.params.inverse_kinematics, starts[:, 3:]))
     scalar.reset()
-    traces = _empty_traces(time, 1, disturbance, measure_contacts, snapshot_every)
+    traces = empty_traces(time, 1, disturbance, measure_contacts, snapshot_every)
     log = np.empty((steps, len(_SINGLE_COLUMNS)))
     reference_pose, reference_velocity = reference.pose.tolist(), reference.velocity.tolist()
     disturbances = disturbance.reshape(steps, 2).tolist()
@@ -207,7 +207,7 @@ def _check_inputs(plant: Plant, reference: ReferenceSamples, starts, disturbance
     return as_batch(start_array(np.atleast_2d(starts)), plant.batch_size, 5, "starts"), disturbance
 
 
-def _empty_traces(time, batch, disturbance, measure_contacts, snapshot_every) -> Traces:
+def empty_traces(time, batch, disturbance, measure_contacts, snapshot_every) -> Traces:
     def empty(*shape):
         return np.empty((len(time), batch) + shape)
 

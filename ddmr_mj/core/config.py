@@ -234,6 +234,34 @@ class GridConfig:
         CORIOLIS_MODELS.check(self.analytic_coriolis)
 
 
+@dataclasses.dataclass(frozen=True)
+class ContactConfig:
+    """The MuJoCo robot's contact and solver settings a sweep may vary (none: the MJCF's own)."""
+
+    wheel_friction: float | None = setting(None, "tyre-floor sliding friction [-]")
+    castor_friction: float | None = setting(None, "castor sliding friction [-] (positive: condim 3)")
+    solref: tuple[float, float] | None = setting(None, "TIMECONST,DAMPRATIO of wheel and castor contacts")
+    solimp: tuple[float, float, float] | None = setting(None, "DMIN,DMAX,WIDTH of wheel and castor contacts")
+    noslip_iterations: int | None = setting(None, "MuJoCo's no-slip iterations")
+    integrator: str | None = setting(None, "euler, implicit, implicitfast or rk4")
+
+    def __post_init__(self):
+        for name in ("wheel_friction", "castor_friction"):
+            value = getattr(self, name)
+            if value is not None and not (value >= 0 and math.isfinite(value)):
+                raise DdmrError(f"contact {name.replace('_', ' ')} must be a non-negative number, got {value}")
+        if self.wheel_friction == 0:
+            raise DdmrError("contact wheel friction must be positive")
+        if self.solref is not None and (len(self.solref) != 2 or not all(math.isfinite(v) for v in self.solref)):
+            raise DdmrError(f"contact solref takes two finite numbers, got {self.solref}")
+        if self.solimp is not None and (len(self.solimp) != 3 or not all(0 <= v for v in self.solimp)):
+            raise DdmrError(f"contact solimp takes three non-negative numbers DMIN,DMAX,WIDTH, got {self.solimp}")
+        if self.noslip_iterations is not None and self.noslip_iterations < 0:
+            raise DdmrError(f"contact noslip iterations must be non-negative, got {self.noslip_iterations}")
+        if self.integrator is not None and self.integrator not in ("euler", "implicit", "implicitfast", "rk4"):
+            raise DdmrError(f"unknown integrator {self.integrator!r}; choose from euler, implicit, implicitfast, rk4")
+
+
 SWEEP_CASCADES = ("paper", "feasible")
 START_DESIGNS = ("paper", "grid", "lhs")
 
@@ -244,18 +272,22 @@ class SweepConfig:
 
     Every combination of ``vary`` point, model error, reference, cascade, inner law and plant is
     run from every start under every disturbance seed. The ``paper`` cascade is the paper's outer
-    law with the inner law, unlimited torque, for ``duration``; the ``feasible`` one is the
+    law with the inner law, unlimited torque (or the motor limit), for ``duration``; the ``feasible`` one is the
     traction-feasible cascade with that inner law under the motor limit, for ``feasible.duration``.
     Runs with the same seed see the same disturbance, so the laws are compared in pairs.
     """
 
     robot: RobotConfig = RobotConfig()
+    contact: ContactConfig = ContactConfig()
     reference: ReferenceConfig = ReferenceConfig()
     references: tuple[str, ...] = setting(("circle",), "references to run", flag="--references")
     seeds: int = setting(20, "number of disturbance seeds (spawned from --seed)", flag="--seeds")
     seed: int = setting(0, "root of the numpy SeedSequence every run's seeds are spawned from", flag="--seed")
     cascades: tuple[str, ...] = setting(SWEEP_CASCADES, "cascades: paper (as printed), feasible", flag="--cascades")
     outer_law: str = setting("paper", "outer law of the paper cascade: paper, corrected")
+    paper_torque: str = setting(
+        "unlimited", "torque of the paper cascade: unlimited (as the paper ran it) or motor (the motor limit)"
+    )
     inner_laws: tuple[str, ...] = setting(("gftsmc", "smc"), "inner laws to compare: gftsmc, smc", flag="--inner")
     plants: tuple[str, ...] = setting(PLANTS, "plants: analytic, mujoco", flag="--plants")
     starts: str = setting("paper", "start design: paper (its two starts), grid, lhs (Latin hypercube)", flag="--starts")
@@ -279,6 +311,7 @@ class SweepConfig:
     torque_limit: TorqueLimitConfig = TorqueLimitConfig()
     feasible: FeasibleConfig = FeasibleConfig(laws=("gftsmc",))
     analytic_coriolis: str = setting("derived", "Coriolis term of the analytic plant: derived, eq10, eq33")
+    traces: bool = setting(False, "also keep every signal of every run (traces/part-*.npz; large)", flag="--traces")
 
     def __post_init__(self):
         _check_names("reference", self.references, REFERENCES)
@@ -290,6 +323,8 @@ class SweepConfig:
             for name in names:
                 if name not in known:
                     raise DdmrError(f"unknown {kind} {name!r}; choose from {', '.join(known)}")
+        if self.paper_torque not in TORQUE_SETTINGS:
+            raise DdmrError(f"unknown paper torque {self.paper_torque!r}; choose from {', '.join(TORQUE_SETTINGS)}")
         if self.starts not in START_DESIGNS:
             raise DdmrError(f"unknown start design {self.starts!r}; choose from {', '.join(START_DESIGNS)}")
         if not isinstance(self.seeds, int) or self.seeds < 1:

@@ -164,7 +164,7 @@ def sweep_starts(config: SweepConfig, reference_start) -> np.ndarray:
 def run_identity(config: SweepConfig) -> dict:
     """The part of the configuration that determines a run's numbers (all but the seed count and the plan fields)."""
     table = to_dict(config)
-    for name in ("seeds", "vary", "model_errors", "references", "cascades", "inner_laws", "plants"):
+    for name in ("seeds", "vary", "model_errors", "references", "cascades", "inner_laws", "plants", "traces"):
         table.pop(name)
     return table
 

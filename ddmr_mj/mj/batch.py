@@ -122,6 +122,7 @@ class RolloutPlant:
         self._radius = np.array([w.radius for w in robot.wheels])
         self._sensor_address = self._find_sensors()
         self._yaw = np.zeros(self.batch_size)
+        self._position = np.zeros((self.batch_size, 2))
         self.diverged_at = np.full(self.batch_size, np.nan)
         self._steps = 0
         self._measured = False  # sensor data describe the state the last step started from
@@ -152,7 +153,7 @@ class RolloutPlant:
     def pose(self) -> np.ndarray:
         """(x [m], y [m], theta [rad], unwrapped) of P, shape (batch, 3)."""
         pose = np.empty((self.batch_size, 3))
-        pose[:, :2] = axle_position(self.robot, self._state[:, 1 : 1 + self._nq])
+        pose[:, :2] = self._position
         pose[:, 2] = self._yaw
         pose[~np.isnan(self.diverged_at)] = np.nan
         return pose
@@ -171,10 +172,14 @@ class RolloutPlant:
         velocities = apply_2x2(self.params.forward_kinematics, speeds)
         scratch = {}  # one MjData per distinct model
         for i, model in enumerate(self.models):
-            data = scratch.setdefault(id(model), mujoco.MjData(model))
+            if id(model) not in scratch:
+                scratch[id(model)] = mujoco.MjData(model)
+            data = scratch[id(model)]
             place_robot(self.robot, model, data, poses[i], speeds[i], velocities[i])
             mujoco.mj_getState(model, data, self._state[i], _STATE)
+        self._initial = self._state.copy()
         self._yaw[:] = poses[:, 2]
+        self._position = axle_position(self.robot, self._state[:, 1 : 1 + self._nq])
         self.diverged_at[:] = np.nan
         self._steps = 0
         self._measured = False
@@ -208,9 +213,19 @@ class RolloutPlant:
         live = np.isnan(self.diverged_at)
         self.diverged_at[live & reset] = expected
         live = np.isnan(self.diverged_at)
-        self._state[live] = self._next[live, 0]  # a diverged robot stays where it stopped
-        qpos = self._state[live, 1 : 1 + self._nq]
-        self._yaw[live] = unwrap_yaw(self._yaw[live], heading_angle(self.robot, qpos))
+        # A diverged robot is stepped on from its start state (cheap, and silent: its own last state
+        # would make MuJoCo warn and reset again every step); its outputs read NaN.
+        self._next[~live, 0] = self._initial[~live]
+        if live.all():
+            self._state[:] = self._next[:, 0]
+            qpos = self._state[:, 1 : 1 + self._nq]
+            self._position = axle_position(self.robot, qpos)
+            self._yaw = unwrap_yaw(self._yaw, heading_angle(self.robot, qpos))
+        else:
+            self._state[:] = self._next[:, 0]
+            qpos = self._state[live, 1 : 1 + self._nq]
+            self._position[live] = axle_position(self.robot, qpos)
+            self._yaw[live] = unwrap_yaw(self._yaw[live], heading_angle(self.robot, qpos))
         self._measured = True
 
     def _require_sensors(self) -> dict[str, np.ndarray]:
@@ -252,5 +267,5 @@ class RolloutPlant:
         return np.array(limits)
 
     def snapshot(self) -> np.ndarray:
-        """qpos of every robot of the batch, shape (batch, nq)."""
+        """qpos of every robot of the batch, shape (batch, nq) (a diverged robot's: its start)."""
         return self._state[:, 1 : 1 + self._nq].copy()

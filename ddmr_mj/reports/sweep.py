@@ -5,7 +5,8 @@ until the last run is in) holds
 
 * ``config.json``: the configuration and versions (written first: it defines the plan);
 * ``parts/part-<run id>.parquet``: the rows of one finished batch, each written to a temporary
-  name and renamed, so a part is whole or absent whenever the sweep is killed;
+  name and renamed, so a part is whole or absent whenever the sweep is killed; with ``--traces``,
+  ``traces/part-<run id>.npz`` beside it: every signal of those runs (written before the part);
 * once every run is in: ``runs.parquet`` and ``runs.csv`` (one row per run, in plan order),
   ``summary.json``, ``sweep.md`` and its figures; ``timings.json`` (wall times, kept out of the
   result files so that those are the same at every rerun).
@@ -24,6 +25,8 @@ import os
 import pathlib
 import time
 
+import numpy as np
+
 from ddmr_mj.core.config import SweepConfig
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.schema import from_dict
@@ -35,6 +38,7 @@ from ddmr_mj.studies.sweep import COLUMNS
 from ddmr_mj.workers import executor, run_batch_task
 
 PARTS = "parts"
+TRACES = "traces"
 _INTEGER_COLUMNS = ("start_index", "seed_index")
 _TEXT_COLUMNS = ("run_id", "status", "reason", "point", "model_error", "reference", "cascade", "law", "plant")
 
@@ -72,13 +76,21 @@ def write_rows(path: pathlib.Path, rows: list[dict]) -> None:
     os.replace(temporary, path)
 
 
+def write_traces(path: pathlib.Path, traces: dict) -> None:
+    """One batch's traces (``run_id``, ``time`` and (T, B, ...) arrays) as .npz, whole or not at all."""
+    path.parent.mkdir(exist_ok=True)
+    temporary = path.with_name(path.name + ".tmp.npz")
+    np.savez_compressed(temporary, **traces)
+    os.replace(temporary, path)
+
+
 def read_rows(folder: pathlib.Path) -> list[dict]:
     """Every row in the folder's parts, each run once (a temporary file left by a kill is removed)."""
     import pyarrow.parquet as pq
 
     parts = folder / PARTS
     rows, seen = [], set()
-    for stray in sorted(parts.glob("*.tmp")):
+    for stray in sorted(parts.glob("*.tmp")) + sorted((folder / TRACES).glob("*.tmp.npz")):
         stray.unlink()
     for path in sorted(parts.glob("part-*.parquet")):
         for row in pq.read_table(path).to_pylist():
@@ -203,8 +215,11 @@ def _run_tasks(config, folder, todo, total, done, execution: Execution, progress
         futures = [pool.submit(run_batch_task, task) for task in tasks]
         try:
             for future in concurrent.futures.as_completed(futures):
-                rows = future.result()
-                write_rows(folder / PARTS / f"part-{rows[0]['run_id']}.parquet", rows)
+                rows, traces = future.result()
+                name = f"part-{rows[0]['run_id']}"
+                if traces is not None:  # before the rows: a part on disk means its traces are too
+                    write_traces(folder / TRACES / f"{name}.npz", traces)
+                write_rows(folder / PARTS / f"{name}.parquet", rows)
                 bar.update(len(rows))
         finally:
             for future in futures:
@@ -271,7 +286,7 @@ def _markdown(config: SweepConfig, rows, laws, pairs, ranking, figures) -> str:
         + ".",
         "",
         f"Robot `{config.robot.model}`; paper cascade: outer law `{config.outer_law}` with the inner law, "
-        f"unlimited torque, {config.duration:g} s; feasible cascade: the traction-feasible one under the motor limit, "
+        f"{'unlimited torque' if config.paper_torque == 'unlimited' else 'under the motor limit'}, {config.duration:g} s; feasible cascade: the traction-feasible one under the motor limit, "
         f"{config.feasible.duration:g} s. Disturbance: {config.disturbance.describe()}; the same draw for every law "
         "and plant at one seed. Intervals are 95 % bootstrap intervals (BCa) of the mean; converged means within "
         f"{config.feasible.position_tolerance * 100:g} cm and {config.feasible.heading_tolerance:g} rad from some time "

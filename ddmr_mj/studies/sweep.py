@@ -30,7 +30,6 @@ from ddmr_mj.mj.analysis import extended_terms, grip_torque, settled, tyre_frict
 from ddmr_mj.mj.batch import RolloutPlant
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.settings import ModelSettings
-from ddmr_mj.studies.circle import torque_limits
 from ddmr_mj.studies.feasible import SLIP_GRACE, feasible_reference, traction_limits
 
 STATUSES = ("ok", "diverged", "error")
@@ -84,14 +83,31 @@ def _contact_terms(model: str, wheels: tuple[str, str], settings: ModelSettings)
     return scrub, castors, grip_coefficient, static_load, grip_torque(robot), tyre_friction(robot)
 
 
+def _motor_limit(config: SweepConfig, grip: np.ndarray) -> float:
+    """The motor limit [N m], as :func:`ddmr_mj.studies.circle.torque_limits` sets it, from the cached grip."""
+    if config.torque_limit.motor is not None:
+        return config.torque_limit.motor
+    return config.torque_limit.grip_fraction * float(np.min(grip))
+
+
 def sweep_point(config: SweepConfig, run: RunSpec) -> SweepConfig:
     """The configuration of ``run``'s point: its ``vary`` values applied."""
     return with_overrides(config, dict(run.point)) if run.point else config
 
 
 def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
+    contact = config.contact
     settings = ModelSettings(
-        timestep=config.robot.timestep, wheel_shape=config.robot.wheel_shape, warmstart=False, contact_sensors=True
+        timestep=config.robot.timestep,
+        wheel_shape=config.robot.wheel_shape,
+        wheel_friction=contact.wheel_friction,
+        castor_friction=contact.castor_friction,
+        solref=contact.solref,
+        solimp=contact.solimp,
+        noslip_iterations=contact.noslip_iterations,
+        integrator=contact.integrator,
+        warmstart=False,
+        contact_sensors=True,
     )
     model, wheels = config.robot.model, tuple(config.robot.wheels)
     robot = _robot(model, wheels, settings)
@@ -105,7 +121,7 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
     disturbance, _ = for_robot(config.disturbance, params)
     if run.cascade == "paper":
         reference = sample_reference(reference_config, duration=config.duration, timestep=timestep)
-        limit, factor = math.inf, 1.0
+        limit, factor = (math.inf if config.paper_torque == "unlimited" else _motor_limit(config, grip)), 1.0
 
         def make_cascade():
             return Cascade.from_names(
@@ -117,9 +133,9 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
                 inner_config=inner_config,
             )
 
-        plant_robot = robot
+        plant_robot = robot if math.isinf(limit) else _robot(model, wheels, dataclasses.replace(settings, torque_limit=limit))
     else:
-        limit = torque_limits(config, robot)["motor"]
+        limit = _motor_limit(config, grip)
         plant_robot = _robot(model, wheels, dataclasses.replace(settings, torque_limit=limit))
         limits = traction_limits(robot, limit, grip, friction)
         _, function, reference = feasible_reference(reference_config, limits, config.feasible.duration, timestep)
@@ -159,16 +175,40 @@ def _disturbances(config: SweepConfig, setup: _Setup, runs) -> np.ndarray:
     return np.stack(columns, axis=1)
 
 
+TRACE_FIELDS = ("pose", "wheel_speeds", "torque", "error", "wheel_reference", "slip", "normal_force")
+
+
 def run_batch(task: BatchTask) -> list[dict]:
     """One row per run of ``task`` (:data:`COLUMNS`), in its order; failures are rows too."""
-    config = from_dict(SweepConfig, task.config)
-    runs = task.runs
+    return run_batch_traces(task)[0]
+
+
+def run_batch_traces(task: BatchTask) -> tuple[list[dict], dict | None]:
+    """(the rows of :func:`run_batch`, and where the configuration asks for them the traces:
+    ``time`` (T,), ``run_id`` (B,) and each of :data:`TRACE_FIELDS` (T, B, ...); ``None`` otherwise
+    or if the batch had to be rerun run by run).
+
+    MuJoCo's warnings are not printed (hundreds of diverging runs would bury the progress bar):
+    an unstable state, the warning that matters, makes its run's row ``diverged`` with the time.
+    """
+    import mujoco
+
+    mujoco.set_mju_user_warning(lambda message: None)
     try:
-        return _run_together(config, runs, task.nthread)
+        config = from_dict(SweepConfig, task.config)
+        try:
+            return _run_together(config, task.runs, task.nthread)
+        except Exception:
+            return [row for run in task.runs for row in _run_alone(config, run)], None
+    finally:
+        mujoco.set_mju_user_warning(None)
+
+
+def _run_alone(config: SweepConfig, run: RunSpec) -> list[dict]:
+    try:
+        return _run_together(config, (run,), 1)[0]
     except Exception as error:
-        if len(runs) == 1:
-            return [_failed_row(config, runs[0], error)]
-        return [row for run in runs for row in run_batch(dataclasses.replace(task, runs=(run,)))]
+        return [_failed_row(config, run, error)]
 
 
 def _failed_row(config: SweepConfig, run: RunSpec, error: Exception) -> dict:
@@ -200,11 +240,17 @@ def _run_together(config: SweepConfig, runs, nthread: int) -> list[dict]:
             heading_tolerance=point.feasible.heading_tolerance,
             slip_grace=SLIP_GRACE,
             measure_contacts=first.plant == "mujoco",
+            record_traces=config.traces,
         )
     finally:
         if hasattr(plant, "close"):
             plant.close()
-    return [_row(point, run, i, summary, setup.speed_factor) for i, run in enumerate(runs)]
+    rows = [_row(point, run, i, summary, setup.speed_factor) for i, run in enumerate(runs)]
+    traces = None
+    if summary.traces is not None:
+        traces = {"time": summary.traces.time, "run_id": np.array([run.run_id for run in runs])}
+        traces.update({name: getattr(summary.traces, name) for name in TRACE_FIELDS if getattr(summary.traces, name) is not None})
+    return rows, traces
 
 
 def _key_row(config: SweepConfig, run: RunSpec, *, speed_factor: float) -> dict:
