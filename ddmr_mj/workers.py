@@ -65,15 +65,23 @@ def executor(kind: str = "process", *, workers: int | None = None, scheduler: st
         kind = "dask"
     if kind not in EXECUTORS:
         raise DdmrError(f"unknown executor {kind!r}; choose from {', '.join(EXECUTORS)}")
-    workers = workers or os.cpu_count() or 1
+    workers = (os.cpu_count() or 1) if workers is None else workers
     if not isinstance(workers, int) or workers < 1:
         raise DdmrError(f"workers must be a positive integer, got {workers!r}")
     if kind == "serial":
         yield SerialExecutor()
     elif kind == "process":
         context = multiprocessing.get_context("spawn")
-        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context, initializer=prepare_worker) as pool:
+        pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=context, initializer=prepare_worker)
+        try:
             yield pool
+        except BaseException:
+            # Stopped (Ctrl-C, SIGTERM, an error): do not wait for the batches in flight.
+            pool.shutdown(wait=False, cancel_futures=True)
+            for child in multiprocessing.active_children():
+                child.terminate()
+            raise
+        pool.shutdown(wait=True)
     else:
         with _dask_client(workers, scheduler) as client:
             yield client.get_executor(pure=False)

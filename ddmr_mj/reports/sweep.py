@@ -53,6 +53,15 @@ class Execution:
     threads: int = 1  # rollout threads per worker
     scheduler: str | None = None  # a Dask scheduler's address
 
+    def __post_init__(self):
+        from ddmr_mj.workers import EXECUTORS
+
+        if self.executor not in EXECUTORS:
+            raise DdmrError(f"--executor {self.executor!r}: choose from {', '.join(EXECUTORS)}")
+        for name, value, least in (("workers", self.workers, 1), ("batch-size", self.batch_size, 1), ("threads", self.threads, 0)):
+            if value is not None and (not isinstance(value, int) or value < least):
+                raise DdmrError(f"--{name} must be an integer of at least {least}, got {value!r}")
+
 
 def _schema():
     import pyarrow as pa

@@ -35,6 +35,20 @@ def _ok(rows, **match):
     return [r for r in rows if r["status"] == "ok" and all(r[k] == v for k, v in match.items())]
 
 
+def _failed(rows, **match) -> int:
+    return sum(r["status"] != "ok" and all(r[k] == v for k, v in match.items()) for r in rows)
+
+
+def _note_failures(ax, rows, laws, **match):
+    """Write under each law's place how many of its runs failed (diverged or raised): they have no values."""
+    for i, law in enumerate(laws):
+        failed = _failed(rows, law=law, **match)
+        if failed:
+            total = failed + len(_ok(rows, law=law, **match))
+            ax.text(i + 1, 0.96, f"{failed} of {total} failed", transform=ax.get_xaxis_transform(), ha="center",
+                    va="top", fontsize=7, color="tab:red", bbox=dict(facecolor="white", alpha=0.8, edgecolor="none"))
+
+
 def write_figures(folder: pathlib.Path, config, rows: list[dict], ranking: list[dict]) -> list[tuple[str, str]]:
     """Write the figures; returns (file name, caption) of each."""
     nominal = [row for row in rows if row["model_error"] == "nominal"]
@@ -63,40 +77,59 @@ def _distributions(folder, rows, laws):
                 patch.set_alpha(0.6)
             if all(len(d) and np.all(d > 0) for d in data):
                 ax.set_yscale("log")
+            _note_failures(ax, rows, laws, cascade=cascade, plant=plant)
             if j == 0:
                 ax.set_ylabel(label, fontsize=8)
             if i == 0:
                 ax.set_title(f"{cascade} cascade, {plant}", fontsize=9)
             ax.tick_params(labelsize=7)
-    figure.suptitle("Distribution over seeds and starts, per law (nominal model)", fontsize=10)
+    figure.suptitle("Distribution over seeds and starts, per law (nominal model; failed runs have no values)", fontsize=10)
     figure.tight_layout()
     save(figure, folder / "sweep_distributions.png")
     return "sweep_distributions.png", "Each metric's distribution per law, over every seed and start (box: quartiles; whiskers: 1.5 IQR)."
 
 
 def _convergence_vs_error(folder, config, rows, laws):
+    """Time to converge per start: against the initial position error, or start by start where the
+    design has few distinct errors (the paper's two starts are both sqrt(5) m away)."""
     cells = _cells(rows)
-    figure, axes = plt.subplots(1, len(cells), figsize=(3.6 * len(cells), 3.2), squeeze=False)
+    figure, axes = plt.subplots(1, len(cells), figsize=(3.6 * len(cells), 3.4), squeeze=False)
+    starts = sorted({(r["start_index"], r["start_x"], r["start_y"], r["start_theta"]) for r in rows})
+    categorical = len({round(r["initial_position_error"], 6) for r in rows}) < 5
+    rng = np.random.default_rng(0)  # jitter only, for a readable strip plot
     for j, (cascade, plant) in enumerate(cells):
         ax = axes[0, j]
         end = config.duration if cascade == "paper" else config.feasible.duration
-        for law in laws:
+        for k, law in enumerate(laws):
             runs = _ok(rows, cascade=cascade, plant=plant, law=law)
-            error = np.array([r["initial_position_error"] for r in runs])
+            if categorical:
+                x = np.array([r["start_index"] for r in runs]) + (k - 0.5 * (len(laws) - 1)) * 0.25
+                x = x + rng.uniform(-0.06, 0.06, len(x))
+            else:
+                x = np.array([r["initial_position_error"] for r in runs])
             time = np.array([r["converged_at"] for r in runs])
             converged = np.isfinite(time)
-            ax.scatter(error[converged], time[converged], s=10, alpha=0.5, color=LAW_COLOURS.get(law), label=f"{law}")
-            ax.scatter(error[~converged], np.full((~converged).sum(), end), s=14, marker="x", color=LAW_COLOURS.get(law),
-                       label=f"{law}: not converged ({(~converged).sum()})")
-        ax.set_xlabel("initial position error [m]")
+            colour = LAW_COLOURS.get(law)
+            ax.scatter(x[converged], time[converged], s=8, alpha=0.4, color=colour, label=law)
+            if (~converged).any():
+                ax.scatter(x[~converged], np.full((~converged).sum(), end), s=14, marker="x", color=colour,
+                           label=f"{law}: not converged ({(~converged).sum()})")
+            failed = _failed(rows, cascade=cascade, plant=plant, law=law)
+            if failed:
+                ax.plot([], [], " ", label=f"{law}: {failed} failed")
+        if categorical:
+            ax.set_xticks([i for i, *_ in starts], [f"({x:g}, {y:g}, {t:.3g})" for _, x, y, t in starts], fontsize=7)
+            ax.set_xlabel("start (x, y, θ)")
+        else:
+            ax.set_xlabel("initial position error [m]")
         ax.set_ylabel("time to converge [s]")
-        ax.set_ylim(0, end * 1.05)
+        ax.set_ylim(0, end * 1.08)
         ax.set_title(f"{cascade} cascade, {plant}", fontsize=9)
         ax.legend(fontsize=7)
-    figure.suptitle("Time to converge (1 cm, 0.01 rad) against the initial error; x: not converged by the end", fontsize=10)
+    figure.suptitle("Time to converge (1 cm, 0.01 rad); x at the top: not converged by the end of the run", fontsize=10)
     figure.tight_layout()
     save(figure, folder / "sweep_convergence.png")
-    return "sweep_convergence.png", "Time to converge against the initial position error; a cross at the top: not converged by the end of the run."
+    return "sweep_convergence.png", "Time to converge per start (or against the initial position error); a cross at the top: not converged by the end of the run."
 
 
 def _start_map(folder, config, rows, laws):

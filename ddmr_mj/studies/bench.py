@@ -18,7 +18,7 @@ from mujoco import rollout
 
 from ddmr_mj.core.analytic import AnalyticPlant
 from ddmr_mj.core.closed_loop import simulate
-from ddmr_mj.core.config import PAPER_STARTS, FeasibleConfig, SweepConfig
+from ddmr_mj.core.config import PAPER_STARTS, SweepConfig
 from ddmr_mj.core.controllers import Cascade
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples
 from ddmr_mj.core.references import sample_reference
@@ -114,7 +114,7 @@ def bench(config: BenchConfig = BenchConfig()) -> dict:
 
 
 def sweep_config(config: BenchConfig) -> SweepConfig:
-    """The sweep ``sweep_runs_per_s`` times: the default study's paper cascade over ``sweep_seeds`` seeds."""
-    return SweepConfig(
-        seeds=config.sweep_seeds, cascades=("paper",), duration=config.sweep_duration, feasible=FeasibleConfig()
-    )
+    """The sweep ``sweep_runs_per_s`` times: the paper cascade under the motor limit (as printed,
+    unlimited, the MuJoCo robot diverges within seconds, which would flatter the figure) over
+    ``sweep_seeds`` seeds, both laws, both plants, from the paper's starts."""
+    return SweepConfig(seeds=config.sweep_seeds, cascades=("paper",), paper_torque="motor", duration=config.sweep_duration)
