@@ -1,8 +1,8 @@
 """What a sweep keeps of a closed-loop run, accumulated while it runs: memory O(batch), not O(time). Pure NumPy.
 
 :func:`summarize` runs the same loop as :func:`~ddmr_mj.core.closed_loop.simulate` but keeps no
-traces: at each sample it adds to running sums and extremes, so that a 10 s run of 10^4 steps and
-a 10^3 s one cost the same memory. The numbers are those of the full traces
+traces: it buffers a chunk of samples (128) and folds each full chunk into running sums and
+extremes, so that a 10 s run of 10^4 steps and a 10^3 s one cost the same memory. The numbers are those of the full traces
 (``tests/test_summary.py`` computes both):
 
 * the 15 indices: ITSE, IAE, ITAE (trapezoidal on the uniform time grid, as
@@ -50,79 +50,100 @@ class RunSummaries:
 
 
 class _Accumulator:
+    """Buffers each sample's signals for ``CHUNK`` samples, then reduces the chunk at once: the
+    per-step cost is a few row copies, and the reductions run on (CHUNK, B, ...) arrays."""
+
+    CHUNK = 128
+
     def __init__(self, time, batch, grip_coefficient, static_load, tolerances, slip_grace, measured_load):
         self.time = time
+        self.steps = len(time)
         self.dt = np.diff(time, append=time[-1])  # hold of sample k; the last input is never applied
+        # trapezoidal weights of the uniform grid: half at both ends
+        self.weight = np.ones(self.steps)
+        self.weight[[0, -1]] = 0.5 if self.steps > 1 else 0.0
         self.grips = grip_coefficient is not None
         self.grip_coefficient = np.asarray(grip_coefficient if self.grips else (0.0, 0.0), dtype=float)  # mu R [m]
         self.static_load = np.asarray(static_load if static_load is not None else (0.0, 0.0), dtype=float)  # [N]
         self.position_tolerance, self.heading_tolerance = tolerances
         self.slip_grace = slip_grace
-        self.measured_load = measured_load  # the grip is judged in record_contacts, on the measured load
+        self.measured_load = measured_load  # the grip is judged on the measured load
+        chunk = min(self.CHUNK, self.steps)
+        self.signals = np.full((chunk, batch, 5), np.nan)  # theta_e, x_e, y_e, right and left wheel errors
+        self.position = np.full((chunk, batch), np.nan)  # |(x_e, y_e)| [m]
+        self.torque = np.full((chunk, batch, 2), np.nan)
+        self.slip = np.full((chunk, batch, 2), np.nan)
+        self.load = np.full((chunk, batch, 2), np.nan)
+        self.start = 0  # first sample of the buffered chunk
         zeros = lambda *shape: np.zeros((batch,) + shape)  # noqa: E731
         self.sums = {index: zeros(5) for index in INDEX_NAMES}
-        self.last = None  # (t, signals, |signals|) of the last sample, which the trapezoid weighs by half
         self.last_outside = np.full(batch, -1)
-        self.final_error = zeros(3)
+        self.final_error = np.full((batch, 3), np.nan)
         self.peak_torque = zeros()
         self.time_over_grip = zeros()
         self.peak_slip = np.full(batch, np.nan)
         self.torque_variation = zeros()
         self.torque_energy = zeros()
-        self.last_torque = None
-        self.torque = None
+        self.previous_torque = None  # the last applied torque of the chunk before
 
     def record(self, k, pose, speeds, command, wheel_reference, torque_command, torque):
-        t = self.time[k]
+        i = k - self.start
+        if i == len(self.signals):  # the buffer is full: samples start .. k - 1 are complete
+            self._reduce(len(self.signals))
+            i = 0
         error = command.error
-        signals = np.concatenate([error[:, 2:3], error[:, :2], wheel_reference - speeds], axis=1)  # (B, 5)
-        magnitude = np.abs(signals)
-        # Trapezoidal rule on the uniform grid: half weight at both ends (added in result()).
-        weight = 0.5 if k == 0 else 1.0
-        self.sums["ITSE"] += (weight * t) * (signals * signals)
-        self.sums["IAE"] += weight * magnitude if weight != 1.0 else magnitude
-        self.sums["ITAE"] += (weight * t) * magnitude
-        self.last = (t, signals, magnitude)
-        worst = np.maximum(
-            np.hypot(error[:, 0], error[:, 1]) / self.position_tolerance,
-            np.abs(wrap_angle(error[:, 2])) / self.heading_tolerance,
-        )
-        outside = ~(worst < 1.0 + 1e-12)  # NaN counts as outside
-        self.last_outside[outside] = k
-        self.final_error = error
-        magnitude = np.abs(torque)
-        self.peak_torque = np.fmax(self.peak_torque, np.max(magnitude, axis=1))
-        if k + 1 < len(self.time):  # the last sample's torque is never applied
-            self.torque_energy += np.sum(torque**2, axis=1) * self.dt[k]
-            if self.last_torque is not None:
-                self.torque_variation += np.sum(np.abs(torque - self.last_torque), axis=1)
-            self.last_torque = torque
-            self.torque = magnitude
-            if not self.measured_load:
-                self.over_grip(k, self.static_load)
-
-    def over_grip(self, k, load):
-        """Count sample k's hold where a wheel's |torque| exceeded mu R N for the load N [N]."""
-        if not self.grips:
-            return
-        self.time_over_grip += np.any(self.torque > self.grip_coefficient * load, axis=1) * self.dt[k]
+        signals = self.signals[i]
+        signals[:, 0], signals[:, 1:3] = error[:, 2], error[:, :2]
+        np.subtract(wheel_reference, speeds, out=signals[:, 3:])
+        self.position[i] = np.hypot(error[:, 0], error[:, 1])
+        self.torque[i] = torque
+        if k + 1 == self.steps:
+            self.final_error = np.array(error, dtype=float)
 
     def record_contacts(self, k, slip, normal_force):
-        if k + 1 < len(self.time):
-            self.over_grip(k, np.nan_to_num(normal_force, nan=0.0))  # a wheel off the floor has no grip
-        if self.time[k] >= self.slip_grace:
-            self.peak_slip = np.fmax(self.peak_slip, np.max(slip, axis=1))
+        i = k - self.start
+        self.slip[i], self.load[i] = slip, normal_force
+
+    def _reduce(self, count: int) -> None:
+        """Fold samples start .. start + count - 1 of the buffer into the sums and extremes."""
+        rows = slice(self.start, self.start + count)
+        time, weight, dt = self.time[rows], self.weight[rows], self.dt[rows]
+        signals, torque = self.signals[:count], self.torque[:count]
+        magnitude = np.abs(signals)
+        self.sums["ITSE"] += np.einsum("k,kbs->bs", weight * time, signals * signals)
+        self.sums["IAE"] += np.einsum("k,kbs->bs", weight, magnitude)
+        self.sums["ITAE"] += np.einsum("k,kbs->bs", weight * time, magnitude)
+        worst = np.maximum(
+            self.position[:count] / self.position_tolerance,
+            np.abs(wrap_angle(signals[:, :, 0])) / self.heading_tolerance,
+        )
+        outside = ~(worst < 1.0 + 1e-12)  # NaN counts as outside
+        any_outside = outside.any(axis=0)
+        last = count - 1 - np.argmax(outside[::-1], axis=0)
+        self.last_outside = np.where(any_outside, self.start + last, self.last_outside)
+        self.peak_torque = np.fmax(self.peak_torque, np.fmax.reduce(np.abs(torque), axis=(0, 2)))
+        applied = count if self.start + count < self.steps else count - 1  # the last sample's torque is never applied
+        held = torque[:applied]
+        self.torque_energy += np.einsum("k,kb->b", dt[:applied], np.sum(held * held, axis=2))
+        if applied:
+            with_previous = held if self.previous_torque is None else np.concatenate([self.previous_torque[None], held])
+            self.torque_variation += np.sum(np.abs(np.diff(with_previous, axis=0)), axis=(0, 2))
+            self.previous_torque = held[-1].copy()
+            if self.grips:
+                load = np.nan_to_num(self.load[:applied], nan=0.0) if self.measured_load else self.static_load
+                over = np.any(np.abs(held) > self.grip_coefficient * load, axis=2)  # a wheel off the floor has no grip
+                self.time_over_grip += np.einsum("k,kb->b", dt[:applied], over.astype(float))
+        late = time >= self.slip_grace
+        if late.any():
+            self.peak_slip = np.fmax(self.peak_slip, np.fmax.reduce(self.slip[:count][late], axis=(0, 2)))
+        self.slip[:] = np.nan
+        self.load[:] = np.nan
+        self.start += count
 
     def result(self, diverged_at) -> RunSummaries:
-        steps = len(self.time)
+        self._reduce(self.steps - self.start)
+        steps = self.steps
         step = (self.time[-1] - self.time[0]) / (steps - 1) if steps > 1 else 0.0
-        t, signals, magnitude = self.last
-        if steps > 1:  # the last sample: half weight
-            self.sums["ITSE"] -= (0.5 * t) * (signals * signals)
-            self.sums["IAE"] -= 0.5 * magnitude
-            self.sums["ITAE"] -= (0.5 * t) * magnitude
-        else:
-            self.sums = {name: 0.0 * value for name, value in self.sums.items()}
         converged = np.where(
             self.last_outside < 0,
             self.time[0],
@@ -133,7 +154,7 @@ class _Accumulator:
         }
         return RunSummaries(
             indices=indices,
-            final_error=np.array(self.final_error, dtype=float),
+            final_error=self.final_error,
             converged_at=converged,
             peak_torque=self.peak_torque,
             time_over_grip=self.time_over_grip if self.grips else np.full(len(self.peak_torque), np.nan),

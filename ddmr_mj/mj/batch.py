@@ -42,7 +42,7 @@ from mujoco import rollout
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.plant import as_batch, torque_input
-from ddmr_mj.mj.plant import axle_position, heading_angle, place_robot, unwrap_yaw
+from ddmr_mj.mj.plant import axle_position, place_robot, position_and_heading, unwrap_yaw
 from ddmr_mj.mj.robot import RobotModel
 from ddmr_mj.mj.settings import CONTACT_SENSORS, SENSOR_SIDES, contact_sensor_name
 
@@ -216,16 +216,13 @@ class RolloutPlant:
         # A diverged robot is stepped on from its start state (cheap, and silent: its own last state
         # would make MuJoCo warn and reset again every step); its outputs read NaN.
         self._next[~live, 0] = self._initial[~live]
+        self._state[:] = self._next[:, 0]
         if live.all():
-            self._state[:] = self._next[:, 0]
-            qpos = self._state[:, 1 : 1 + self._nq]
-            self._position = axle_position(self.robot, qpos)
-            self._yaw = unwrap_yaw(self._yaw, heading_angle(self.robot, qpos))
+            self._position, heading = position_and_heading(self.robot, self._state[:, 1 : 1 + self._nq])
+            self._yaw = unwrap_yaw(self._yaw, heading)
         else:
-            self._state[:] = self._next[:, 0]
-            qpos = self._state[live, 1 : 1 + self._nq]
-            self._position[live] = axle_position(self.robot, qpos)
-            self._yaw[live] = unwrap_yaw(self._yaw[live], heading_angle(self.robot, qpos))
+            self._position[live], heading = position_and_heading(self.robot, self._state[live, 1 : 1 + self._nq])
+            self._yaw[live] = unwrap_yaw(self._yaw[live], heading)
         self._measured = True
 
     def _require_sensors(self) -> dict[str, np.ndarray]:

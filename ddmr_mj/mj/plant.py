@@ -58,6 +58,7 @@ class MujocoPlant:
         self._actuator_list, self._dof_list = self._actuators.tolist(), self._dofs.tolist()
         self._midpoint, self._heading = robot.axle_midpoint.tolist(), robot.heading.tolist()
         self._yaw = np.zeros(batch_size)
+        self._single_yaw, self._single_pose = 0.0, None  # robot 0 in floats (single_state, single_step)
         self._velocity = np.zeros(6)
         self.diverged_at = np.full(batch_size, np.nan)  # time [s] MuJoCo flagged an unstable state
         self._time = 0.0
@@ -97,7 +98,7 @@ class MujocoPlant:
         for i, data in enumerate(self.datas):
             place_robot(self.robot, self.model, data, poses[i], speeds[i], velocities[i])
             self._yaw[i] = poses[i, 2]
-        self._single_yaw = float(self._yaw[0])
+        self._single_yaw, self._single_pose = float(self._yaw[0]), None
         self.diverged_at[:] = np.nan
         self._time = 0.0
 
@@ -124,25 +125,34 @@ class MujocoPlant:
         self._time += self.timestep
         live = np.isnan(self.diverged_at)
         self._yaw[live] = unwrap_yaw(self._yaw[live], heading_angle(self.robot, self._qpos()[live]))
-        self._single_yaw = float(self._yaw[0])
+        self._single_yaw, self._single_pose = float(self._yaw[0]), None
 
     def single_state(self) -> tuple[float, float, float, float, float]:
         """(x [m], y [m], theta [rad], right, left [rad/s]) of a batch of one, as floats: the numbers
         of :attr:`pose` and :attr:`wheel_speeds`, without arrays (:mod:`ddmr_mj.core.single`)."""
         if self.diverged_at[0] == self.diverged_at[0]:
             return (math.nan,) * 5
-        qpos, qvel, _, _ = self._views
-        q, (dr, dl), (sr, sl) = self.robot.base_qpos_address, self._dof_list, self._sign_list
-        x0, y0, _, w, qx, qy, qz = qpos[q : q + 7].tolist()
-        px, py = _rotate_xy((w, qx, qy, qz), self._midpoint)
-        return x0 + px, y0 + py, self._single_yaw, float(qvel[dr]) * sr, float(qvel[dl]) * sl
+        if self._single_pose is None:
+            self._single_pose = self._pose_of_one()[0]
+        qvel, (dr, dl), (sr, sl) = self._views[1], self._dof_list, self._sign_list
+        x, y = self._single_pose
+        return x, y, self._single_yaw, float(qvel[dr]) * sr, float(qvel[dl]) * sl
+
+    def _pose_of_one(self) -> tuple[tuple[float, float], float]:
+        """((x, y) of P, heading angle) of robot 0 from its qpos, in floats: :func:`position_and_heading`'s arithmetic."""
+        q = self.robot.base_qpos_address
+        x0, y0, _, w, qx, qy, qz = self._views[0][q : q + 7].tolist()
+        rows = _rotation_rows((w, qx, qy, qz))
+        px, py = _apply_rows(rows, self._midpoint)
+        fx, fy = _apply_rows(rows, self._heading)
+        return (x0 + px, y0 + py), float(_arctan2(fy, fx))
 
     def single_step(self, right: float, left: float, disturbance_right: float, disturbance_left: float) -> None:
         """:meth:`step` for a batch of one, from floats."""
         if self.diverged_at[0] == self.diverged_at[0]:
             self._time += self.timestep
             return
-        qpos, _, ctrl, force = self._views
+        _, _, ctrl, force = self._views
         (sr, sl), (gr, gl) = self._sign_list, self._gear_list
         (ar, al), (dr, dl) = self._actuator_list, self._dof_list
         ctrl[ar], ctrl[al] = right * sr / gr, left * sl / gl
@@ -151,11 +161,9 @@ class MujocoPlant:
         if unstable(self._warnings[0]):
             self.diverged_at[0] = self._time + self.timestep
         else:
-            q = self.robot.base_qpos_address
-            w, qx, qy, qz = qpos[q + 3 : q + 7].tolist()
-            fx, fy = _rotate_xy((w, qx, qy, qz), self._heading)
+            self._single_pose, heading = self._pose_of_one()
             yaw = self._single_yaw
-            self._single_yaw = yaw + (float(_arctan2(fy, fx)) - yaw + np.pi) % (2 * np.pi) - np.pi
+            self._single_yaw = yaw + (heading - yaw + np.pi) % (2 * np.pi) - np.pi
             self._yaw[0] = self._single_yaw
         self._time += self.timestep
 
@@ -236,23 +244,44 @@ def place_robot(robot: RobotModel, model: mujoco.MjModel, data: mujoco.MjData, p
     mujoco.mj_forward(model, data)
 
 
-def _rotate_xy(quat, vector) -> tuple:
-    """(x, y) of ``vector`` (3 floats) rotated by the unit quaternion ``quat`` = (w, x, y, z), whose
-    parts are arrays (B,) or floats: written out element by element, so that arrays of any length
-    and plain floats give the same bits (the single-robot path in :mod:`ddmr_mj.core.single`)."""
+def _rotation_rows(quat) -> tuple:
+    """The first two rows of the rotation matrix of the unit quaternion ``quat`` = (w, x, y, z),
+    whose parts are arrays (B,) or floats: written out element by element, so that arrays of any
+    length and plain floats give the same bits (the single-robot path in :mod:`ddmr_mj.core.single`)."""
     w, x, y, z = quat
+    return (
+        1 - 2 * (y * y + z * z),
+        2 * (x * y - w * z),
+        2 * (x * z + w * y),
+        2 * (x * y + w * z),
+        1 - 2 * (x * x + z * z),
+        2 * (y * z - w * x),
+    )
+
+
+def _apply_rows(rows, vector) -> tuple:
+    """(x, y) of the rotated ``vector`` (3 floats), from :func:`_rotation_rows`."""
+    xx, xy, xz, yx, yy, yz = rows
     vx, vy, vz = vector
-    xx = 1 - 2 * (y * y + z * z)
-    xy = 2 * (x * y - w * z)
-    xz = 2 * (x * z + w * y)
-    yx = 2 * (x * y + w * z)
-    yy = 1 - 2 * (x * x + z * z)
-    yz = 2 * (y * z - w * x)
     return xx * vx + xy * vy + xz * vz, yx * vx + yy * vy + yz * vz
 
 
+def _rotate_xy(quat, vector) -> tuple:
+    return _apply_rows(_rotation_rows(quat), vector)
+
+
+def position_and_heading(robot: RobotModel, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((x, y) of P [m] (B, 2), heading of f in (-pi, pi] [rad] (B,)) from qpos (B, nq): the plants'
+    one formula, so that they agree to the bit."""
+    q = robot.base_qpos_address
+    rows = _rotation_rows(qpos[:, q + 3 : q + 7].T)
+    px, py = _apply_rows(rows, robot.axle_midpoint.tolist())
+    fx, fy = _apply_rows(rows, robot.heading.tolist())
+    return np.stack([qpos[:, q] + px, qpos[:, q + 1] + py], axis=-1), np.arctan2(fy, fx)
+
+
 def axle_position(robot: RobotModel, qpos: np.ndarray) -> np.ndarray:
-    """(x, y) of P [m], (B, 2), from qpos (B, nq); the plants' one formula, so that they agree to the bit."""
+    """(x, y) of P [m], (B, 2), from qpos (B, nq)."""
     q = robot.base_qpos_address
     px, py = _rotate_xy(qpos[:, q + 3 : q + 7].T, robot.axle_midpoint.tolist())
     return np.stack([qpos[:, q] + px, qpos[:, q + 1] + py], axis=-1)

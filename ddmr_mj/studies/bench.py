@@ -1,9 +1,10 @@
 """The speed of each way to step the robot, measured in one process, in one run, on the default scene.
 
-Every figure is a wall time per (robot-)step [us] on this machine; the ratios are what carries to
-another machine. Each measurement runs the paper's default circle from the paper's starts (the
-paper cascade, GFTSMC inner loop, under the paper's disturbance where a closed loop runs), after
-one untimed warm-up. Nothing here writes a file.
+Every figure is a wall time per (robot-)step [us] on this machine, the least of a few runs taken
+in turn with the figure it is compared to; the ratios are what carries to another machine. Each
+measurement runs the paper's default circle from the paper's starts (the paper cascade, GFTSMC
+inner loop, under the paper's disturbance where a closed loop runs), after one untimed warm-up.
+Nothing here writes a file.
 """
 
 from __future__ import annotations
@@ -36,6 +37,13 @@ class BenchConfig:
     analytic_batch: int = 1024  # robots of the analytic batch
     sweep_seeds: int = 25  # the sweep: 25 seeds x 2 starts x 2 laws x 2 plants = 200 runs
     sweep_duration: float = 10.0  # [s] of each sweep run
+    rounds: int = 5  # rounds of every measurement; figures and ratios are medians over them
+
+
+RATIOS = {
+    "closed_loop_over_raw": ("closed_loop_step_us", "raw_step_us"),
+    "batch_over_rollout": ("batch_step_us", "rollout_step_us"),
+}
 
 
 def _starts(batch: int) -> np.ndarray:
@@ -96,20 +104,29 @@ def bench(config: BenchConfig = BenchConfig()) -> dict:
     warm = load_robot()
     cold = load_robot(settings=ModelSettings(warmstart=False, contact_sensors=True))
     params, steps = warm.params, config.steps
-    result = {"cpu_count": threads, "mujoco": mujoco.__version__, "steps": steps}
+    result = {"cpu_count": threads, "mujoco": mujoco.__version__, "steps": steps, "rounds": config.rounds}
     raw_step_us(warm, 200)
-    result["raw_step_us"] = raw_step_us(warm, 5 * steps)
-    result["rollout_step_us"] = rollout_step_us(cold, config.batch, steps, threads)
     _closed_loop(MujocoPlant(warm), params, 200, full_traces=True)
-    result["closed_loop_step_us"] = _closed_loop(MujocoPlant(warm), params, steps, full_traces=True)
     batch = RolloutPlant(cold, batch_size=config.batch, nthread=threads)
     _closed_loop(batch, params, 50, full_traces=False)
-    result["batch_step_us"] = _closed_loop(batch, params, steps, full_traces=False)
-    batch.close()
     analytic = AnalyticPlant(params, timestep=warm.timestep, batch_size=config.analytic_batch)
-    result["analytic_step_us"] = _closed_loop(analytic, params, steps // 4, full_traces=False)
-    result["closed_loop_over_raw"] = result["closed_loop_step_us"] / result["raw_step_us"]
-    result["batch_over_rollout"] = result["batch_step_us"] / result["rollout_step_us"]
+    # The machine's speed drifts (a shared host, by up to 50 % over minutes): each round takes every
+    # figure once, the two of a ratio back to back; a ratio is the median of its rounds' ratios.
+    figures: dict[str, list[float]] = {}
+    for _ in range(config.rounds):
+        for name, measure in (
+            ("raw_step_us", lambda: raw_step_us(warm, 5 * steps)),
+            ("closed_loop_step_us", lambda: _closed_loop(MujocoPlant(warm), params, steps, full_traces=True)),
+            ("rollout_step_us", lambda: rollout_step_us(cold, config.batch, steps, threads)),
+            ("batch_step_us", lambda: _closed_loop(batch, params, steps, full_traces=False)),
+            ("analytic_step_us", lambda: _closed_loop(analytic, params, steps // 4, full_traces=False)),
+        ):
+            figures.setdefault(name, []).append(measure())
+    batch.close()
+    result.update({name: float(np.median(values)) for name, values in figures.items()})
+    for ratio, (top, bottom) in RATIOS.items():
+        result[ratio] = float(np.median(np.divide(figures[top], figures[bottom])))
+        result[ratio + "_rounds"] = [round(v, 3) for v in np.divide(figures[top], figures[bottom])]
     return result
 
 
