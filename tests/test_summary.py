@@ -77,3 +77,25 @@ def test_summary_of_the_batched_mujoco_plant_equals_the_traces():
     expected = _offline(traces, 1.0 * robot.params.wheel_radius, traces.normal_force)
     assert summary.time_over_grip.max() > 0 and np.isfinite(summary.peak_slip).all()
     _compare(summary, expected)
+
+
+def test_a_robots_summary_does_not_depend_on_its_batch():
+    """Sums over time run sample by sample for each robot: the same numbers in a batch of 1 or of 7."""
+    params = dd.paper_table1()
+    reference = dd.sample_reference("circle", duration=1.0, timestep=1e-3)
+    starts = np.array([(1.0, -1.0, 0.3 * i, 0.0, 0.0) for i in range(7)])
+    disturbance = np.random.default_rng(5).normal(0, 0.2, (len(reference.time), 7, 2))
+
+    def run(rows):
+        plant = dd.AnalyticPlant(params, timestep=1e-3, batch_size=len(rows))
+        return summarize(plant, dd.Cascade.from_names(params, period=1e-3), reference, starts[rows],
+                         disturbance[:, rows], grip_coefficient=np.full(2, 0.05), static_load=np.full(2, 30.0))
+
+    batch = run(np.arange(7))
+    for i in (0, 3, 6):
+        single = run(np.array([i]))
+        for signal in SIGNALS:
+            for name in INDEX_NAMES:
+                assert single.indices[signal][name][0] == batch.indices[signal][name][i]
+        for name in ("converged_at", "peak_torque", "time_over_grip", "torque_variation", "torque_energy"):
+            assert getattr(single, name)[0] == getattr(batch, name)[i], name

@@ -49,6 +49,18 @@ class RunSummaries:
     traces: object = None  # the full Traces, where asked for (record_traces)
 
 
+def _over_time(values: np.ndarray) -> np.ndarray:
+    """The sum over the first axis (time), sample after sample for each robot.
+
+    A cumulative sum is sequential whatever the array's layout, so a robot's sums do not depend on
+    the batch it ran in; ``np.sum`` is not (it adds pairwise along a contiguous axis, which a batch
+    of one makes the time axis) and neither is ``einsum`` (BLAS blocks by size).
+    """
+    if len(values) == 0:
+        return np.zeros(values.shape[1:])
+    return np.cumsum(values, axis=0)[-1]
+
+
 class _Accumulator:
     """Buffers each sample's signals for ``CHUNK`` samples, then reduces the chunk at once: the
     per-step cost is a few row copies, and the reductions run on (CHUNK, B, ...) arrays."""
@@ -110,9 +122,10 @@ class _Accumulator:
         time, weight, dt = self.time[rows], self.weight[rows], self.dt[rows]
         signals, torque = self.signals[:count], self.torque[:count]
         magnitude = np.abs(signals)
-        self.sums["ITSE"] += np.einsum("k,kbs->bs", weight * time, signals * signals)
-        self.sums["IAE"] += np.einsum("k,kbs->bs", weight, magnitude)
-        self.sums["ITAE"] += np.einsum("k,kbs->bs", weight * time, magnitude)
+        timed = (weight * time)[:, None, None]
+        self.sums["ITSE"] += _over_time(timed * (signals * signals))
+        self.sums["IAE"] += _over_time(weight[:, None, None] * magnitude)
+        self.sums["ITAE"] += _over_time(timed * magnitude)
         worst = np.maximum(
             self.position[:count] / self.position_tolerance,
             np.abs(wrap_angle(signals[:, :, 0])) / self.heading_tolerance,
@@ -124,15 +137,17 @@ class _Accumulator:
         self.peak_torque = np.fmax(self.peak_torque, np.fmax.reduce(np.abs(torque), axis=(0, 2)))
         applied = count if self.start + count < self.steps else count - 1  # the last sample's torque is never applied
         held = torque[:applied]
-        self.torque_energy += np.einsum("k,kb->b", dt[:applied], np.sum(held * held, axis=2))
+        squared = held[:, :, 0] * held[:, :, 0] + held[:, :, 1] * held[:, :, 1]
+        self.torque_energy += _over_time(dt[:applied, None] * squared)
         if applied:
             with_previous = held if self.previous_torque is None else np.concatenate([self.previous_torque[None], held])
-            self.torque_variation += np.sum(np.abs(np.diff(with_previous, axis=0)), axis=(0, 2))
+            change = np.abs(np.diff(with_previous, axis=0))
+            self.torque_variation += _over_time(change[:, :, 0] + change[:, :, 1])
             self.previous_torque = held[-1].copy()
             if self.grips:
                 load = np.nan_to_num(self.load[:applied], nan=0.0) if self.measured_load else self.static_load
                 over = np.any(np.abs(held) > self.grip_coefficient * load, axis=2)  # a wheel off the floor has no grip
-                self.time_over_grip += np.einsum("k,kb->b", dt[:applied], over.astype(float))
+                self.time_over_grip += _over_time(dt[:applied, None] * over)
         late = time >= self.slip_grace
         if late.any():
             self.peak_slip = np.fmax(self.peak_slip, np.fmax.reduce(self.slip[:count][late], axis=(0, 2)))
