@@ -47,7 +47,9 @@ def main(argv=None) -> None:
         threads=args.threads,
         scheduler=args.scheduler,
     )
-    folder, ran = run_sweep(config, out=args.out, resume=args.resume, execution=execution, progress=not args.no_progress)
+    folder, ran = run_sweep(
+        config, out=args.out, resume=args.resume, execution=execution, progress=not args.no_progress
+    )
     if ran == 0 and args.resume is not None:
         print(f"nothing to do: every run of {folder} is done")
     print(f"report: {folder / 'sweep.md'}")

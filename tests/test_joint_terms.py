@@ -195,7 +195,11 @@ def test_scrub_of_cylinder_tyres_is_covered_by_the_extended_model(edited_scene):
     scrub = tyre_scrub(robot)
     # The width the model uses is the spread of the contact points MuJoCo generates for a tyre.
     data = settled(robot)
-    points = [data.contact[i].pos[1] for i in range(data.ncon) if robot.right.collision_geoms[0] in (data.contact[i].geom1, data.contact[i].geom2)]
+    points = [
+        data.contact[i].pos[1]
+        for i in range(data.ncon)
+        if robot.right.collision_geoms[0] in (data.contact[i].geom1, data.contact[i].geom2)
+    ]
     assert len(points) == 2 and scrub.tyre_widths == pytest.approx((max(points) - min(points),) * 2, rel=1e-6)
     result = validate(robot)
     assert result.headline == EXTENDED and any("tyre scrub" in line for line in result.extended_terms)

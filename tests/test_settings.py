@@ -67,7 +67,9 @@ def _check_contact_sensors(robot):
     wheels, _ = _contacts(robot)
     touch = [data.sensor(f"ddmr_{side}_wheel_touch").data[0] for side in ("right", "left")]
     weight = mujoco.mj_getTotalmass(robot.model) * 9.81
-    assert 0.2 * weight < min(touch) and sum(touch) < weight  # each wheel carries part of the weight, the castor the rest
+    assert (
+        0.2 * weight < min(touch) and sum(touch) < weight
+    )  # each wheel carries part of the weight, the castor the rest
     data.qvel[robot.right.dof] = 2.0
     mujoco.mj_forward(robot.model, data)
     spin = data.sensor("ddmr_right_wheel_angvel").data  # world frame

@@ -35,12 +35,29 @@ def test_single_robot_path_equals_the_batch_code(robot, outer, inner, coriolis):
     runs = []
     for wrap in (lambda c: c, _Opaque):
         cascade = dd.Cascade.from_names(
-            robot.params, outer=outer, inner=inner, period=robot.timestep, inner_config=InnerLawConfig(coriolis=coriolis)
+            robot.params,
+            outer=outer,
+            inner=inner,
+            period=robot.timestep,
+            inner_config=InnerLawConfig(coriolis=coriolis),
         )
         assert (scalar_cascade(wrap(cascade)) is None) == (wrap is _Opaque)
-        runs.append(dd.simulate(dd.MujocoPlant(robot), wrap(cascade), reference, [(1.0, -1.0, 0.3)], disturbance, torque_limit=1.0))
+        runs.append(
+            dd.simulate(
+                dd.MujocoPlant(robot), wrap(cascade), reference, [(1.0, -1.0, 0.3)], disturbance, torque_limit=1.0
+            )
+        )
     fast, batch = runs
-    for name in ("pose", "wheel_speeds", "torque", "torque_command", "error", "command", "outer_surface", "wheel_reference"):
+    for name in (
+        "pose",
+        "wheel_speeds",
+        "torque",
+        "torque_command",
+        "error",
+        "command",
+        "outer_surface",
+        "wheel_reference",
+    ):
         assert np.array_equal(getattr(fast, name), getattr(batch, name)), name
     assert np.array_equal(fast.diverged_at, batch.diverged_at, equal_nan=True)
 

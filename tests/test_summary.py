@@ -10,7 +10,6 @@ from ddmr_mj.mj.batch import RolloutPlant
 from ddmr_mj.mj.settings import ModelSettings
 
 
-
 def _starts(reference):
     """The paper's two starts and one on the reference, moving with it (the one that converges)."""
     on_reference = np.concatenate([reference.pose[0], reference.velocity[0]])
@@ -20,7 +19,9 @@ def _starts(reference):
 def _offline(traces, grip_coefficient, load, slip_grace=0.1):
     time = traces.time
     error, wheel_error = traces.error, traces.wheel_speed_error
-    signals = dict(theta=error[..., 2], x=error[..., 0], y=error[..., 1], right=wheel_error[..., 0], left=wheel_error[..., 1])
+    signals = dict(
+        theta=error[..., 2], x=error[..., 0], y=error[..., 1], right=wheel_error[..., 0], left=wheel_error[..., 1]
+    )
     applied = traces.torque[:-1]
     hold = np.diff(time)[:, None]
     over = np.any(np.abs(applied) > grip_coefficient * load[:-1], axis=-1)
@@ -40,7 +41,9 @@ def _offline(traces, grip_coefficient, load, slip_grace=0.1):
 def _compare(summary, expected):
     for signal in SIGNALS:
         for name in INDEX_NAMES:
-            assert summary.indices[signal][name] == pytest.approx(expected["indices"][signal][name], rel=1e-12, abs=1e-15)
+            assert summary.indices[signal][name] == pytest.approx(
+                expected["indices"][signal][name], rel=1e-12, abs=1e-15
+            )
     for name in ("converged_at", "final_error", "peak_torque", "time_over_grip", "torque_variation", "torque_energy"):
         assert np.allclose(getattr(summary, name), expected[name], rtol=1e-12, atol=1e-12), name
     if expected["peak_slip"] is not None:
@@ -55,7 +58,11 @@ def test_summary_of_the_analytic_plant_equals_the_traces():
     for record in (dd.simulate, summarize):
         plant = dd.AnalyticPlant(params, timestep=1e-3, batch_size=3)
         cascade = dd.Cascade.from_names(params, period=1e-3)
-        kwargs = {} if record is dd.simulate else dict(grip_coefficient=np.full(2, 0.9 * params.wheel_radius), static_load=np.full(2, 30.0))
+        kwargs = (
+            {}
+            if record is dd.simulate
+            else dict(grip_coefficient=np.full(2, 0.9 * params.wheel_radius), static_load=np.full(2, 30.0))
+        )
         runs.append(record(plant, cascade, reference, _starts(reference), disturbance, torque_limit=2.0, **kwargs))
     traces, summary = runs
     expected = _offline(traces, 0.9 * params.wheel_radius, np.full(traces.torque.shape, 30.0))
@@ -72,7 +79,9 @@ def test_summary_of_the_batched_mujoco_plant_equals_the_traces():
         plant = RolloutPlant(robot, batch_size=3, nthread=0)
         cascade = dd.Cascade.from_names(robot.params, period=robot.timestep)
         kwargs = {} if record is dd.simulate else dict(grip_coefficient=np.full(2, 1.0 * robot.params.wheel_radius))
-        runs.append(record(plant, cascade, reference, _starts(reference), torque_limit=1.0, measure_contacts=True, **kwargs))
+        runs.append(
+            record(plant, cascade, reference, _starts(reference), torque_limit=1.0, measure_contacts=True, **kwargs)
+        )
     traces, summary = runs
     expected = _offline(traces, 1.0 * robot.params.wheel_radius, traces.normal_force)
     assert summary.time_over_grip.max() > 0 and np.isfinite(summary.peak_slip).all()
@@ -88,8 +97,15 @@ def test_a_robots_summary_does_not_depend_on_its_batch():
 
     def run(rows):
         plant = dd.AnalyticPlant(params, timestep=1e-3, batch_size=len(rows))
-        return summarize(plant, dd.Cascade.from_names(params, period=1e-3), reference, starts[rows],
-                         disturbance[:, rows], grip_coefficient=np.full(2, 0.05), static_load=np.full(2, 30.0))
+        return summarize(
+            plant,
+            dd.Cascade.from_names(params, period=1e-3),
+            reference,
+            starts[rows],
+            disturbance[:, rows],
+            grip_coefficient=np.full(2, 0.05),
+            static_load=np.full(2, 30.0),
+        )
 
     batch = run(np.arange(7))
     for i in (0, 3, 6):

@@ -102,7 +102,9 @@ _SINGLE_COLUMNS = ("x", "y", "theta", "right", "left", "tau_r", "tau_l", "x_e", 
 _SINGLE_COLUMNS += ("s1", "s2", "reference_r", "reference_l", "applied_r", "applied_l")
 
 
-def _simulate_one(plant, scalar, reference, starts, disturbance, torque_limit, measure_contacts, snapshot_every, progress):
+def _simulate_one(
+    plant, scalar, reference, starts, disturbance, torque_limit, measure_contacts, snapshot_every, progress
+):
     """:func:`simulate` for one robot of a plant with ``single_state``/``single_step`` and a cascade
     of the paper's laws, in Python floats (:mod:`ddmr_mj.core.single`): the same numbers, one log
     row a step, no arrays in the loop."""

@@ -296,7 +296,10 @@ class SweepConfig:
     max_heading_error: float = setting(3.131592653589793, "grid/lhs: largest |heading error| [rad]")
     duration: float = setting(10.0, "simulated time of the paper cascade's runs [s]", flag="--duration")
     vary: tuple[str, ...] = setting(
-        (), "FIELD=V1,V2,...: a dotted config field and its values (repeat: every combination)", flag="--vary", repeat=True
+        (),
+        "FIELD=V1,V2,...: a dotted config field and its values (repeat: every combination)",
+        flag="--vary",
+        repeat=True,
     )
     model_errors: tuple[str, ...] = setting(
         (),

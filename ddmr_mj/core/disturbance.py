@@ -21,7 +21,6 @@ from ddmr_mj.core.params import RobotParams, paper_table1
 from ddmr_mj.core.registry import Registry
 from ddmr_mj.core.schema import setting
 
-
 DISTURBANCE_SCALINGS = Registry(
     "disturbance scaling",
     {

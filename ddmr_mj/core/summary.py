@@ -228,7 +228,11 @@ def summarize(
         def record(k, pose, speeds, command, wheel_reference, torque_command, torque):
             accumulator.record(k, pose, speeds, command, wheel_reference, torque_command, torque)
             traces.pose[k], traces.wheel_speeds[k], traces.torque[k] = pose, speeds, torque
-            traces.error[k], traces.command[k], traces.outer_surface[k] = command.error, command.velocity, command.surface
+            traces.error[k], traces.command[k], traces.outer_surface[k] = (
+                command.error,
+                command.velocity,
+                command.surface,
+            )
             traces.wheel_reference[k], traces.torque_command[k] = wheel_reference, torque_command
 
         def on_contacts(k, slip, normal_force):

@@ -156,7 +156,13 @@ def sweep_starts(config: SweepConfig, reference_start) -> np.ndarray:
     bearing = 2 * np.pi * sample[:, 1]
     heading_error = (2 * sample[:, 2] - 1) * config.max_heading_error
     return np.stack(
-        [x0 + distance * np.cos(bearing), y0 + distance * np.sin(bearing), theta0 - heading_error, 0 * distance, 0 * distance],
+        [
+            x0 + distance * np.cos(bearing),
+            y0 + distance * np.sin(bearing),
+            theta0 - heading_error,
+            0 * distance,
+            0 * distance,
+        ],
         axis=1,
     )
 
@@ -197,8 +203,16 @@ def plan_runs(config: SweepConfig) -> list[RunSpec]:
                     key.update(plant=plant, start=[float(v) for v in start], seed=[seed.entropy, list(seed.spawn_key)])
                     runs.append(
                         RunSpec(
-                            _run_id(identity, key), point, error, reference, cascade, law, plant,
-                            start_index, tuple(float(v) for v in start), seed_index,
+                            _run_id(identity, key),
+                            point,
+                            error,
+                            reference,
+                            cascade,
+                            law,
+                            plant,
+                            start_index,
+                            tuple(float(v) for v in start),
+                            seed_index,
                         )
                     )
     return runs

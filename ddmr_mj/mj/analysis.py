@@ -139,7 +139,9 @@ def castor_drags(robot: RobotModel, data: mujoco.MjData | None = None) -> tuple[
     return tuple(castors)
 
 
-def extended_terms(robot: RobotModel, *, torque_range: bool = True) -> tuple[list[str], TyreScrub | None, tuple[CastorDrag, ...]]:
+def extended_terms(
+    robot: RobotModel, *, torque_range: bool = True
+) -> tuple[list[str], TyreScrub | None, tuple[CastorDrag, ...]]:
     """(what the extended analytic model adds for ``robot``, one line each; its tyre scrub; its castor drags).
 
     ``torque_range=False`` leaves out the actuators' range, for studies that set their own.

@@ -95,7 +95,9 @@ def _wheel_properties(model, data, wheel, bodies, assumptions: list[str]) -> tup
     anchor = data.xanchor[wheel.joint_id]
     off_axis = np.linalg.norm(np.cross(com - anchor, axis))
     if off_axis > 1e-6:
-        assumptions.append(f"wheel {wheel.joint_name!r} COM is {off_axis * 1e3:.2f} mm off its axle (neither model covers it)")
+        assumptions.append(
+            f"wheel {wheel.joint_name!r} COM is {off_axis * 1e3:.2f} mm off its axle (neither model covers it)"
+        )
     along_axis = float((com - anchor) @ axis)
     if abs(along_axis) > 1e-6:
         assumptions.append(
@@ -152,7 +154,9 @@ def _contact_assumptions(robot: RobotModel, chassis_bodies) -> list[str]:
                 break
     for body in chassis_bodies:
         if body != robot.base_body_id and model.body_jntnum[body]:
-            notes.append(f"body {model.body(body).name!r} moves on its own joint; counted as rigid chassis mass by both models")
+            notes.append(
+                f"body {model.body(body).name!r} moves on its own joint; counted as rigid chassis mass by both models"
+            )
     for geom in range(model.ngeom):
         if model.geom_bodyid[geom] in chassis_bodies and (model.geom_contype[geom] or model.geom_conaffinity[geom]):
             if model.geom_condim[geom] > 1 and model.geom_friction[geom, 0] > 0:

@@ -19,7 +19,8 @@ from ddmr_mj.mj.robot import RobotModel
 
 _arctan2 = np.arctan2
 _INSTABILITY_WARNINGS = tuple(
-    int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+    int(w)
+    for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
 )
 
 

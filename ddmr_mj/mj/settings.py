@@ -141,17 +141,28 @@ def _add_contact_sensors(spec: mujoco.MjSpec, wheels: tuple[str, str], wheel_geo
         if not body.name:
             body.name = f"ddmr_{side}_wheel_body"
         tyres = [g for g in wheel_geoms if g.parent.name == body.name]
-        reach = max((float(np.linalg.norm(g.pos - joint.pos)) + float(np.linalg.norm(g.size[:2])) for g in tyres), default=0.5)
+        reach = max(
+            (float(np.linalg.norm(g.pos - joint.pos)) + float(np.linalg.norm(g.size[:2])) for g in tyres), default=0.5
+        )
         site = body.add_site(
             name=f"ddmr_{side}_wheel_touch_site", pos=list(joint.pos), size=[1.5 * reach, 0, 0], group=5
         )
         site.type = mujoco.mjtGeom.mjGEOM_SPHERE
-        for kind, sensor_type in (("linvel", mujoco.mjtSensor.mjSENS_FRAMELINVEL), ("angvel", mujoco.mjtSensor.mjSENS_FRAMEANGVEL)):
+        for kind, sensor_type in (
+            ("linvel", mujoco.mjtSensor.mjSENS_FRAMELINVEL),
+            ("angvel", mujoco.mjtSensor.mjSENS_FRAMEANGVEL),
+        ):
             spec.add_sensor(
-                name=contact_sensor_name(side, kind), type=sensor_type, objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=body.name
+                name=contact_sensor_name(side, kind),
+                type=sensor_type,
+                objtype=mujoco.mjtObj.mjOBJ_XBODY,
+                objname=body.name,
             )
         spec.add_sensor(
-            name=contact_sensor_name(side, "touch"), type=mujoco.mjtSensor.mjSENS_TOUCH, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site.name
+            name=contact_sensor_name(side, "touch"),
+            type=mujoco.mjtSensor.mjSENS_TOUCH,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=site.name,
         )
 
 

@@ -10,7 +10,6 @@ import shutil
 
 from ddmr_mj.core.errors import DdmrError
 
-
 INCOMPLETE = "INCOMPLETE"  # marker file of a run folder that has not finished
 
 

@@ -58,7 +58,11 @@ class Execution:
 
         if self.executor not in EXECUTORS:
             raise DdmrError(f"--executor {self.executor!r}: choose from {', '.join(EXECUTORS)}")
-        for name, value, least in (("workers", self.workers, 1), ("batch-size", self.batch_size, 1), ("threads", self.threads, 0)):
+        for name, value, least in (
+            ("workers", self.workers, 1),
+            ("batch-size", self.batch_size, 1),
+            ("threads", self.threads, 0),
+        ):
             if value is not None and (not isinstance(value, int) or value < least):
                 raise DdmrError(f"--{name} must be an integer of at least {least}, got {value!r}")
 
@@ -313,7 +317,15 @@ def _markdown(config: SweepConfig, rows, laws, pairs, ranking, figures) -> str:
             f"{_ci(entry['converged'], '.0%')} | {_ci(entry['median_converged_at'], '.3g')} | "
             + " | ".join(
                 _ci(m[k])
-                for k in ("ITAE_x", "ITAE_y", "ITAE_theta", "IAE_right", "peak_torque", "time_over_grip", "torque_variation")
+                for k in (
+                    "ITAE_x",
+                    "ITAE_y",
+                    "ITAE_theta",
+                    "IAE_right",
+                    "peak_torque",
+                    "time_over_grip",
+                    "torque_variation",
+                )
             )
             + " |"
         )
@@ -351,7 +363,13 @@ def _markdown(config: SweepConfig, rows, laws, pairs, ranking, figures) -> str:
         ]
     failed = [row for row in rows if row["status"] != "ok"]
     if failed:
-        lines += ["", "## Runs that failed", "", "| run | group | law | start | seed | status | reason |", "|---|---|---|---|---|---|---|"]
+        lines += [
+            "",
+            "## Runs that failed",
+            "",
+            "| run | group | law | start | seed | status | reason |",
+            "|---|---|---|---|---|---|---|",
+        ]
         for row in failed[:50]:
             lines.append(
                 f"| {row['run_id']} | {_group_name(row)} | {row['law']} | {row['start_index']} | {row['seed_index']} | "

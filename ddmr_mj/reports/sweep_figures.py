@@ -45,8 +45,17 @@ def _note_failures(ax, rows, laws, **match):
         failed = _failed(rows, law=law, **match)
         if failed:
             total = failed + len(_ok(rows, law=law, **match))
-            ax.text(i + 1, 0.96, f"{failed} of {total} failed", transform=ax.get_xaxis_transform(), ha="center",
-                    va="top", fontsize=7, color="tab:red", bbox=dict(facecolor="white", alpha=0.8, edgecolor="none"))
+            ax.text(
+                i + 1,
+                0.96,
+                f"{failed} of {total} failed",
+                transform=ax.get_xaxis_transform(),
+                ha="center",
+                va="top",
+                fontsize=7,
+                color="tab:red",
+                bbox=dict(facecolor="white", alpha=0.8, edgecolor="none"),
+            )
 
 
 def write_figures(folder: pathlib.Path, config, rows: list[dict], ranking: list[dict]) -> list[tuple[str, str]]:
@@ -64,7 +73,10 @@ def write_figures(folder: pathlib.Path, config, rows: list[dict], ranking: list[
 def _distributions(folder, rows, laws):
     cells = _cells(rows)
     figure, axes = plt.subplots(
-        len(DISTRIBUTION_METRICS), len(cells), figsize=(3.2 * len(cells), 2.1 * len(DISTRIBUTION_METRICS)), squeeze=False
+        len(DISTRIBUTION_METRICS),
+        len(cells),
+        figsize=(3.2 * len(cells), 2.1 * len(DISTRIBUTION_METRICS)),
+        squeeze=False,
     )
     for j, (cascade, plant) in enumerate(cells):
         for i, (metric, label) in enumerate(DISTRIBUTION_METRICS):
@@ -83,10 +95,15 @@ def _distributions(folder, rows, laws):
             if i == 0:
                 ax.set_title(f"{cascade} cascade, {plant}", fontsize=9)
             ax.tick_params(labelsize=7)
-    figure.suptitle("Distribution over seeds and starts, per law (nominal model; failed runs have no values)", fontsize=10)
+    figure.suptitle(
+        "Distribution over seeds and starts, per law (nominal model; failed runs have no values)", fontsize=10
+    )
     figure.tight_layout()
     save(figure, folder / "sweep_distributions.png")
-    return "sweep_distributions.png", "Each metric's distribution per law, over every seed and start (box: quartiles; whiskers: 1.5 IQR)."
+    return (
+        "sweep_distributions.png",
+        "Each metric's distribution per law, over every seed and start (box: quartiles; whiskers: 1.5 IQR).",
+    )
 
 
 def _convergence_vs_error(folder, config, rows, laws):
@@ -112,8 +129,14 @@ def _convergence_vs_error(folder, config, rows, laws):
             colour = LAW_COLOURS.get(law)
             ax.scatter(x[converged], time[converged], s=8, alpha=0.4, color=colour, label=law)
             if (~converged).any():
-                ax.scatter(x[~converged], np.full((~converged).sum(), end), s=14, marker="x", color=colour,
-                           label=f"{law}: not converged ({(~converged).sum()})")
+                ax.scatter(
+                    x[~converged],
+                    np.full((~converged).sum(), end),
+                    s=14,
+                    marker="x",
+                    color=colour,
+                    label=f"{law}: not converged ({(~converged).sum()})",
+                )
             failed = _failed(rows, cascade=cascade, plant=plant, law=law)
             if failed:
                 ax.plot([], [], " ", label=f"{law}: {failed} failed")
@@ -129,7 +152,10 @@ def _convergence_vs_error(folder, config, rows, laws):
     figure.suptitle("Time to converge (1 cm, 0.01 rad); x at the top: not converged by the end of the run", fontsize=10)
     figure.tight_layout()
     save(figure, folder / "sweep_convergence.png")
-    return "sweep_convergence.png", "Time to converge per start (or against the initial position error); a cross at the top: not converged by the end of the run."
+    return (
+        "sweep_convergence.png",
+        "Time to converge per start (or against the initial position error); a cross at the top: not converged by the end of the run.",
+    )
 
 
 def _start_map(folder, config, rows, laws):
@@ -169,5 +195,7 @@ def _sensitivity(folder, ranking):
     ax.set_title("Sensitivity to the controller's model (95 % intervals)", fontsize=10)
     figure.tight_layout()
     save(figure, folder / "sweep_sensitivity.png")
-    return "sweep_sensitivity.png", "The model errors ranked by how much they change the tracking error, with 95 % intervals."
-
+    return (
+        "sweep_sensitivity.png",
+        "The model errors ranked by how much they change the tracking error, with 95 % intervals.",
+    )

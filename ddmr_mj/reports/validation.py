@@ -33,7 +33,8 @@ def write_report(folder: pathlib.Path, result: Validation, structure: dict, stud
         "changes_made": list(robot.changes),
         "other_joints": list(robot.other_joints),
         "profiles": {
-            p.name: dict(description=p.description, **row) for p, row in zip(result.profiles, result.rows[result.headline])
+            p.name: dict(description=p.description, **row)
+            for p, row in zip(result.profiles, result.rows[result.headline])
         },
         "analytic_variants": {
             model: {p.name: row["position_gap_fraction"] for p, row in zip(result.profiles, rows)}

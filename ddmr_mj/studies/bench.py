@@ -134,4 +134,6 @@ def sweep_config(config: BenchConfig) -> SweepConfig:
     """The sweep ``sweep_runs_per_s`` times: the paper cascade under the motor limit (as printed,
     unlimited, the MuJoCo robot diverges within seconds, which would flatter the figure) over
     ``sweep_seeds`` seeds, both laws, both plants, from the paper's starts."""
-    return SweepConfig(seeds=config.sweep_seeds, cascades=("paper",), paper_torque="motor", duration=config.sweep_duration)
+    return SweepConfig(
+        seeds=config.sweep_seeds, cascades=("paper",), paper_torque="motor", duration=config.sweep_duration
+    )

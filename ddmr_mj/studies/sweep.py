@@ -133,7 +133,9 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
                 inner_config=inner_config,
             )
 
-        plant_robot = robot if math.isinf(limit) else _robot(model, wheels, dataclasses.replace(settings, torque_limit=limit))
+        plant_robot = (
+            robot if math.isinf(limit) else _robot(model, wheels, dataclasses.replace(settings, torque_limit=limit))
+        )
     else:
         limit = _motor_limit(config, grip)
         plant_robot = _robot(model, wheels, dataclasses.replace(settings, torque_limit=limit))
@@ -249,7 +251,9 @@ def _run_together(config: SweepConfig, runs, nthread: int) -> list[dict]:
     traces = None
     if summary.traces is not None:
         traces = {"time": summary.traces.time, "run_id": np.array([run.run_id for run in runs])}
-        traces.update({name: getattr(summary.traces, name) for name in TRACE_FIELDS if getattr(summary.traces, name) is not None})
+        traces.update(
+            {name: getattr(summary.traces, name) for name in TRACE_FIELDS if getattr(summary.traces, name) is not None}
+        )
     return rows, traces
 
 
