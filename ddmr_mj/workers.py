@@ -69,22 +69,28 @@ def executor(kind: str = "process", *, workers: int | None = None, scheduler: st
     if not isinstance(workers, int) or workers < 1:
         raise DdmrError(f"workers must be a positive integer, got {workers!r}")
     if kind == "serial":
-        yield SerialExecutor()
+        pool = SerialExecutor()
+        pool.parallelism = 1  # batches that run at once: the driver keeps two per slot in flight
+        yield pool
     elif kind == "process":
         context = multiprocessing.get_context("spawn")
+        others = set(multiprocessing.active_children())
         pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=context, initializer=prepare_worker)
+        pool.parallelism = workers
         try:
             yield pool
         except BaseException:
             # Stopped (Ctrl-C, SIGTERM, an error): do not wait for the batches in flight.
             pool.shutdown(wait=False, cancel_futures=True)
-            for child in multiprocessing.active_children():
+            for child in set(multiprocessing.active_children()) - others:  # the pool's workers only
                 child.terminate()
             raise
         pool.shutdown(wait=True)
     else:
         with _dask_client(workers, scheduler) as client:
-            yield client.get_executor(pure=False)
+            pool = client.get_executor(pure=False)
+            pool.parallelism = max(1, sum(client.nthreads().values()))
+            yield pool
 
 
 @contextlib.contextmanager

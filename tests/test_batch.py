@@ -85,3 +85,16 @@ def test_a_robot_mujoco_resets_is_marked_diverged_and_reads_nan(robot):
     assert np.isfinite(plant.pose[0]).all() and np.isnan(plant.pose[1]).all()
     plant.step(np.zeros((2, 2)))  # it is stepped on from its start, silently, and still reads NaN
     assert np.isnan(plant.pose[1]).all() and plant.diverged_at[1] == pytest.approx(2 * plant.timestep)
+
+
+def test_a_reset_at_the_first_step_is_caught_and_both_plants_date_it_alike(robot):
+    plants = [RolloutPlant(robot, batch_size=1, nthread=0), dd.MujocoPlant(robot)]
+    for plant in plants:
+        plant.reset(np.zeros((1, 3)))
+    plants[0]._state[0, 1 + robot.base_qpos_address] = np.nan
+    plants[1].datas[0].qpos[robot.base_qpos_address] = np.nan
+    for _ in range(3):
+        for plant in plants:
+            plant.step(np.zeros((1, 2)))
+    assert plants[0].diverged_at[0] == plants[1].diverged_at[0] == plants[0].timestep
+    assert plants[0].time == plants[1].time

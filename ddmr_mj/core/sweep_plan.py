@@ -65,24 +65,53 @@ class BatchTask:
     nthread: int = 1  # threads of the worker's MuJoCo rollout pool
 
 
+# Fields that define the plan itself (which runs exist), not a run: each has its own flag.
+PLAN_FIELDS = (
+    "seeds", "seed", "vary", "model_errors", "references", "cascades", "inner_laws", "plants", "starts",
+    "start_count", "max_position_error", "max_heading_error", "traces", "reference.name", "reference.start",
+)  # fmt: skip
+
+
 def parse_vary(config: SweepConfig) -> list[tuple[str, list[str]]]:
-    """(dotted field, values) of each ``--vary``, checked against the configuration's fields."""
-    known = {leaf.path for leaf in leaves(SweepConfig)}
-    parsed = []
+    """(dotted field, values) of each ``--vary``, checked against the configuration's fields.
+
+    Values are separated by commas, or by semicolons for a field that holds several numbers
+    (``contact.solref=0.02,1;0.004,1``).
+    """
+    import typing
+
+    kinds = {leaf.path: leaf.type for leaf in leaves(SweepConfig)}
+    parsed, seen = [], set()
     for text in config.vary:
         field, sep, values = text.partition("=")
         field = field.strip().replace("-", "_")
         if not sep or not values.strip():
             raise DdmrError(f"--vary {text!r}: write FIELD=V1,V2,...")
-        if field not in known:
+        if field not in kinds:
             raise DdmrError(f"--vary {text!r}: no config field {field!r}")
-        if field.split(".")[0] in ("vary", "model_errors", "seeds", "seed"):
-            raise DdmrError(f"--vary {text!r}: {field} is not a field a sweep can vary")
-        values = [v.strip() for v in values.split(",")] if not field.endswith(("start", "wheels")) else [values]
+        if field in PLAN_FIELDS:
+            raise DdmrError(f"--vary {text!r}: {field} defines which runs the sweep has; give it as its own flag")
+        if field in seen:
+            raise DdmrError(f"--vary {text!r}: {field} is varied twice")
+        seen.add(field)
+        kind = kinds[field]
+        several = "tuple" in str(kind) or any(typing.get_origin(a) is tuple for a in typing.get_args(kind))
+        values = [v.strip() for v in values.split(";" if several else ",")]
+        if len(set(values)) != len(values):
+            raise DdmrError(f"--vary {text!r}: a value is given twice")
         for value in values:
-            with_overrides(config, {field: value})  # a bad value fails here, before any run
+            try:
+                with_overrides(config, {field: value})  # a bad value fails here, before any run
+            except DdmrError as error:
+                raise DdmrError(f"--vary {text!r}: {error}") from None
         parsed.append((field, values))
     return parsed
+
+
+def sweep_points(config: SweepConfig) -> list[tuple[tuple[str, str], ...]]:
+    """Every combination of the ``--vary`` values, as ((field, value text), ...)."""
+    vary = parse_vary(config)
+    return [tuple(zip([f for f, _ in vary], values)) for values in itertools.product(*[v for _, v in vary])]
 
 
 def parse_model_error(text: str) -> tuple[str, float | str]:
@@ -109,7 +138,7 @@ def parse_model_error(text: str) -> tuple[str, float | str]:
 
 def model_error_label(text: str) -> str:
     name, value = parse_model_error(text)
-    return f"{name}={value}" if isinstance(value, str) else f"{name}={value:+g}"
+    return f"{name}={value}" if isinstance(value, str) else f"{name}={value:+}"  # every digit: the label is re-parsed
 
 
 def controller_params(params: RobotParams, model_error: str) -> RobotParams:
@@ -182,15 +211,13 @@ def _run_id(identity: dict, run: dict) -> str:
 
 def plan_runs(config: SweepConfig) -> list[RunSpec]:
     """Every run of the sweep, in a fixed order."""
-    vary = parse_vary(config)
     errors = [NOMINAL] + [model_error_label(text) for text in config.model_errors]
     if len(set(errors)) != len(errors):
         raise DdmrError("--model-error: each model error once")
     starts = sweep_starts(config, config.reference.start)
     seeds, _ = seed_sequences(config)
     runs = []
-    for values in itertools.product(*[v for _, v in vary]):
-        point = tuple(zip([f for f, _ in vary], values))
+    for point in sweep_points(config):
         identity = run_identity(with_overrides(config, dict(point)))
         for error, reference, cascade, law, plant in itertools.product(
             errors, config.references, config.cascades, config.inner_laws, config.plants

@@ -49,6 +49,7 @@ from ddmr_mj.mj.settings import CONTACT_SENSORS, SENSOR_SIDES, contact_sensor_na
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _CONTROL = mujoco.mjtState.mjSTATE_CTRL.value | mujoco.mjtState.mjSTATE_QFRC_APPLIED.value
 _WARMSTART = mujoco.mjtDisableBit.mjDSBL_WARMSTART.value
+_CLOCK_START = 1000.0  # [s] MuJoCo's clock in the batch's states (the robots' physics do not read it)
 
 
 def _cold_copy(model: mujoco.MjModel) -> mujoco.MjModel:
@@ -88,9 +89,12 @@ class RolloutPlant:
             if not models:
                 raise DdmrError("models must hold at least one MjModel")
             self.models = [_cold_copy(m) for m in models]
-            sizes = mujoco.mj_stateSize(robot.model, _STATE), robot.model.nu, robot.model.nv, robot.model.nsensordata
+
+            def sizes(m):
+                return mujoco.mj_stateSize(m, _STATE), m.nq, m.nu, m.nv, m.na, m.nbody, m.ngeom, m.nsensordata
+
             for i, m in enumerate(self.models):
-                if (mujoco.mj_stateSize(m, _STATE), m.nu, m.nv, m.nsensordata) != sizes:
+                if sizes(m) != sizes(robot.model):
                     raise DdmrError(f"models[{i}] does not have the sizes of the robot {robot.path.name}")
         nthread = os.cpu_count() or 1 if nthread is None else nthread
         if not isinstance(nthread, int) or nthread < 0:
@@ -116,7 +120,7 @@ class RolloutPlant:
         self._signs = np.array([w.sign for w in robot.wheels])
         gears = self.model.actuator_gear[actuators, 0] * self.model.actuator_gainprm[actuators, 0]
         self._ctrl_columns = actuators
-        self._ctrl_scale = self._signs / gears
+        self._gears = gears
         self._force_columns = nu + np.array([w.dof for w in robot.wheels])
         self._qvel_columns = 1 + self._nq + np.array([w.dof for w in robot.wheels])
         self._radius = np.array([w.radius for w in robot.wheels])
@@ -124,7 +128,7 @@ class RolloutPlant:
         self._yaw = np.zeros(self.batch_size)
         self._position = np.zeros((self.batch_size, 2))
         self.diverged_at = np.full(self.batch_size, np.nan)
-        self._steps = 0
+        self._time = 0.0
         self._measured = False  # sensor data describe the state the last step started from
 
     measures_after_step = True  # wheel_slip and wheel_normal_force describe the state before the last step
@@ -146,8 +150,8 @@ class RolloutPlant:
 
     @property
     def time(self) -> float:
-        """Simulated time [s]."""
-        return self._steps * self.timestep
+        """Simulated time [s] (accumulated step by step, as MujocoPlant's)."""
+        return self._time
 
     @property
     def pose(self) -> np.ndarray:
@@ -177,18 +181,19 @@ class RolloutPlant:
             data = scratch[id(model)]
             place_robot(self.robot, model, data, poses[i], speeds[i], velocities[i])
             mujoco.mj_getState(model, data, self._state[i], _STATE)
+        self._state[:, 0] = _CLOCK_START  # MuJoCo's clock; a reset restarts it at 0, which shows at once
         self._initial = self._state.copy()
         self._yaw[:] = poses[:, 2]
         self._position = axle_position(self.robot, self._state[:, 1 : 1 + self._nq])
         self.diverged_at[:] = np.nan
-        self._steps = 0
+        self._time = 0.0
         self._measured = False
 
     def step(self, wheel_torque, disturbance_torque=None) -> None:
         """One physics step of every robot under wheel torque [N m] plus disturbance, as
         :meth:`ddmr_mj.mj.plant.MujocoPlant.step`: a robot MuJoCo resets as unstable stops there."""
         torque = torque_input(wheel_torque, self.diverged_at, "wheel_torque")
-        self._control[:, 0, self._ctrl_columns] = torque * self._ctrl_scale
+        self._control[:, 0, self._ctrl_columns] = torque * self._signs / self._gears  # MujocoPlant's order
         if disturbance_torque is not None:
             disturbance = as_batch(disturbance_torque, self.batch_size, 2, "disturbance_torque")
             self._control[:, 0, self._force_columns] = disturbance * self._signs
@@ -207,11 +212,12 @@ class RolloutPlant:
             sensordata=self._sensors,
             chunk_size=None,
         )
-        self._steps += 1
-        expected = self._steps * self.timestep
-        reset = ~(np.abs(self._next[:, 0, 0] - expected) <= 0.5 * self.timestep)  # MuJoCo reset the clock
+        # MuJoCo's clock went from state time t to t + dt, unless it reset the data (clock at 0, then
+        # a step: dt); the clock starts at _CLOCK_START, so that a reset shows at the first step too.
+        reset = ~(self._next[:, 0, 0] > self._state[:, 0] + 0.5 * self.timestep)
         live = np.isnan(self.diverged_at)
-        self.diverged_at[live & reset] = expected
+        self._time += self.timestep
+        self.diverged_at[live & reset] = self._time
         live = np.isnan(self.diverged_at)
         # A diverged robot is stepped on from its start state (cheap, and silent: its own last state
         # would make MuJoCo warn and reset again every step); its outputs read NaN.
@@ -256,9 +262,9 @@ class RolloutPlant:
     def torque_limit(self) -> np.ndarray:
         """Actuator torque limit of each wheel [N m] (inf if unlimited), shape (2,)."""
         limits = []
-        for actuator, scale in zip(self._ctrl_columns, self._ctrl_scale):
+        for actuator, gear in zip(self._ctrl_columns, self._gears):
             if self.model.actuator_ctrllimited[actuator]:
-                limits.append(float(np.max(np.abs(self.model.actuator_ctrlrange[actuator])) / abs(scale)))
+                limits.append(float(np.max(np.abs(self.model.actuator_ctrlrange[actuator])) * abs(gear)))
             else:
                 limits.append(math.inf)
         return np.array(limits)

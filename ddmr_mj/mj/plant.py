@@ -118,8 +118,7 @@ class MujocoPlant:
             if not live[i]:
                 continue
             data.ctrl[self._actuators] = torque[i] * self._signs / self._gears
-            if disturbance is not None:
-                data.qfrc_applied[self._dofs] = disturbance[i] * self._signs
+            data.qfrc_applied[self._dofs] = 0.0 if disturbance is None else disturbance[i] * self._signs
             mujoco.mj_step(self.model, data)
             if unstable(self._warnings[i]):  # MuJoCo reset this data
                 self.diverged_at[i] = self._time + self.timestep

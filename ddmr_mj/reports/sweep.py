@@ -29,13 +29,13 @@ import numpy as np
 
 from ddmr_mj.core.config import SweepConfig
 from ddmr_mj.core.errors import DdmrError
-from ddmr_mj.core.schema import from_dict
-from ddmr_mj.core.sweep_plan import batch_tasks, plan_runs
+from ddmr_mj.core.schema import from_dict, with_overrides
+from ddmr_mj.core.sweep_plan import batch_tasks, plan_runs, sweep_points
 from ddmr_mj.reports.format import write_json
 from ddmr_mj.reports.rundir import INCOMPLETE, write_config
 from ddmr_mj.studies import sweep_stats
 from ddmr_mj.studies.sweep import COLUMNS
-from ddmr_mj.workers import executor, run_batch_task
+from ddmr_mj.workers import SerialExecutor, executor, run_batch_task
 
 PARTS = "parts"
 TRACES = "traces"
@@ -105,6 +105,9 @@ def read_rows(folder: pathlib.Path) -> list[dict]:
     rows, seen = [], set()
     for stray in sorted(parts.glob("*.tmp")) + sorted((folder / TRACES).glob("*.tmp.npz")):
         stray.unlink()
+    for orphan in sorted((folder / TRACES).glob("part-*.npz")):  # killed between its traces and its part
+        if not (parts / (orphan.stem + ".parquet")).exists():
+            orphan.unlink()
     for path in sorted(parts.glob("part-*.parquet")):
         for row in pq.read_table(path).to_pylist():
             if row["run_id"] not in seen:
@@ -178,12 +181,20 @@ def run_sweep(
     else:
         from ddmr_mj.mj.loading import load_robot
 
-        load_robot(config.robot.model, wheels=config.robot.wheels)  # a bad robot fails here, before any run
-        plan_runs(config)  # and a bad plan
+        plan_runs(config)  # a bad plan fails here, before any run
+        robots = {with_overrides(config, dict(point)).robot for point in sweep_points(config)}
+        for robot in robots:  # and so does a bad robot, of any point
+            load_robot(robot.model, wheels=robot.wheels)
         folder = _new_folder(out)
         write_config(folder, "sweep", config)
     runs = plan_runs(config)
     done = {row["run_id"] for row in read_rows(folder)}
+    planned = {run.run_id for run in runs}
+    if done - planned:
+        raise DdmrError(
+            f"--resume {folder}: {len(done - planned)} of its runs are not in the plan of its config.json "
+            "(written by another version of ddmr-mj?); start a new sweep"
+        )
     todo = [run for run in runs if run.run_id not in done]
     if not todo and not (folder / INCOMPLETE).exists():
         return folder, 0  # finished: nothing to do, nothing touched
@@ -208,7 +219,7 @@ def run_sweep(
             "execution": dataclasses.asdict(execution),
         },
     )
-    (folder / INCOMPLETE).unlink()
+    (folder / INCOMPLETE).unlink(missing_ok=True)
     final = _final_name(folder)
     if final != folder:
         folder.rename(final)
@@ -216,34 +227,46 @@ def run_sweep(
 
 
 def _run_tasks(config, folder, todo, total, done, execution: Execution, progress: bool) -> None:
+    """Run ``todo`` in batches, a bounded number in flight, each part written as its batch ends.
+
+    At most two batches per worker (Dask: per worker thread) are submitted at a time (one for the
+    serial executor, which runs a batch when it is submitted), so that a part is on disk as soon as its batch is done and
+    the driver holds no more than those batches' results.
+    """
     import concurrent.futures
 
     from tqdm import tqdm
 
-    tasks = batch_tasks(config, todo, execution.batch_size, execution.threads)
+    tasks = iter(batch_tasks(config, todo, execution.batch_size, execution.threads))
     with (
         executor(execution.executor, workers=execution.workers, scheduler=execution.scheduler) as pool,
         tqdm(total=total, initial=done, unit="run", desc="sweep", disable=not progress, smoothing=0.1) as bar,
     ):
-        futures = [pool.submit(run_batch_task, task) for task in tasks]
+        running = set()
+        window = 1 if isinstance(pool, SerialExecutor) else 2 * pool.parallelism
         try:
-            for future in concurrent.futures.as_completed(futures):
-                rows, traces = future.result()
-                name = f"part-{rows[0]['run_id']}"
-                if traces is not None:  # before the rows: a part on disk means its traces are too
-                    write_traces(folder / TRACES / f"{name}.npz", traces)
-                write_rows(folder / PARTS / f"{name}.parquet", rows)
-                bar.update(len(rows))
+            while True:
+                while len(running) < window:
+                    task = next(tasks, None)
+                    if task is None:
+                        break
+                    running.add(pool.submit(run_batch_task, task))
+                if not running:
+                    break
+                finished, running = concurrent.futures.wait(running, return_when=concurrent.futures.FIRST_COMPLETED)
+                for future in finished:
+                    rows, traces = future.result()
+                    name = f"part-{rows[0]['run_id']}"
+                    if traces is not None:  # before the rows: a part on disk means its traces are too
+                        write_traces(folder / TRACES / f"{name}.npz", traces)
+                    write_rows(folder / PARTS / f"{name}.parquet", rows)
+                    bar.update(len(rows))
         finally:
-            for future in futures:
+            for future in running:
                 future.cancel()
 
 
 # --- the report -------------------------------------------------------------------------------
-
-
-def _duration_of(config: SweepConfig):
-    return lambda cascade: config.duration if cascade == "paper" else config.feasible.duration
 
 
 def write_report(folder: pathlib.Path, config: SweepConfig, rows: list[dict]) -> None:
@@ -253,7 +276,7 @@ def write_report(folder: pathlib.Path, config: SweepConfig, rows: list[dict]) ->
 
     write_rows(folder / "runs.parquet", rows)
     pyarrow.csv.write_csv(pa.Table.from_pylist(rows, schema=_schema()), folder / "runs.csv")
-    laws = sweep_stats.law_summaries(rows, _duration_of(config))
+    laws = sweep_stats.law_summaries(rows)
     pairs = sweep_stats.paired_comparisons(rows)
     ranking = sweep_stats.sensitivity(rows)
     write_json(
@@ -301,13 +324,14 @@ def _markdown(config: SweepConfig, rows, laws, pairs, ranking, figures) -> str:
         f"Robot `{config.robot.model}`; paper cascade: outer law `{config.outer_law}` with the inner law, "
         f"{'unlimited torque' if config.paper_torque == 'unlimited' else 'under the motor limit'}, {config.duration:g} s; feasible cascade: the traction-feasible one under the motor limit, "
         f"{config.feasible.duration:g} s. Disturbance: {config.disturbance.describe()}; the same draw for every law "
-        "and plant at one seed. Intervals are 95 % bootstrap intervals (BCa) of the mean; converged means within "
+        "and plant at one seed. Intervals are 95 % bootstrap intervals (BCa) that resample disturbance seeds, each "
+        "with all its starts: they are conditional on the starts. Converged means within "
         f"{config.feasible.position_tolerance * 100:g} cm and {config.feasible.heading_tolerance:g} rad from some time "
-        "to the end of the run.",
+        "to the end of the run; a failed run (diverged, raised) has not converged and is left out of the means.",
         "",
         "## Each law",
         "",
-        "| group | law | runs | failed | converged | median time to converge [s] | ITAE x | ITAE y | ITAE θ | IAE right wheel | peak torque [N m] | time over grip [s] | torque variation [N m] |",
+        "| group | law | runs | failed | converged | median time to converge, converged runs [s] | ITAE x | ITAE y | ITAE θ | IAE right wheel | peak torque [N m] | time over grip [s] | torque variation [N m] |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for entry in laws:
@@ -334,31 +358,34 @@ def _markdown(config: SweepConfig, rows, laws, pairs, ranking, figures) -> str:
             "",
             "## GFTSMC against SMC, pair by pair",
             "",
-            "The same start and the same disturbance seed: the mean of GFTSMC − SMC with its interval (negative: "
-            "GFTSMC lower, i.e. better), and the share of pairs each law wins.",
+            "The same start and the same disturbance seed. GFTSMC − SMC: the mean difference over the pairs in which "
+            "both ran to the end (negative: GFTSMC lower, i.e. better), with its interval. Wins: the share of all pairs "
+            "in which a law has the lower value; a run that failed, or never converged, loses to one that did not.",
             "",
-            "| group | pairs | metric | GFTSMC − SMC | GFTSMC wins | SMC wins |",
-            "|---|---|---|---|---|---|",
+            "| group | pairs | metric | pairs where both ran | GFTSMC − SMC | GFTSMC wins | SMC wins |",
+            "|---|---|---|---|---|---|---|",
         ]
         for entry in pairs:
             for name, value in entry["metrics"].items():
                 lines.append(
-                    f"| {_group_name(entry)} | {entry['pairs']} | {sweep_stats.METRICS[name]} | {_ci(value['difference'])} | "
-                    f"{value['first_wins']:.0%} | {value['second_wins']:.0%} |"
+                    f"| {_group_name(entry)} | {entry['pairs']} | {sweep_stats.METRICS[name]} | {value['pairs']} | "
+                    f"{_ci(value['difference'])} | {value['first_wins']:.0%} | {value['second_wins']:.0%} |"
                 )
     if ranking:
         lines += [
             "",
             "## Sensitivity to the controller's model",
             "",
-            "Each model error against the nominal model on the same runs: the mean relative change of "
-            "ITAE(x_e) + ITAE(y_e) + ITAE(θ_e), and the change in the share that converges; largest first.",
+            "Each model error against the nominal model on the same runs (same cascade, plant, law, start and seed): "
+            "the relative change of the mean of ITAE(x_e) + ITAE(y_e) + ITAE(θ_e) over the pairs where both ran, "
+            "and the change in the shares that converge and that fail; largest change first.",
             "",
-            "| model error | pairs | ITAE change | converged change |",
-            "|---|---|---|---|",
+            "| model error | cascade | plant | law | pairs | ITAE change | converged change | failed change |",
+            "|---|---|---|---|---|---|---|---|",
         ]
         lines += [
-            f"| {e['model_error']} | {e['pairs']} | {_ci(e['itae_change'], '+.2%')} | {e['converged_change']:+.1%} |"
+            f"| {e['model_error']} | {e['cascade']} | {e['plant']} | {e['law']} | {e['pairs']} | "
+            f"{_ci(e['itae_change'], '+.2%')} | {e['converged_change']:+.1%} | {e['failed_change']:+.1%} |"
             for e in ranking
         ]
     failed = [row for row in rows if row["status"] != "ok"]

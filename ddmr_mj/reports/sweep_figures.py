@@ -3,12 +3,12 @@ starts, time to converge against the initial error, and the sensitivity ranking.
 
 from __future__ import annotations
 
-import math
 import pathlib
 
 import numpy as np
 
 from ddmr_mj.reports.plots import plt, save
+from ddmr_mj.studies.sweep_stats import converged
 
 LAW_COLOURS = {"gftsmc": "tab:blue", "smc": "tab:orange"}
 DISTRIBUTION_METRICS = (
@@ -164,13 +164,13 @@ def _start_map(folder, config, rows, laws):
     x0, y0, _ = config.reference.start
     for j, (cascade, plant, law) in enumerate(cells):
         ax = axes[0, j]
-        runs = _ok(rows, cascade=cascade, plant=plant, law=law)
+        runs = [r for r in rows if (r["cascade"], r["plant"], r["law"]) == (cascade, plant, law)]  # failed ones too
         by_start: dict[int, list] = {}
         for r in runs:
             by_start.setdefault(r["start_index"], []).append(r)
         xs = np.array([v[0]["start_x"] for v in by_start.values()])
         ys = np.array([v[0]["start_y"] for v in by_start.values()])
-        share = np.array([np.mean([math.isfinite(r["converged_at"]) for r in v]) for v in by_start.values()])
+        share = np.array([np.mean([converged(r) for r in v]) for v in by_start.values()])
         points = ax.scatter(xs, ys, c=share, cmap="RdYlGn", vmin=0, vmax=1, s=30, edgecolors="k", linewidths=0.3)
         ax.plot([x0], [y0], "k*", markersize=10)
         ax.set_aspect("equal")
@@ -183,15 +183,15 @@ def _start_map(folder, config, rows, laws):
 
 
 def _sensitivity(folder, ranking):
-    figure, ax = plt.subplots(figsize=(6, 0.45 * len(ranking) + 1.4))
-    names = [e["model_error"] for e in ranking][::-1]
+    figure, ax = plt.subplots(figsize=(7, 0.4 * len(ranking) + 1.6))
+    names = [f"{e['model_error']} ({e['cascade']}, {e['plant']}, {e['law']})" for e in ranking][::-1]
     centre = np.array([e["itae_change"][0] for e in ranking][::-1]) * 100
     low = np.array([e["itae_change"][1] for e in ranking][::-1]) * 100
     high = np.array([e["itae_change"][2] for e in ranking][::-1]) * 100
     errors = np.vstack([np.nan_to_num(centre - low), np.nan_to_num(high - centre)])
     ax.barh(names, centre, xerr=errors, color=np.where(centre > 0, "tab:red", "tab:green"), alpha=0.7, capsize=3)
     ax.axvline(0, color="k", linewidth=0.8)
-    ax.set_xlabel("change of ITAE(x_e) + ITAE(y_e) + ITAE(θ_e) against the nominal model [%]")
+    ax.set_xlabel("change of the mean ITAE(x_e) + ITAE(y_e) + ITAE(θ_e) against the nominal model [%]")
     ax.set_title("Sensitivity to the controller's model (95 % intervals)", fontsize=10)
     figure.tight_layout()
     save(figure, folder / "sweep_sensitivity.png")

@@ -32,8 +32,6 @@ from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.settings import ModelSettings
 from ddmr_mj.studies.feasible import SLIP_GRACE, feasible_reference, traction_limits
 
-STATUSES = ("ok", "diverged", "error")
-
 
 def index_column(signal: str, name: str) -> str:
     return f"{name}_{signal}"

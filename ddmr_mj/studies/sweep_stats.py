@@ -4,8 +4,10 @@ Rows are those of :func:`ddmr_mj.studies.sweep.run_batch` (one dict per run). A 
 point, model error, reference, cascade and plant; within it the laws ran from the same starts
 under the same disturbance seeds, so they are compared in pairs (same start, same seed). Every
 interval is a 95 % bootstrap interval (``scipy.stats.bootstrap``, BCa, seeded, so that the
-summary is the same at every rerun); a metric that is the same in every run has that value as its
-interval. Lower is better for every metric compared here. Nothing here writes a file.
+summary is the same at every rerun) that resamples disturbance seeds, each with all its starts
+(:func:`by_seed`); a metric that is the same in every run has that value as its interval. Lower
+is better for every metric compared here. Failed runs (diverged, raised) count as not converged
+and as lost pairs, and are left out of the means. Nothing here writes a file.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ METRICS = {
     "IAE_right": "IAE of the right wheel's speed error [rad]",
     "IAE_left": "IAE of the left wheel's speed error [rad]",
     "converged_at": "time to converge (1 cm, 0.01 rad) [s]",
-    "peak_torque": "peak wheel torque [N m]",
+    "peak_torque": "peak wheel torque given to the plant [N m]",
     "time_over_grip": "time over the tyres' grip [s]",
     "torque_variation": "total variation of the torque [N m]",
 }
@@ -42,8 +44,10 @@ def interval(values, statistic=np.mean, seed: int = 0) -> tuple[float, float, fl
     if values.size == 0:
         return math.nan, math.nan, math.nan
     centre = float(statistic(values))
-    if values.size < 3 or np.ptp(values) == 0:
-        return centre, (centre if np.ptp(values) == 0 else math.nan), (centre if np.ptp(values) == 0 else math.nan)
+    if np.ptp(values) == 0:
+        return centre, centre, centre
+    if values.size < 3:
+        return centre, math.nan, math.nan
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # BCa warns on (near-)degenerate resamples; percentile is the fallback
         for method in ("BCa", "percentile"):
@@ -61,6 +65,21 @@ def interval(values, statistic=np.mean, seed: int = 0) -> tuple[float, float, fl
     return centre, math.nan, math.nan
 
 
+def by_seed(rows: list[dict], value) -> np.ndarray:
+    """The mean of ``value(row)`` over each seed's rows (its starts), one per seed, finite values only.
+
+    Rows of one seed share one disturbance draw, so they are not independent samples: the
+    intervals resample seeds, each with all its starts (a cluster bootstrap), and are conditional
+    on the starts, which are a design, not a sample.
+    """
+    seeds: dict[int, list[float]] = {}
+    for row in rows:
+        v = value(row)
+        if v is not None and math.isfinite(v):
+            seeds.setdefault(row["seed_index"], []).append(v)
+    return np.array([np.mean(v) for _, v in sorted(seeds.items())])
+
+
 def _key(row, names) -> tuple:
     return tuple(row[name] for name in names)
 
@@ -72,49 +91,60 @@ def groups(rows: list[dict]) -> dict[tuple, list[dict]]:
     return found
 
 
-def law_summaries(rows: list[dict], duration_of) -> list[dict]:
-    """Per group and law: runs, failures, converged share, and each metric's mean with its interval.
+def converged(row: dict) -> bool:
+    """Ran to the end and ended within the tolerances (a failed run has not converged)."""
+    return row["status"] == "ok" and math.isfinite(row["converged_at"])
 
-    ``duration_of(cascade)`` is the length of that cascade's runs [s] (converged means before its end).
-    """
+
+def law_summaries(rows: list[dict]) -> list[dict]:
+    """Per group and law: runs, failures, the converged share (failures count as not converged),
+    the median time to converge among the runs that did, and each metric's mean over the runs
+    that ran to the end; intervals resample seeds (:func:`by_seed`)."""
     out = []
     for key, members in groups(rows).items():
         for law in sorted({row["law"] for row in members}):
             runs = [row for row in members if row["law"] == law]
             ok = [row for row in runs if row["status"] == "ok"]
-            converged = np.array([row["converged_at"] < duration_of(row["cascade"]) for row in ok], dtype=float)
             entry = dict(zip(GROUP, key), law=law, runs=len(runs), failed=len(runs) - len(ok))
-            entry["converged"] = interval(converged) if len(ok) else (math.nan,) * 3
-            finite = [row["converged_at"] for row in ok if math.isfinite(row["converged_at"])]
-            entry["median_converged_at"] = interval(finite, np.median)
-            entry["metrics"] = {name: interval([row[name] for row in ok]) for name in METRICS if name != "converged_at"}
+            entry["converged"] = interval(by_seed(runs, lambda r: float(converged(r))))
+            entry["median_converged_at"] = interval([r["converged_at"] for r in ok if converged(r)], np.median)
+            entry["metrics"] = {
+                name: interval(by_seed(ok, lambda r, n=name: r[n])) for name in METRICS if name != "converged_at"
+            }
             out.append(entry)
     return out
 
 
 def paired_comparisons(rows: list[dict], first: str = "gftsmc", second: str = "smc") -> list[dict]:
-    """Per group: ``first`` minus ``second`` on the same starts and seeds, per metric: the mean
-    difference with its interval, and the share of pairs each law wins (lower value; ties to neither)."""
+    """Per group: ``first`` against ``second`` on the same starts and seeds, per metric.
+
+    ``difference``: the mean of first − second over the pairs in which both ran to the end and the
+    metric is finite (``pairs``), with its interval (resampling seeds). ``first_wins`` /
+    ``second_wins``: the share of all pairs in which that law has the lower value, a run that
+    failed or never converged losing to one that did not (ties, and pairs where both failed, count
+    for neither).
+    """
     out = []
     for key, members in groups(rows).items():
-        by_law = {
-            law: {_key(row, PAIR): row for row in members if row["law"] == law and row["status"] == "ok"}
-            for law in (first, second)
-        }
+        by_law = {law: {_key(row, PAIR): row for row in members if row["law"] == law} for law in (first, second)}
         common = sorted(set(by_law[first]) & set(by_law[second]))
         if not common:
             continue
         entry = dict(zip(GROUP, key), first=first, second=second, pairs=len(common), metrics={})
         for name in METRICS:
-            a = np.array([by_law[first][k][name] for k in common], dtype=float)
-            b = np.array([by_law[second][k][name] for k in common], dtype=float)
+
+            def value(row, name=name):
+                return row[name] if row["status"] == "ok" else math.inf  # a failed run loses
+
+            a = np.array([value(by_law[first][k]) for k in common], dtype=float)
+            b = np.array([value(by_law[second][k]) for k in common], dtype=float)
             both = np.isfinite(a) & np.isfinite(b)
-            difference = interval(a[both] - b[both])
+            pairs = [{"seed_index": k[1], "d": a[i] - b[i]} for i, k in enumerate(common) if both[i]]
             entry["metrics"][name] = {
-                "difference": difference,
-                "first_wins": float(np.mean(a < b)) if len(a) else math.nan,  # inf (never converged) loses
-                "second_wins": float(np.mean(b < a)) if len(a) else math.nan,
+                "difference": interval(by_seed(pairs, lambda r: r["d"])),
                 "pairs": int(both.sum()),
+                "first_wins": float(np.mean(a < b)),
+                "second_wins": float(np.mean(b < a)),
             }
         out.append(entry)
     return out
@@ -126,36 +156,60 @@ def itae_total(row: dict) -> float:
 
 
 def sensitivity(rows: list[dict]) -> list[dict]:
-    """Each model error against the nominal model, paired (same law, cascade, plant, start, seed):
-    the mean relative change of :func:`itae_total` with its interval, and the change in converged
-    share; sorted by the size of the change, largest first."""
-    nominal = {
-        _key(row, ("point", "reference", "cascade", "plant", "law") + PAIR): row
-        for row in rows
-        if row["model_error"] == "nominal" and row["status"] == "ok"
-    }
-    errors = sorted({row["model_error"] for row in rows} - {"nominal"})
+    """Each model error against the nominal model, per cascade, plant and law, paired (same
+    reference, point, start and seed): the relative change of the mean of :func:`itae_total`
+    (a ratio of means, over the pairs where both ran, with its interval resampling seeds), and the
+    change in the shares that converged and that failed; largest change first."""
+    from scipy import stats
+
+    match = ("point", "reference", "cascade", "plant", "law") + PAIR
+    nominal = {_key(row, match): row for row in rows if row["model_error"] == "nominal"}
     out = []
-    for error in errors:
-        change, converged = [], []
+    for error in sorted({row["model_error"] for row in rows} - {"nominal"}):
+        cells: dict[tuple, list[tuple[dict, dict]]] = {}
         for row in rows:
-            if row["model_error"] != error or row["status"] != "ok":
-                continue
-            base = nominal.get(_key(row, ("point", "reference", "cascade", "plant", "law") + PAIR))
-            if base is None:
-                continue
-            change.append(itae_total(row) / itae_total(base) - 1.0)
-            converged.append(float(math.isfinite(row["converged_at"])) - float(math.isfinite(base["converged_at"])))
-        if change:
+            base = nominal.get(_key(row, match)) if row["model_error"] == error else None
+            if base is not None:
+                cells.setdefault((row["cascade"], row["plant"], row["law"]), []).append((row, base))
+        for (cascade, plant, law), pairs in sorted(cells.items()):
+            both = [(r, b) for r, b in pairs if r["status"] == "ok" and b["status"] == "ok"]
+            seeds: dict[int, list[float]] = {}
+            for r, b in both:
+                seeds.setdefault(r["seed_index"], [0.0, 0.0])
+                seeds[r["seed_index"]][0] += itae_total(r)
+                seeds[r["seed_index"]][1] += itae_total(b)
+            with_error, without = (np.array(v) for v in zip(*seeds.values())) if seeds else (np.array([]), np.array([]))
+            change = (math.nan,) * 3
+            if len(with_error):
+                centre = float(with_error.sum() / without.sum() - 1.0)
+                change = (centre, centre, centre) if np.ptp(with_error / without) == 0 else (centre, math.nan, math.nan)
+                if len(with_error) >= 3 and np.ptp(with_error / without) > 0:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        ci = stats.bootstrap(
+                            (with_error, without),
+                            lambda x, y, axis=-1: np.mean(x, axis=axis) / np.mean(y, axis=axis) - 1.0,
+                            paired=True,
+                            vectorized=True,
+                            confidence_level=CONFIDENCE,
+                            n_resamples=RESAMPLES,
+                            method="percentile",
+                            rng=np.random.default_rng(0),
+                        ).confidence_interval
+                    change = (centre, float(ci.low), float(ci.high))
             out.append(
                 {
                     "model_error": error,
-                    "pairs": len(change),
-                    "itae_change": interval(change),
-                    "converged_change": float(np.mean(converged)),
+                    "cascade": cascade,
+                    "plant": plant,
+                    "law": law,
+                    "pairs": len(pairs),
+                    "itae_change": change,
+                    "converged_change": float(np.mean([converged(r) - converged(b) for r, b in pairs])),
+                    "failed_change": float(np.mean([(r["status"] != "ok") - (b["status"] != "ok") for r, b in pairs])),
                 }
             )
-    return sorted(out, key=lambda entry: -abs(entry["itae_change"][0]) if math.isfinite(entry["itae_change"][0]) else 0)
+    return sorted(out, key=lambda e: -abs(e["itae_change"][0]) if math.isfinite(e["itae_change"][0]) else 0.0)
 
 
 def status_counts(rows: list[dict]) -> dict[str, int]:
