@@ -11,6 +11,7 @@ Killed at any moment, the folder keeps every finished batch and --resume goes on
 
 from __future__ import annotations
 
+import pathlib
 import sys
 
 from ddmr_mj.cli import config_from_args, config_parser, run_main, select_renderer
@@ -50,7 +51,7 @@ def main(argv=None) -> None:
     folder, ran = run_sweep(
         config, out=args.out, resume=args.resume, execution=execution, progress=not args.no_progress
     )
-    if ran == 0 and args.resume is not None:
+    if args.resume is not None and ran == 0 and folder == pathlib.Path(args.resume):
         print(f"nothing to do: every run of {folder} is done")
     print(f"report: {folder / 'sweep.md'}")
 

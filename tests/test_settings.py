@@ -64,16 +64,17 @@ def _check_contact_sensors(robot):
     data.qpos[:] = robot.home_qpos
     for _ in range(300):  # settle onto the floor
         mujoco.mj_step(robot.model, data)
-    wheels, _ = _contacts(robot)
+    mujoco.mj_forward(robot.model, data)
     touch = [data.sensor(f"ddmr_{side}_wheel_touch").data[0] for side in ("right", "left")]
-    weight = mujoco.mj_getTotalmass(robot.model) * 9.81
-    assert (
-        0.2 * weight < min(touch) and sum(touch) < weight
-    )  # each wheel carries part of the weight, the castor the rest
-    data.qvel[robot.right.dof] = 2.0
+    contacts = wheel_contacts(robot, data)
+    np.testing.assert_allclose(touch, [c.normal_force for c in contacts], rtol=1e-9)
+    assert min(touch) > 0
+    data.qvel[robot.right.dof] = 2.0  # spin the right wheel in place: its body turns about the axle
     mujoco.mj_forward(robot.model, data)
     spin = data.sensor("ddmr_right_wheel_angvel").data  # world frame
-    assert abs(np.linalg.norm(spin) - 2.0) < 1e-6
+    assert abs(np.linalg.norm(spin) - 2.0) < 1e-9
+    centre = data.sensor("ddmr_right_wheel_linvel").data  # the axle's centre does not move
+    assert np.linalg.norm(centre) < 1e-9
 
 
 CASES = {

@@ -30,7 +30,7 @@ def _offline(traces, grip_coefficient, load, slip_grace=0.1):
         "indices": {name: indices(time, value) for name, value in signals.items()},
         "converged_at": convergence_time(time, error, position_tolerance=0.01, heading_tolerance=0.01),
         "final_error": error[-1],
-        "peak_torque": np.max(np.abs(traces.torque), axis=(0, 2)),
+        "peak_torque": np.max(np.abs(applied), axis=(0, 2)),
         "time_over_grip": np.sum(over * hold, axis=0),
         "torque_variation": np.sum(np.abs(np.diff(applied, axis=0)), axis=(0, 2)),
         "torque_energy": np.sum(np.sum(applied**2, axis=-1) * hold, axis=0),
@@ -50,9 +50,10 @@ def _compare(summary, expected):
         assert np.allclose(summary.peak_slip, expected["peak_slip"], rtol=1e-12)
 
 
-def test_summary_of_the_analytic_plant_equals_the_traces():
+@pytest.mark.parametrize("duration", [6.0, 0.256], ids=["many chunks", "a last chunk of one sample"])
+def test_summary_of_the_analytic_plant_equals_the_traces(duration):
     params = dd.paper_table1()
-    reference = dd.sample_reference("circle", duration=6.0, timestep=1e-3)
+    reference = dd.sample_reference("circle", duration=duration, timestep=1e-3)
     disturbance = np.random.default_rng(3).normal(0, 0.02, (len(reference.time), 3, 2))
     runs = []
     for record in (dd.simulate, summarize):
@@ -66,7 +67,9 @@ def test_summary_of_the_analytic_plant_equals_the_traces():
         runs.append(record(plant, cascade, reference, _starts(reference), disturbance, torque_limit=2.0, **kwargs))
     traces, summary = runs
     expected = _offline(traces, 0.9 * params.wheel_radius, np.full(traces.torque.shape, 30.0))
-    assert np.isfinite(summary.converged_at).any() and np.isinf(summary.converged_at).sum() < 3
+    assert len(reference.time) % 128 == (1 if duration < 1 else 113)
+    if duration > 1:
+        assert np.isfinite(summary.converged_at).any() and np.isinf(summary.converged_at).sum() < 3
     assert summary.time_over_grip.max() > 0  # the limit is above the grip: the check is live
     _compare(summary, expected)
 

@@ -291,7 +291,9 @@ class SweepConfig:
     inner_laws: tuple[str, ...] = setting(("gftsmc", "smc"), "inner laws to compare: gftsmc, smc", flag="--inner")
     plants: tuple[str, ...] = setting(PLANTS, "plants: analytic, mujoco", flag="--plants")
     starts: str = setting("paper", "start design: paper (its two starts), grid, lhs (Latin hypercube)", flag="--starts")
-    start_count: int = setting(16, "starts of the grid (rounded to a square) or the Latin hypercube")
+    start_count: int = setting(
+        16, "starts of the Latin hypercube, or of the grid (rounded to a cube: side^2 positions x side headings)"
+    )
     max_position_error: float = setting(2.0, "grid/lhs: largest distance from the reference's start [m]")
     max_heading_error: float = setting(3.131592653589793, "grid/lhs: largest |heading error| [rad]")
     duration: float = setting(10.0, "simulated time of the paper cascade's runs [s]", flag="--duration")

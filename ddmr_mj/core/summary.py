@@ -10,7 +10,7 @@ extremes, so that a 10 s run of 10^4 steps and a 10^3 s one cost the same memory
 * the final posture error, and the time to converge: from when on the position error stays below
   ``position_tolerance`` and the heading error below ``heading_tolerance``
   (:func:`~ddmr_mj.core.metrics.convergence_time`);
-* the peak applied torque, and the time during which a wheel's torque exceeded its grip mu N R
+* the peak torque given to the plant (the samples whose torque is applied), and the time during which a wheel's torque exceeded its grip mu N R
   (N measured where the plant measures contacts, the static load otherwise);
 * the peak tyre slip after ``slip_grace`` (plants with contacts; NaN otherwise);
 * chattering: the total variation of the applied torque sum_k |tau_(k+1) - tau_k| and its
@@ -134,9 +134,10 @@ class _Accumulator:
         any_outside = outside.any(axis=0)
         last = count - 1 - np.argmax(outside[::-1], axis=0)
         self.last_outside = np.where(any_outside, self.start + last, self.last_outside)
-        self.peak_torque = np.fmax(self.peak_torque, np.fmax.reduce(np.abs(torque), axis=(0, 2)))
         applied = count if self.start + count < self.steps else count - 1  # the last sample's torque is never applied
         held = torque[:applied]
+        if applied:
+            self.peak_torque = np.fmax(self.peak_torque, np.fmax.reduce(np.abs(held), axis=(0, 2)))
         squared = held[:, :, 0] * held[:, :, 0] + held[:, :, 1] * held[:, :, 1]
         self.torque_energy += _over_time(dt[:applied, None] * squared)
         if applied:

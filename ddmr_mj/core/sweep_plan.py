@@ -2,8 +2,8 @@
 
 A run is one start under one disturbance seed at one point of the sweep (``vary`` values, model
 error, reference, cascade, inner law, plant). Its id is a hash of everything that determines its
-numbers (the configuration less the seed count, the point, the start and the seed), so a sweep
-extended by more seeds, or resumed, recognises the runs it has. Seeds come from
+numbers (the configuration less the seed count, the point, the start and the seed), so a resumed
+sweep recognises the runs it has, and the same run has the same id in a sweep with more seeds. Seeds come from
 ``numpy.random.SeedSequence(config.seed)``: its first child spawns one sequence per disturbance
 seed, its second the Latin hypercube of starts. Which batch, worker or executor runs a run does
 not change its numbers.

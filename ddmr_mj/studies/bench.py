@@ -1,7 +1,7 @@
 """The speed of each way to step the robot, measured in one process, in one run, on the default scene.
 
-Every figure is a wall time per (robot-)step [us] on this machine, the least of a few runs taken
-in turn with the figure it is compared to; the ratios are what carries to another machine. Each
+Every figure is a wall time per (robot-)step [us] on this machine, the median of a few rounds, each
+taking the two figures of a ratio back to back; the ratios are what carries to another machine. Each
 measurement runs the paper's default circle from the paper's starts (the paper cascade, GFTSMC
 inner loop, under the paper's disturbance where a closed loop runs), after one untimed warm-up.
 Nothing here writes a file.
