@@ -18,7 +18,8 @@ PLANT_STYLE = {"analytic": dict(color="tab:blue", linestyle="-"), "mujoco": dict
 
 
 def save(figure, path: pathlib.Path) -> pathlib.Path:
-    figure.tight_layout()
+    if figure.get_layout_engine() is None:  # a figure laid out on its own (constrained) keeps it
+        figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
     return path

@@ -160,7 +160,7 @@ def _convergence_vs_error(folder, config, rows, laws):
 
 def _start_map(folder, config, rows, laws):
     cells = [(c, p, law) for c, p in _cells(rows) for law in laws]
-    figure, axes = plt.subplots(1, len(cells), figsize=(3.0 * len(cells), 3.2), squeeze=False)
+    figure, axes = plt.subplots(1, len(cells), figsize=(3.0 * len(cells), 3.4), squeeze=False, layout="constrained")
     x0, y0, _ = config.reference.start
     for j, (cascade, plant, law) in enumerate(cells):
         ax = axes[0, j]
