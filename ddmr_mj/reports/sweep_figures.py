@@ -159,27 +159,33 @@ def _convergence_vs_error(folder, config, rows, laws):
 
 
 def _start_map(folder, config, rows, laws):
-    cells = [(c, p, law) for c, p in _cells(rows) for law in laws]
-    figure, axes = plt.subplots(1, len(cells), figsize=(3.0 * len(cells), 3.4), squeeze=False, layout="constrained")
+    cells = _cells(rows)
+    figure, axes = plt.subplots(
+        len(cells), len(laws), figsize=(3.0 * len(laws) + 1.2, 2.9 * len(cells)), squeeze=False, layout="constrained"
+    )
     x0, y0, _ = config.reference.start
-    for j, (cascade, plant, law) in enumerate(cells):
-        ax = axes[0, j]
-        runs = [r for r in rows if (r["cascade"], r["plant"], r["law"]) == (cascade, plant, law)]  # failed ones too
-        by_start: dict[int, list] = {}
-        for r in runs:
-            by_start.setdefault(r["start_index"], []).append(r)
-        xs = np.array([v[0]["start_x"] for v in by_start.values()])
-        ys = np.array([v[0]["start_y"] for v in by_start.values()])
-        share = np.array([np.mean([converged(r) for r in v]) for v in by_start.values()])
-        points = ax.scatter(xs, ys, c=share, cmap="RdYlGn", vmin=0, vmax=1, s=30, edgecolors="k", linewidths=0.3)
-        ax.plot([x0], [y0], "k*", markersize=10)
-        ax.set_aspect("equal")
-        ax.set_title(f"{cascade}, {plant}, {law}", fontsize=8)
-        ax.tick_params(labelsize=7)
-    figure.colorbar(points, ax=axes[0].tolist(), label="share of seeds converged", shrink=0.8)
-    figure.suptitle("Which starts converge (star: the reference's start)", fontsize=10)
+    for i, (cascade, plant) in enumerate(cells):
+        for j, law in enumerate(laws):
+            ax = axes[i, j]
+            runs = [r for r in rows if (r["cascade"], r["plant"], r["law"]) == (cascade, plant, law)]  # failed ones too
+            by_start: dict[int, list] = {}
+            for r in runs:
+                by_start.setdefault(r["start_index"], []).append(r)
+            xs = np.array([v[0]["start_x"] for v in by_start.values()])
+            ys = np.array([v[0]["start_y"] for v in by_start.values()])
+            share = np.array([np.mean([converged(r) for r in v]) for v in by_start.values()])
+            points = ax.scatter(xs, ys, c=share, cmap="RdYlGn", vmin=0, vmax=1, s=30, edgecolors="k", linewidths=0.3)
+            ax.plot([x0], [y0], "k*", markersize=10)
+            ax.set_aspect("equal")
+            ax.set_title(f"{cascade}, {plant}, {law}", fontsize=8)
+            ax.tick_params(labelsize=7)
+    figure.colorbar(points, ax=axes.ravel().tolist(), label="share of seeds converged", shrink=0.6)
+    figure.suptitle("Which starts converge (star: the reference's start) [m]", fontsize=10)
     save(figure, folder / "sweep_starts.png")
-    return "sweep_starts.png", "Each start, coloured by the share of disturbance seeds from which it converged."
+    return (
+        "sweep_starts.png",
+        "Each start, coloured by the share of disturbance seeds from which it converged (a failed run has not).",
+    )
 
 
 def _sensitivity(folder, ranking):
@@ -191,7 +197,7 @@ def _sensitivity(folder, ranking):
     errors = np.vstack([np.nan_to_num(centre - low), np.nan_to_num(high - centre)])
     ax.barh(names, centre, xerr=errors, color=np.where(centre > 0, "tab:red", "tab:green"), alpha=0.7, capsize=3)
     ax.axvline(0, color="k", linewidth=0.8)
-    ax.set_xlabel("change of the mean ITAE(x_e) + ITAE(y_e) + ITAE(θ_e) against the nominal model [%]")
+    ax.set_xlabel("change of mean ITAE(x) + ITAE(y) + ITAE(θ) [%]")
     ax.set_title("Sensitivity to the controller's model (95 % intervals)", fontsize=10)
     figure.tight_layout()
     save(figure, folder / "sweep_sensitivity.png")
