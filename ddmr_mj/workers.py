@@ -20,6 +20,8 @@ import concurrent.futures
 import contextlib
 import multiprocessing
 import os
+import threading
+import time
 
 from ddmr_mj.core.errors import DdmrError
 
@@ -29,6 +31,22 @@ EXECUTORS = ("serial", "process", "dask")
 def prepare_worker() -> None:
     """Fix MuJoCo's GL backend in this process before MuJoCo is imported (egl: no display needed)."""
     os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+def _pool_worker(parent: int) -> None:
+    """Initializer of a process-pool worker: MuJoCo's backend, and a watch on the parent.
+
+    A sweep killed with ``kill -9`` cannot stop its pool; without the watch its workers would run
+    on to the end of their batches for nobody. The watch ends the worker once its parent is gone.
+    """
+    prepare_worker()
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="parent-watch").start()
 
 
 def run_batch_task(task):
@@ -75,7 +93,9 @@ def executor(kind: str = "process", *, workers: int | None = None, scheduler: st
     elif kind == "process":
         context = multiprocessing.get_context("spawn")
         others = set(multiprocessing.active_children())
-        pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=context, initializer=prepare_worker)
+        pool = concurrent.futures.ProcessPoolExecutor(
+            workers, mp_context=context, initializer=_pool_worker, initargs=(os.getpid(),)
+        )
         pool.parallelism = workers
         try:
             yield pool

@@ -165,3 +165,29 @@ def test_a_run_that_raises_is_a_failed_row_and_the_others_go_on(monkeypatch):
     rows = run_batch(task)
     assert [row["status"] for row in rows] == ["ok", "error", "ok", "ok"]
     assert rows[1]["reason"].startswith("FloatingPointError: made to fail")
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` runs (a zombie, dead but not yet reaped, does not)."""
+    try:
+        status = pathlib.Path(f"/proc/{pid}/status").read_text()
+    except FileNotFoundError:
+        return False
+    return "\nState:\tZ" not in status
+
+
+def test_kill_9_of_a_process_pool_sweep_leaves_no_worker_running(tmp_path):
+    command = [sys.executable, "-m", "experiments.sweep", "--out", str(tmp_path), "--no-progress", *SMALL_FLAGS]
+    command += ["--executor", "process", "--workers", "2", "--batch-size", "2"]
+    process = subprocess.Popen(command, cwd=ROOT, env=dict(os.environ, MUJOCO_GL="egl"), stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)  # fmt: skip
+    _wait_for_parts(process, tmp_path, 1)
+    children = subprocess.run(["pgrep", "-P", str(process.pid)], capture_output=True, text=True).stdout.split()
+    workers = [int(pid) for pid in children]
+    assert workers, "the pool's workers were not found"
+    process.kill()
+    process.communicate(timeout=60)
+    deadline = time.monotonic() + 15
+    while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not any(_alive(pid) for pid in workers), "a worker outlived its killed sweep"
