@@ -28,6 +28,19 @@ def new_run_dir(out: str | pathlib.Path, prefix: str):
     is never touched. The sibling holds an ``INCOMPLETE`` file until the rename, so a run killed
     where nothing can clean up (``kill -9``) is marked as such.
     """
+    run = reserve_run_dir(out, prefix, "this run did not finish: nothing in this folder is a result\n")
+    try:
+        yield run
+    except BaseException:
+        shutil.rmtree(run.work, ignore_errors=True)
+        raise
+    (run.work / INCOMPLETE).unlink()
+    run.work.rename(run.final)
+
+
+def reserve_run_dir(out: str | pathlib.Path, prefix: str, incomplete_note: str) -> RunDir:
+    """Make the hidden ``out/.<prefix>-<timestamp>[-n].partial`` folder, holding an ``INCOMPLETE``
+    file with ``incomplete_note``, under a name no finished or unfinished run has."""
     out = pathlib.Path(out)
     if out.exists() and not out.is_dir():
         raise DdmrError(f"--out {out} exists and is not a folder")
@@ -40,16 +53,10 @@ def new_run_dir(out: str | pathlib.Path, prefix: str):
             name = f"{prefix}-{stamp}-{n}"
         run = RunDir(work=out / f".{name}.partial", final=out / name)
         run.work.mkdir()
-        (run.work / INCOMPLETE).write_text("this run did not finish: nothing in this folder is a result\n")
+        (run.work / INCOMPLETE).write_text(incomplete_note)
     except OSError as error:
         raise DdmrError(f"--out {out} cannot be written: {error.strerror or error}") from None
-    try:
-        yield run
-    except BaseException:
-        shutil.rmtree(run.work, ignore_errors=True)
-        raise
-    (run.work / INCOMPLETE).unlink()
-    run.work.rename(run.final)
+    return run
 
 
 def provenance() -> dict:

@@ -18,7 +18,6 @@ runs the rest; a finished folder has nothing left and is not touched.
 from __future__ import annotations
 
 import dataclasses
-import datetime
 import json
 import math
 import os
@@ -32,7 +31,7 @@ from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.schema import from_dict, with_overrides
 from ddmr_mj.core.sweep_plan import batch_tasks, plan_runs, sweep_points
 from ddmr_mj.reports.format import write_json
-from ddmr_mj.reports.rundir import INCOMPLETE, write_config
+from ddmr_mj.reports.rundir import INCOMPLETE, reserve_run_dir, write_config
 from ddmr_mj.studies import sweep_stats
 from ddmr_mj.studies.sweep import COLUMNS
 from ddmr_mj.workers import SerialExecutor, executor, run_batch_task
@@ -117,25 +116,12 @@ def read_rows(folder: pathlib.Path) -> list[dict]:
 
 
 def _new_folder(out) -> pathlib.Path:
-    out = pathlib.Path(out)
-    if out.exists() and not out.is_dir():
-        raise DdmrError(f"--out {out} exists and is not a folder")
-    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-    name, n = f"sweep-{stamp}", 1
+    run = reserve_run_dir(out, "sweep", "this sweep did not finish: its parts are kept; resume it with --resume\n")
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        while (out / name).exists() or (out / f".{name}.partial").exists():
-            n += 1
-            name = f"sweep-{stamp}-{n}"
-        folder = out / f".{name}.partial"
-        (folder / PARTS).mkdir(parents=True)
-        (folder / INCOMPLETE).write_text(
-            "this sweep did not finish: its parts are kept; resume it with "
-            f"python -m experiments.sweep --resume {folder}\n"
-        )
+        (run.work / PARTS).mkdir()
     except OSError as error:
         raise DdmrError(f"--out {out} cannot be written: {error.strerror or error}") from None
-    return folder
+    return run.work
 
 
 def open_resume(folder) -> tuple[pathlib.Path, SweepConfig]:

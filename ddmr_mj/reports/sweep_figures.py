@@ -98,7 +98,6 @@ def _distributions(folder, rows, laws):
     figure.suptitle(
         "Distribution over seeds and starts, per law (nominal model; failed runs have no values)", fontsize=10
     )
-    figure.tight_layout()
     save(figure, folder / "sweep_distributions.png")
     return (
         "sweep_distributions.png",
@@ -150,7 +149,6 @@ def _convergence_vs_error(folder, config, rows, laws):
         ax.set_title(f"{cascade} cascade, {plant}", fontsize=9)
         ax.legend(fontsize=7)
     figure.suptitle("Time to converge (1 cm, 0.01 rad); x at the top: not converged by the end of the run", fontsize=10)
-    figure.tight_layout()
     save(figure, folder / "sweep_convergence.png")
     return (
         "sweep_convergence.png",
@@ -199,7 +197,6 @@ def _sensitivity(folder, ranking):
     ax.axvline(0, color="k", linewidth=0.8)
     ax.set_xlabel("change of mean ITAE(x) + ITAE(y) + ITAE(θ) [%]")
     ax.set_title("Sensitivity to the controller's model (95 % intervals)", fontsize=10)
-    figure.tight_layout()
     save(figure, folder / "sweep_sensitivity.png")
     return (
         "sweep_sensitivity.png",
