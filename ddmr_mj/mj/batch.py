@@ -221,7 +221,8 @@ class RolloutPlant:
         live = np.isnan(self.diverged_at)
         # A diverged robot is stepped on from its start state (cheap, and silent: its own last state
         # would make MuJoCo warn and reset again every step); its outputs read NaN.
-        self._next[~live, 0] = self._initial[~live]
+        if not live.all():
+            self._next[~live, 0] = self._initial[~live]
         self._state[:] = self._next[:, 0]
         if live.all():
             self._position, heading = position_and_heading(self.robot, self._state[:, 1 : 1 + self._nq])

@@ -107,11 +107,14 @@ def robot_settings(config) -> ModelSettings:
     return ModelSettings(timestep=config.robot.timestep, wheel_shape=config.robot.wheel_shape)
 
 
-def torque_limits(config: ExperimentConfig, robot: RobotModel) -> dict[str, float]:
-    """The wheel-torque limit of each setting [N m]: none, and the motor's (configured, or a share of mu N R)."""
+def torque_limits(config: ExperimentConfig, robot: RobotModel, grip: np.ndarray | None = None) -> dict[str, float]:
+    """The wheel-torque limit of each setting [N m]: none, and the motor's (configured, or a share of mu N R).
+
+    ``grip``: mu N R of each wheel [N m] where the caller has it already (default: read off the robot).
+    """
     motor = config.torque_limit.motor
     if motor is None:
-        motor = config.torque_limit.grip_fraction * float(np.min(grip_torque(robot)))
+        motor = config.torque_limit.grip_fraction * float(np.min(grip_torque(robot) if grip is None else grip))
     return {"unlimited": float("inf"), "motor": motor}
 
 

@@ -30,6 +30,7 @@ from ddmr_mj.mj.analysis import extended_terms, grip_torque, settled, tyre_frict
 from ddmr_mj.mj.batch import RolloutPlant
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.settings import ModelSettings
+from ddmr_mj.studies.circle import torque_limits
 from ddmr_mj.studies.feasible import SLIP_GRACE, feasible_reference, traction_limits
 
 
@@ -81,13 +82,6 @@ def _contact_terms(model: str, wheels: tuple[str, str], settings: ModelSettings)
     return scrub, castors, grip_coefficient, static_load, grip_torque(robot), tyre_friction(robot)
 
 
-def _motor_limit(config: SweepConfig, grip: np.ndarray) -> float:
-    """The motor limit [N m], as :func:`ddmr_mj.studies.circle.torque_limits` sets it, from the cached grip."""
-    if config.torque_limit.motor is not None:
-        return config.torque_limit.motor
-    return config.torque_limit.grip_fraction * float(np.min(grip))
-
-
 def sweep_point(config: SweepConfig, run: RunSpec) -> SweepConfig:
     """The configuration of ``run``'s point: its ``vary`` values applied."""
     return with_overrides(config, dict(run.point)) if run.point else config
@@ -119,7 +113,7 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
     disturbance, _ = for_robot(config.disturbance, params)
     if run.cascade == "paper":
         reference = sample_reference(reference_config, duration=config.duration, timestep=timestep)
-        limit, factor = (math.inf if config.paper_torque == "unlimited" else _motor_limit(config, grip)), 1.0
+        limit, factor = torque_limits(config, robot, grip)[config.paper_torque], 1.0
 
         def make_cascade():
             return Cascade.from_names(
@@ -135,7 +129,7 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
             robot if math.isinf(limit) else _robot(model, wheels, dataclasses.replace(settings, torque_limit=limit))
         )
     else:
-        limit = _motor_limit(config, grip)
+        limit = torque_limits(config, robot, grip)["motor"]
         plant_robot = _robot(model, wheels, dataclasses.replace(settings, torque_limit=limit))
         limits = traction_limits(robot, limit, grip, friction)
         _, function, reference = feasible_reference(reference_config, limits, config.feasible.duration, timestep)
