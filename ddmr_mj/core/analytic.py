@@ -35,7 +35,7 @@ from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.friction import DryFriction, stuck_target
 from ddmr_mj.core.joint_terms import WheelJointTerms
 from ddmr_mj.core.params import RobotParams, apply_2x2
-from ddmr_mj.core.plant import as_batch, check_timestep, torque_input
+from ddmr_mj.core.plant import BAD_TORQUE, MAX_VALUE, as_batch, check_timestep, mark_diverged, torque_input
 from ddmr_mj.core.registry import Registry
 from ddmr_mj.core.scrub import TyreScrub
 
@@ -101,6 +101,9 @@ def state_derivative(
     derivative[..., 2] = kinematics[1, 0] * wheel_speeds[..., 0] + kinematics[1, 1] * wheel_speeds[..., 1]
     derivative[..., 3:5] = wheel_accelerations(params, wheel_speeds, torque, model, damping)
     return derivative
+
+
+_BLOWN_UP = "the analytic state was not finite (NaN, infinite or beyond 1e10)"
 
 
 class AnalyticPlant:
@@ -169,6 +172,7 @@ class AnalyticPlant:
         self._state = np.zeros((batch_size, 5))
         self._time = 0.0
         self.diverged_at = np.full(batch_size, np.nan)  # [s], NaN while the state stays finite
+        self.diverged_reason: list[str | None] = [None] * batch_size
 
     @property
     def time(self) -> float:
@@ -193,6 +197,7 @@ class AnalyticPlant:
         )
         self._time = 0.0
         self.diverged_at[:] = np.nan
+        self.diverged_reason = [None] * self.batch_size
 
     def step(self, wheel_torque, disturbance_torque=None) -> None:
         """Advance one timestep under wheel torque plus disturbance [N m], each (batch, 2).
@@ -202,7 +207,7 @@ class AnalyticPlant:
         from the speeds the step would reach without it, then applied as a constant torque during
         a second pass, so that a wheel held by friction stays at rest within the step.
         """
-        torque = torque_input(wheel_torque, self.diverged_at, "wheel_torque")
+        torque, bad_torque = torque_input(wheel_torque, self.diverged_at, "wheel_torque")
         if self._clips:
             torque = self.joint_terms.clip_torque(torque)
         if disturbance_torque is not None:
@@ -214,8 +219,9 @@ class AnalyticPlant:
                 state = self._rk4(self._state, torque - impulse / self.timestep)
         self._state = state
         self._time += self.timestep
-        blown = ~np.all(np.isfinite(self._state), axis=1) & np.isnan(self.diverged_at)
-        self.diverged_at[blown] = self._time
+        mark_diverged(self.diverged_at, self.diverged_reason, bad_torque, self._time, BAD_TORQUE)
+        blown = ~np.all(np.abs(self._state) <= MAX_VALUE, axis=1)  # NaN fails <= too
+        mark_diverged(self.diverged_at, self.diverged_reason, blown, self._time, _BLOWN_UP)
         self._state[~np.isnan(self.diverged_at)] = np.nan
 
     def _friction(self, start_speeds: np.ndarray, free_speeds: np.ndarray) -> np.ndarray:

@@ -17,7 +17,7 @@ from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.plant import Plant, as_batch
 from ddmr_mj.core.references import ReferenceSamples
 from ddmr_mj.core.single import scalar_cascade
-from ddmr_mj.core.traces import Traces
+from ddmr_mj.core.traces import Traces, record_divergence
 
 _PROGRESS_EVERY = 500  # steps between progress callbacks
 
@@ -91,7 +91,7 @@ def simulate(
         record_contacts if measure_contacts else None,
         progress,
     )
-    traces.diverged_at = plant.diverged_at.copy()
+    record_divergence(traces, plant)
     if snapshot_every:
         traces.snapshots = np.array(snapshots)
     return traces
@@ -142,7 +142,7 @@ def _simulate_one(
     traces.command = np.stack([column["v"], column["omega"]], axis=-1)
     traces.outer_surface = np.stack([column["s1"], column["s2"]], axis=-1)
     traces.wheel_reference = np.stack([column["reference_r"], column["reference_l"]], axis=-1)
-    traces.diverged_at = plant.diverged_at.copy()
+    record_divergence(traces, plant)
     if snapshot_every:
         traces.snapshots = np.array(snapshots)
     return traces

@@ -14,7 +14,7 @@ import numpy as np
 
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.plant import Plant
-from ddmr_mj.core.traces import Traces
+from ddmr_mj.core.traces import Traces, record_divergence
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,4 +95,6 @@ def run_open_loop(
         if measure_slip:
             slip[k + 1] = plant.wheel_slip()
     torque[-1] = torque[-2]
-    return Traces(time, pose, speeds, torque, plant.diverged_at.copy(), slip=slip)
+    traces = Traces(time, pose, speeds, torque, plant.diverged_at, slip=slip)
+    record_divergence(traces, plant)
+    return traces

@@ -16,12 +16,22 @@ import numpy as np
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import RobotParams
 
+# MuJoCo's mjMAXVAL: beyond it MuJoCo calls a number in the state or the controls bad. Both plants
+# stop a robot whose state or torque leaves [-MAX_VALUE, MAX_VALUE] (or is NaN).
+MAX_VALUE = 1e10
+BAD_TORQUE = "the controller's wheel torque was not finite (NaN, infinite or beyond 1e10 N m)"
+
 
 class Plant(Protocol):
+    """A batch of robots. A robot that diverges stops: ``diverged_at[i]`` is the time [s] of its
+    first sample that is not a result (NaN while it runs), ``diverged_reason[i]`` says why (none
+    while it runs), and its pose and wheel speeds read NaN from then on."""
+
     params: RobotParams
     timestep: float
     batch_size: int
     diverged_at: np.ndarray
+    diverged_reason: list[str | None]
 
     @property
     def time(self) -> float: ...
@@ -37,25 +47,36 @@ class Plant(Protocol):
     def step(self, wheel_torque: np.ndarray, disturbance_torque: np.ndarray | None = None) -> None: ...
 
 
-def as_batch(array, batch_size: int, width: int, name: str) -> np.ndarray:
+def as_batch(array, batch_size: int, width: int, name: str, *, finite: bool = True) -> np.ndarray:
     """``array`` as a float array of shape (batch_size, width); a single row is broadcast."""
     value = np.asarray(array, dtype=float)
     if value.ndim == 1:
         value = value[None, :]
     if value.ndim != 2 or value.shape[1] != width or value.shape[0] not in (1, batch_size):
         raise DdmrError(f"{name} must have shape ({batch_size}, {width}) or ({width},), got {np.shape(array)}")
-    if not np.all(np.isfinite(value)):
+    if finite and not np.all(np.isfinite(value)):
         raise DdmrError(f"{name} must be finite, got {value.tolist()}")
     return np.broadcast_to(value, (batch_size, width)).copy()
 
 
-def torque_input(torque, diverged_at: np.ndarray, name: str) -> np.ndarray:
-    """``torque`` as (batch, 2) [N m], with the rows of diverged robots (which read NaN) set to zero."""
-    value = np.asarray(torque, dtype=float)
-    batch_size = len(diverged_at)
-    if value.ndim == 2 and value.shape[0] == batch_size:
-        value = np.where(np.isnan(diverged_at)[:, None], value, 0.0)
-    return as_batch(value, batch_size, 2, name)
+def torque_input(torque, diverged_at: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """(``torque`` as (batch, 2) [N m], the live rows whose torque is bad).
+
+    A bad torque (NaN, infinite, or beyond :data:`MAX_VALUE`) cannot be applied: the plant stops
+    that robot (:data:`BAD_TORQUE`) instead of stepping it. The rows of diverged robots (which read
+    NaN) and bad rows are set to zero.
+    """
+    value = as_batch(torque, len(diverged_at), 2, name, finite=False)
+    bad = ~np.all(np.abs(value) <= MAX_VALUE, axis=1) & np.isnan(diverged_at)  # NaN fails <=
+    value[bad | ~np.isnan(diverged_at)] = 0.0
+    return value, bad
+
+
+def mark_diverged(diverged_at: np.ndarray, reasons: list, rows: np.ndarray, time: float, reason: str) -> None:
+    """Stop the robots of boolean ``rows`` that are still live: diverged at ``time`` [s] for ``reason``."""
+    for i in np.flatnonzero(rows & np.isnan(diverged_at)):
+        diverged_at[i] = time
+        reasons[i] = reason
 
 
 def check_timestep(timestep: float) -> float:

@@ -28,6 +28,7 @@ from ddmr_mj.core.closed_loop import _check_inputs, empty_traces, run_closed_loo
 from ddmr_mj.core.metrics import wrap_angle
 from ddmr_mj.core.plant import Plant
 from ddmr_mj.core.references import ReferenceSamples
+from ddmr_mj.core.traces import record_divergence
 
 SIGNALS = ("theta", "x", "y", "right", "left")
 INDEX_NAMES = ("ITSE", "IAE", "ITAE")
@@ -46,6 +47,7 @@ class RunSummaries:
     torque_variation: np.ndarray  # (B,) [N m]
     torque_energy: np.ndarray  # (B,) [N^2 m^2 s]
     diverged_at: np.ndarray  # (B,) [s], NaN where it did not diverge
+    diverged_reason: tuple[str | None, ...] = ()  # (B,) why (none where it did not diverge)
     traces: object = None  # the full Traces, where asked for (record_traces)
 
 
@@ -156,7 +158,7 @@ class _Accumulator:
         self.load[:] = np.nan
         self.start += count
 
-    def result(self, diverged_at) -> RunSummaries:
+    def result(self, diverged_at, diverged_reason=()) -> RunSummaries:
         self._reduce(self.steps - self.start)
         steps = self.steps
         step = (self.time[-1] - self.time[0]) / (steps - 1) if steps > 1 else 0.0
@@ -178,6 +180,7 @@ class _Accumulator:
             torque_variation=self.torque_variation,
             torque_energy=self.torque_energy,
             diverged_at=np.array(diverged_at, dtype=float),
+            diverged_reason=tuple(diverged_reason),
         )
 
 
@@ -254,8 +257,8 @@ def summarize(
         record_contacts if measure_contacts else None,
         progress,
     )
-    result = accumulator.result(plant.diverged_at.copy())
+    result = accumulator.result(plant.diverged_at.copy(), plant.diverged_reason)
     if traces is not None:
-        traces.diverged_at = result.diverged_at.copy()
+        record_divergence(traces, plant)
         result.traces = traces
     return result

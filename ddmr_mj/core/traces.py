@@ -32,8 +32,44 @@ class Traces:
     normal_force: np.ndarray | None = None  # (T, B, 2) floor normal force on each wheel [N]
     snapshots: np.ndarray | None = None  # (frames, B, nq) MuJoCo qpos every ``snapshot_every`` steps
     snapshot_every: int | None = None
+    diverged_reason: tuple[str | None, ...] | None = None  # (B,) why a run diverged (none where it did not)
+    warnings: tuple[dict, ...] | None = None  # MuJoCo's warnings: robot, warning, first_s, last_s, count (MujocoPlant)
 
     @property
     def wheel_speed_error(self) -> np.ndarray:
         """e = w_d - w [rad/s], (T, B, 2) (closed loop only)."""
         return self.wheel_reference - self.wheel_speeds
+
+
+def record_divergence(traces: Traces, plant) -> None:
+    """Copy the plant's divergence record (times, reasons, MuJoCo warnings) into ``traces``."""
+    traces.diverged_at = plant.diverged_at.copy()
+    traces.diverged_reason = tuple(plant.diverged_reason)
+    warnings = getattr(plant, "warnings", None)
+    traces.warnings = None if warnings is None else tuple(dict(w) for w in warnings)
+
+
+def divergence(traces: Traces, i: int, plant: str) -> dict | None:
+    """Robot ``i``'s divergence: when [s], on which plant, why, and its last state that is a result
+    (the sample before ``diverged_at``: pose x, y [m], theta [rad], wheel speeds [rad/s]); none if it ran to the end."""
+    at = float(traces.diverged_at[i])
+    if np.isnan(at):
+        return None
+    half_step = 0.5 * (traces.time[1] - traces.time[0]) if len(traces.time) > 1 else 0.0
+    last = max(int(np.searchsorted(traces.time, at - half_step)) - 1, 0)  # the samples before ``at`` are results
+    reason = traces.diverged_reason[i] if traces.diverged_reason is not None else None
+    return {
+        "time_s": at,
+        "plant": plant,
+        "reason": reason,
+        "last_time_s": float(traces.time[last]),
+        "last_pose": [float(v) for v in traces.pose[last, i]],
+        "last_wheel_speeds_rad_s": [float(v) for v in traces.wheel_speeds[last, i]],
+    }
+
+
+def robot_warnings(traces: Traces, i: int) -> list[dict]:
+    """The MuJoCo warnings robot ``i`` got (empty for a plant that reports none)."""
+    return [
+        {key: value for key, value in w.items() if key != "robot"} for w in (traces.warnings or ()) if w["robot"] == i
+    ]

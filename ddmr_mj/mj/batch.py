@@ -41,14 +41,15 @@ from mujoco import rollout
 
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import apply_2x2
-from ddmr_mj.core.plant import as_batch, torque_input
-from ddmr_mj.mj.plant import axle_position, place_robot, position_and_heading, unwrap_yaw
+from ddmr_mj.core.plant import BAD_TORQUE, as_batch, mark_diverged, torque_input
+from ddmr_mj.mj.plant import axle_position, engine_error, place_robot, position_and_heading, unwrap_yaw
 from ddmr_mj.mj.robot import RobotModel
 from ddmr_mj.mj.settings import CONTACT_SENSORS, SENSOR_SIDES, contact_sensor_name
 
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _CONTROL = mujoco.mjtState.mjSTATE_CTRL.value | mujoco.mjtState.mjSTATE_QFRC_APPLIED.value
 _WARMSTART = mujoco.mjtDisableBit.mjDSBL_WARMSTART.value
+_RESET = "MuJoCo found a bad number in the state and reset it (rollout does not say which)"
 _CLOCK_START = 1000.0  # [s] MuJoCo's clock in the batch's states (the robots' physics do not read it)
 
 
@@ -128,6 +129,7 @@ class RolloutPlant:
         self._yaw = np.zeros(self.batch_size)
         self._position = np.zeros((self.batch_size, 2))
         self.diverged_at = np.full(self.batch_size, np.nan)
+        self.diverged_reason: list[str | None] = [None] * self.batch_size
         self._time = 0.0
         self._measured = False  # sensor data describe the state the last step started from
 
@@ -186,38 +188,30 @@ class RolloutPlant:
         self._yaw[:] = poses[:, 2]
         self._position = axle_position(self.robot, self._state[:, 1 : 1 + self._nq])
         self.diverged_at[:] = np.nan
+        self.diverged_reason = [None] * self.batch_size
         self._time = 0.0
         self._measured = False
 
     def step(self, wheel_torque, disturbance_torque=None) -> None:
         """One physics step of every robot under wheel torque [N m] plus disturbance, as
         :meth:`ddmr_mj.mj.plant.MujocoPlant.step`: a robot MuJoCo resets as unstable stops there."""
-        torque = torque_input(wheel_torque, self.diverged_at, "wheel_torque")
+        torque, bad_torque = torque_input(wheel_torque, self.diverged_at, "wheel_torque")
         self._control[:, 0, self._ctrl_columns] = torque * self._signs / self._gears  # MujocoPlant's order
         if disturbance_torque is not None:
             disturbance = as_batch(disturbance_torque, self.batch_size, 2, "disturbance_torque")
             self._control[:, 0, self._force_columns] = disturbance * self._signs
         else:
             self._control[:, 0, self._force_columns] = 0.0
-        self._pool.rollout(
-            self.models,
-            self._datas,
-            self._state,
-            self._control,
-            control_spec=_CONTROL,
-            skip_checks=True,
-            nstep=1,
-            initial_warmstart=None,
-            state=self._next,
-            sensordata=self._sensors,
-            chunk_size=None,
-        )
+        try:
+            self._rollout()
+        except mujoco.FatalError as error:
+            raise engine_error(self.robot, error) from None
         # MuJoCo's clock went from state time t to t + dt, unless it reset the data (clock at 0, then
         # a step: dt); the clock starts at _CLOCK_START, so that a reset shows at the first step too.
         reset = ~(self._next[:, 0, 0] > self._state[:, 0] + 0.5 * self.timestep)
-        live = np.isnan(self.diverged_at)
         self._time += self.timestep
-        self.diverged_at[live & reset] = self._time
+        mark_diverged(self.diverged_at, self.diverged_reason, bad_torque, self._time, BAD_TORQUE)
+        mark_diverged(self.diverged_at, self.diverged_reason, reset, self._time, _RESET)
         live = np.isnan(self.diverged_at)
         # A diverged robot is stepped on from its start state (cheap, and silent: its own last state
         # would make MuJoCo warn and reset again every step); its outputs read NaN.
@@ -231,6 +225,21 @@ class RolloutPlant:
             self._position[live], heading = position_and_heading(self.robot, self._state[live, 1 : 1 + self._nq])
             self._yaw[live] = unwrap_yaw(self._yaw[live], heading)
         self._measured = True
+
+    def _rollout(self) -> None:
+        self._pool.rollout(
+            self.models,
+            self._datas,
+            self._state,
+            self._control,
+            control_spec=_CONTROL,
+            skip_checks=True,
+            nstep=1,
+            initial_warmstart=None,
+            state=self._next,
+            sensordata=self._sensors,
+            chunk_size=None,
+        )
 
     def _require_sensors(self) -> dict[str, np.ndarray]:
         if self._sensor_address is None:

@@ -14,7 +14,7 @@ import numpy as np
 
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import apply_2x2
-from ddmr_mj.core.plant import as_batch, torque_input
+from ddmr_mj.core.plant import BAD_TORQUE, MAX_VALUE, as_batch, mark_diverged, torque_input
 from ddmr_mj.mj.robot import RobotModel
 
 _arctan2 = np.arctan2
@@ -22,12 +22,29 @@ _INSTABILITY_WARNINGS = tuple(
     int(w)
     for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
 )
+WARNING_NAMES = tuple(  # by counter index: mjWARN_INERTIA, ..., mjWARN_BADCTRL
+    name
+    for name, _ in sorted(mujoco.mjtWarning.__members__.items(), key=lambda item: int(item[1]))
+    if name != "mjNWARNING"
+)
+_NO_WARNINGS = np.zeros(len(WARNING_NAMES), dtype=np.int32).tobytes()
 
 
 def unstable(warning_counts: np.ndarray) -> bool:
     """Whether MuJoCo flagged (and reset) an unstable state: its bad qpos, qvel or qacc counters."""
     bad_qpos, bad_qvel, bad_qacc = _INSTABILITY_WARNINGS
     return bool(warning_counts[bad_qpos] or warning_counts[bad_qvel] or warning_counts[bad_qacc])
+
+
+def instability_reason(warning_counts: np.ndarray) -> str:
+    """The divergence reason for a data MuJoCo reset: which of its state checks failed."""
+    names = [WARNING_NAMES[w] for w in _INSTABILITY_WARNINGS if warning_counts[w]]
+    return f"MuJoCo found a bad number in the state ({', '.join(names)}) and reset it"
+
+
+def engine_error(robot: RobotModel, error: Exception) -> DdmrError:
+    """The one-line error for a MuJoCo engine error in a step (an arena too small for the contacts, ...)."""
+    return DdmrError(f"MuJoCo stopped in a step of {robot.path}: {' '.join(str(error).split())}")
 
 
 class MujocoPlant:
@@ -62,6 +79,9 @@ class MujocoPlant:
         self._single_yaw, self._single_pose = 0.0, None  # robot 0 in floats (single_state, single_step)
         self._velocity = np.zeros(6)
         self.diverged_at = np.full(batch_size, np.nan)  # time [s] MuJoCo flagged an unstable state
+        self.diverged_reason: list[str | None] = [None] * batch_size
+        self._warning_log: dict[tuple[int, int], dict] = {}  # (robot, warning) -> its record
+        self._warning_bytes = [_NO_WARNINGS] * batch_size  # the counters as last seen, to compare cheaply
         self._time = 0.0
 
     @property
@@ -101,16 +121,42 @@ class MujocoPlant:
             self._yaw[i] = poses[i, 2]
         self._single_yaw, self._single_pose = float(self._yaw[0]), None
         self.diverged_at[:] = np.nan
+        self.diverged_reason = [None] * self.batch_size
+        self._warning_log = {}
+        self._warning_bytes = [_NO_WARNINGS] * self.batch_size
         self._time = 0.0
+
+    @property
+    def warnings(self) -> list[dict]:
+        """Every MuJoCo warning since the reset, one record per robot and kind: ``robot``, ``warning``
+        (``mjWARN_...``), ``first_s`` and ``last_s`` (the step times [s] it was raised first and last)
+        and ``count`` (how many times)."""
+        return [dict(entry) for _, entry in sorted(self._warning_log.items())]
+
+    def _check_warnings(self, i: int, time: float) -> None:
+        """Record the warnings robot ``i`` got since it was last checked; stop it if MuJoCo reset it."""
+        counts = self._warnings[i]
+        seen = np.frombuffer(self._warning_bytes[i], dtype=counts.dtype)
+        for w in np.flatnonzero(counts != seen):
+            entry = self._warning_log.setdefault((i, w), {"robot": i, "warning": WARNING_NAMES[w], "first_s": time})
+            entry.update(last_s=time, count=int(counts[w]))
+        self._warning_bytes[i] = counts.tobytes()
+        if unstable(counts):  # MuJoCo reset this data
+            mark_diverged(
+                self.diverged_at, self.diverged_reason, _row(i, self.batch_size), time, instability_reason(counts)
+            )
 
     def step(self, wheel_torque, disturbance_torque=None) -> None:
         """One physics step under wheel torque [N m] (clipped by ``ctrlrange``) plus disturbance.
 
-        A robot whose state MuJoCo flags as unstable stops there: its ``diverged_at`` is set, its
-        pose and wheel speeds read NaN from then on, and its torque input is ignored.
+        A robot that diverges stops there (:class:`~ddmr_mj.core.plant.Plant`): MuJoCo flagged its
+        state as unstable, or its torque is not a number MuJoCo would apply (MuJoCo would zero
+        every control for the step and go on). Every MuJoCo warning is recorded in :attr:`warnings`.
         """
         live = np.isnan(self.diverged_at)
-        torque = torque_input(wheel_torque, self.diverged_at, "wheel_torque")
+        torque, bad_torque = torque_input(wheel_torque, self.diverged_at, "wheel_torque")
+        mark_diverged(self.diverged_at, self.diverged_reason, bad_torque, self._time + self.timestep, BAD_TORQUE)
+        live &= ~bad_torque
         disturbance = None
         if disturbance_torque is not None:
             disturbance = as_batch(disturbance_torque, self.batch_size, 2, "disturbance_torque")
@@ -119,9 +165,12 @@ class MujocoPlant:
                 continue
             data.ctrl[self._actuators] = torque[i] * self._signs / self._gears
             data.qfrc_applied[self._dofs] = 0.0 if disturbance is None else disturbance[i] * self._signs
-            mujoco.mj_step(self.model, data)
-            if unstable(self._warnings[i]):  # MuJoCo reset this data
-                self.diverged_at[i] = self._time + self.timestep
+            try:
+                mujoco.mj_step(self.model, data)
+            except mujoco.FatalError as error:
+                raise engine_error(self.robot, error) from None
+            if self._warnings[i].tobytes() != self._warning_bytes[i]:
+                self._check_warnings(i, self._time + self.timestep)
         self._time += self.timestep
         live = np.isnan(self.diverged_at)
         self._yaw[live] = unwrap_yaw(self._yaw[live], heading_angle(self.robot, self._qpos()[live]))
@@ -152,15 +201,22 @@ class MujocoPlant:
         if self.diverged_at[0] == self.diverged_at[0]:
             self._time += self.timestep
             return
+        if not (abs(right) <= MAX_VALUE and abs(left) <= MAX_VALUE):  # NaN fails <= too
+            self._time += self.timestep
+            self.diverged_at[0], self.diverged_reason[0] = self._time, BAD_TORQUE
+            return
         _, _, ctrl, force = self._views
         (sr, sl), (gr, gl) = self._sign_list, self._gear_list
         (ar, al), (dr, dl) = self._actuator_list, self._dof_list
         ctrl[ar], ctrl[al] = right * sr / gr, left * sl / gl
         force[dr], force[dl] = disturbance_right * sr, disturbance_left * sl
-        mujoco.mj_step(self.model, self.datas[0])
-        if unstable(self._warnings[0]):
-            self.diverged_at[0] = self._time + self.timestep
-        else:
+        try:
+            mujoco.mj_step(self.model, self.datas[0])
+        except mujoco.FatalError as error:
+            raise engine_error(self.robot, error) from None
+        if self._warnings[0].tobytes() != self._warning_bytes[0]:
+            self._check_warnings(0, self._time + self.timestep)
+        if self.diverged_at[0] != self.diverged_at[0]:  # still live (NaN)
             self._single_pose, heading = self._pose_of_one()
             yaw = self._single_yaw
             self._single_yaw = yaw + (heading - yaw + np.pi) % (2 * np.pi) - np.pi
@@ -219,6 +275,12 @@ class MujocoPlant:
             else:
                 limits.append(float("inf"))
         return np.array(limits)
+
+
+def _row(i: int, size: int) -> np.ndarray:
+    rows = np.zeros(size, dtype=bool)
+    rows[i] = True
+    return rows
 
 
 def place_robot(robot: RobotModel, model: mujoco.MjModel, data: mujoco.MjData, pose, wheel_speeds, velocity) -> None:

@@ -8,6 +8,7 @@ import pathlib
 from ddmr_mj.core.config import GridConfig
 from ddmr_mj.reports import plots
 from ddmr_mj.reports.format import number, table, write_json
+from ddmr_mj.reports.incidents import incident_lines, incident_rows
 from ddmr_mj.studies.grid import GridResult, grid_rows
 
 
@@ -29,6 +30,14 @@ def write_grid_report(folder: pathlib.Path, config: GridConfig, results: list[Gr
         "disturbance_as_run": dataclasses.asdict(results[0].feasible.disturbance) if results else None,
         "disturbance_factor": results[0].feasible.disturbance_factor if results else None,
     }
+    payload["incidents"] = [
+        row
+        for r in results
+        for run in r.feasible.runs
+        for row in incident_rows({"reference": r.reference, "law": run.law}, run.traces, run.plant, r.starts[:, :3])
+        if row["divergence"] or row["mujoco_warnings"]
+    ]
+    runs = sum(len(r.feasible.runs) * len(r.starts) for r in results)
     write_json(folder / "grid.json", payload)
     pictures = {
         plant: plots.grid_map(folder / f"grid_{plant}.png", results, config, plant).name
@@ -69,6 +78,7 @@ def write_grid_report(folder: pathlib.Path, config: GridConfig, results: list[Gr
         "",
         *[f"![{plant}]({name})" for plant, name in pictures.items()],
         "",
+        *incident_lines(payload["incidents"], runs),
     ]
     (folder / "grid.md").write_text("\n".join(lines))
     return payload

@@ -6,6 +6,7 @@ import pathlib
 
 from ddmr_mj.reports import plots
 from ddmr_mj.reports.format import number, pose, table, write_json
+from ddmr_mj.reports.incidents import incident_lines
 from ddmr_mj.studies.circle import CircleResult
 from ddmr_mj.studies.references import reference_rows
 
@@ -39,6 +40,7 @@ def write_references_report(folder: pathlib.Path, results: list[CircleResult]) -
         "The paper's law converges y_e only while omega_d > 0 (docs/paper-notes.md, note 12); the corrected law "
         "(docs/corrected-outer-law.md) has a Lyapunov function that decreases for any sign of omega_d.",
         "",
+        *incident_lines(rows),
     ]
     (folder / "references.md").write_text("\n".join(lines))
     return payload

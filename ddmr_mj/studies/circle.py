@@ -21,7 +21,7 @@ from ddmr_mj.core.controllers import INNER_LAWS, Cascade, finite_reaching_time
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
 from ddmr_mj.core.metrics import indices, path_length, position_gap, reaching_time
 from ddmr_mj.core.references import ReferenceSamples, sample_reference
-from ddmr_mj.core.traces import Traces
+from ddmr_mj.core.traces import Traces, divergence, robot_warnings
 from ddmr_mj.mj.analysis import extended_terms, grip_torque, tyre_friction
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.plant import MujocoPlant
@@ -261,6 +261,8 @@ def summarize(result: CircleResult) -> list[dict]:
                 "max_abs_torque_command": list(np.nanmax(np.abs(traces.torque_command[:, i]), axis=0)),
                 "max_wheel_slip": np.nanmax(traces.slip[:, i]) if traces.slip is not None else 0.0,
                 "diverged_at": run.diverged_at[i],
+                "divergence": divergence(traces, i, run.plant),
+                "mujoco_warnings": robot_warnings(traces, i),
             }
             if traces.normal_force is not None:
                 row["time_over_grip_fraction"] = time_over_grip(result, traces, i)

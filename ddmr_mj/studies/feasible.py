@@ -21,6 +21,7 @@ from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for
 from ddmr_mj.core.feasible import FEASIBLE_LAWS, ReferenceFunction, TractionLimits
 from ddmr_mj.core.metrics import convergence_time, indices, path_length, position_gap
 from ddmr_mj.core.references import ReferenceConfig, ReferenceSamples, sample_reference
+from ddmr_mj.core.traces import divergence, robot_warnings
 from ddmr_mj.mj.analysis import extended_terms
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.robot import RobotModel
@@ -187,6 +188,8 @@ def feasible_rows(config: ExperimentConfig, result: FeasibleResult, start_rows: 
                     "max_plant_gap_m": gap[i],
                     "path_length_m": path_length(traces.pose)[i],
                     "diverged_at": traces.diverged_at[i],
+                    "divergence": divergence(traces, i, run.plant),
+                    "mujoco_warnings": robot_warnings(traces, i),
                     "indices": {name: indices(time, signal) for name, signal in signals.items()},
                 }
             )

@@ -8,6 +8,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ddmr_mj.core.config import ReferencesConfig
+from ddmr_mj.core.traces import divergence, robot_warnings
 from ddmr_mj.studies.circle import CircleResult, run_circle, total_steps
 
 
@@ -48,6 +49,8 @@ def reference_rows(results: list[CircleResult]) -> list[dict]:
                         "final_position_error_m": distance[-1, i],
                         "max_position_error_second_half_m": np.max(distance[late, i]),
                         "diverged_at": run.diverged_at[i],
+                        "divergence": divergence(run.traces, i, run.plant),
+                        "mujoco_warnings": robot_warnings(run.traces, i),
                     }
                 )
     return rows

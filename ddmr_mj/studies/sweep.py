@@ -87,9 +87,10 @@ def sweep_point(config: SweepConfig, run: RunSpec) -> SweepConfig:
     return with_overrides(config, dict(run.point)) if run.point else config
 
 
-def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
+def plant_settings(config: SweepConfig) -> ModelSettings:
+    """The MuJoCo robot's settings at a sweep point: its timestep, tyres and contacts, for the batched plant."""
     contact = config.contact
-    settings = ModelSettings(
+    return ModelSettings(
         timestep=config.robot.timestep,
         wheel_shape=config.robot.wheel_shape,
         wheel_friction=contact.wheel_friction,
@@ -101,6 +102,10 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
         warmstart=False,
         contact_sensors=True,
     )
+
+
+def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
+    settings = plant_settings(config)
     model, wheels = config.robot.model, tuple(config.robot.wheels)
     robot = _robot(model, wheels, settings)
     scrub, castors, grip_coefficient, static_load, grip, friction = _contact_terms(model, wheels, settings)
@@ -294,5 +299,7 @@ def _row(config: SweepConfig, run: RunSpec, i: int, summary: RunSummaries, speed
     )
     if not math.isnan(row["diverged_at"]):
         row["status"] = "diverged"
-        row["reason"] = f"the {run.plant} plant's state became unstable at t = {row['diverged_at']:.4g} s"
+        row["reason"] = (
+            f"the {run.plant} plant diverged at t = {row['diverged_at']:.4g} s: {summary.diverged_reason[i]}"
+        )
     return row
