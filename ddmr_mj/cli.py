@@ -26,9 +26,17 @@ from ddmr_mj.core.schema import from_dict, leaves, with_overrides
 RENDERERS = ("egl", "osmesa", "none")
 
 
-def config_parser(prog: str, description: str, config_class) -> argparse.ArgumentParser:
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse's parser, whose usage errors (an unknown flag, a value that is not an integer) are
+    :class:`DdmrError`: one line and exit status 2 through :func:`run_main`, like every other bad input."""
+
+    def error(self, message: str):
+        raise DdmrError(f"{message} (see {self.prog} --help)")
+
+
+def config_parser(prog: str, description: str, config_class) -> ArgumentParser:
     """A parser with ``--out``, ``--config`` and one flag per field of ``config_class``."""
-    parser = argparse.ArgumentParser(prog=prog, description=description)
+    parser = ArgumentParser(prog=prog, description=description)
     run = parser.add_argument_group("run")
     run.add_argument("--out", default="runs", help="folder that receives the new run folder (default: runs)")
     run.add_argument("--config", default=None, help="start from this config.json, or the run folder that holds one")
@@ -71,7 +79,21 @@ def load_config(path: str | os.PathLike, config_class, experiment: str):
         raise DdmrError(f"--config {path} holds no 'config' table (is it a run folder's config.json?)")
     if saved.get("experiment") != experiment:
         raise DdmrError(f"--config {path} is the configuration of {saved.get('experiment')!r}, not of {experiment!r}")
-    return from_dict(config_class, saved["config"])
+    try:
+        return from_dict(config_class, saved["config"])  # fields it lacks (an older version's) keep their defaults
+    except DdmrError as error:
+        raise DdmrError(f"--config {path}{_written_by(saved)} does not fit this version: {error}") from None
+
+
+def _written_by(saved: dict) -> str:
+    """' (written by ddmr-mj V, commit C)' from a config.json's provenance, or '' where it has none."""
+    provenance = saved.get("provenance")
+    if not isinstance(provenance, dict):
+        return ""
+    version, commit = provenance.get("ddmr_mj"), provenance.get("git_commit")
+    words = [f"ddmr-mj {version}" if version else None, f"commit {str(commit)[:10]}" if commit else None]
+    words = [w for w in words if w]
+    return f" (written by {', '.join(words)})" if words else ""
 
 
 def _metavar(kind) -> str:
@@ -120,7 +142,7 @@ class Interrupted(BaseException):
     def __init__(self, signum: int):
         super().__init__(signum)
         self.signum = signum
-        self.note = "the unfinished run folder was removed"  # what became of the run, for the one line
+        self.note = "nothing was written"  # what became of the run, for the one line; set where a folder exists
 
 
 def _interrupt(signum, _frame):

@@ -13,15 +13,14 @@ end to end). Not a test: the figures depend on the machine; the ratios less so.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 
-from ddmr_mj.cli import run_main, select_renderer
+from ddmr_mj.cli import ArgumentParser, run_main, select_renderer
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m experiments.bench", description=__doc__.split("\n")[0])
+    parser = ArgumentParser(prog="python -m experiments.bench", description=__doc__.split("\n")[0])
     parser.add_argument("--out", default="runs", help="folder that receives the new run folder (default: runs)")
     parser.add_argument("--no-sweep", action="store_true", help="skip the 200-run sweep")
     args = parser.parse_args(argv)

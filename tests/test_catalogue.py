@@ -6,10 +6,20 @@ seconds. The last test prints how many entries ran.
 """
 
 import importlib
+import typing
 
 import pytest
 
 from ddmr_mj.cli import run_main
+from ddmr_mj.core.config import (
+    ExperimentConfig,
+    GridConfig,
+    ReferencesConfig,
+    SmcStepConfig,
+    SweepConfig,
+    ValidationConfig,
+)
+from ddmr_mj.core.schema import leaves
 
 BAD_FILES = {
     "empty.xml": "",
@@ -39,6 +49,21 @@ CATALOGUE = [
     ("validate", "--model {dir}/nowheels.xml", "no joint named 'right_wheel'"),
     ("circle", "--wheels a,b", "no joint named 'a'"),
     ("circle", "--model turtlebot3_burger", "no joint named 'right_wheel'"),
+    # robots that are not a differential drive, each way the adapter checks
+    (
+        "circle",
+        "--model {dir}/skewed.xml",
+        "wheels are not coaxial: the line between the wheel hinges is not their axis",
+    ),
+    ("circle", "--model {dir}/tilted.xml", "wheels are not coaxial: the two wheel hinge axes are not parallel"),
+    ("circle", "--model {dir}/samepoint.xml", "wheels are not coaxial: both wheel hinges sit at the same point"),
+    ("validate", "--model {dir}/threewheels.xml", "robot has 3 driven wheels"),
+    ("validate", "--model {dir}/fixedbase.xml", "robot has no free base"),
+    ("validate", "--model {dir}/sliding.xml", "wheel joint 'left_wheel' is not a hinge"),
+    ("validate", "--model {dir}/zeromass.xml", "mass and inertia of moving bodies must be larger than mjMINVAL"),
+    ("validate", "--model {dir}/negativemass.xml", "negative mass"),
+    ("sweep", "--model {dir}/negativeinertia.xml", "negative inertia"),
+    ("validate", "--model {dir}/nowheels.xml --wheels right_wheel,right_wheel", "no joint named 'right_wheel'"),
     # output folder and --config
     ("circle", "--out /proc/ddmr-mj", "cannot be written"),
     ("circle", "--out {dir}/afile", "exists and is not a folder"),
@@ -49,8 +74,26 @@ CATALOGUE = [
     ("circle", "--config {dir}/noconfig.json", "holds no 'config' table"),
     ("circle", "--config {dir}/other.json", "configuration of 'grid', not of 'circle'"),
     ("circle", "--config {dir}/unknown.json", "unknown config field 'nope'"),
-    # renderer
+    # renderer and video (an unavailable GL backend in a fresh process: test_circle.py)
     ("circle", "--renderer nope", "unknown renderer 'nope'"),
+    ("circle", "--renderer osmesa", "cannot switch to 'osmesa'"),
+    ("circle", "--fps 10", "--fps must be a finite number of at least 25"),
+    ("circle", "--fps nan --renderer none", "--fps must be a finite number of at least 25"),
+    ("circle", "--width 8", "video size must be at least 16x16 px"),
+    ("circle", "--height 100000", "offscreen buffer"),
+    ("circle", "--width abc", "argument --width: invalid int value: 'abc'"),
+    ("circle", "--video-setting fast", "argument --video-setting: invalid choice: 'fast'"),
+    # flags that do not exist, and durations too long to hold
+    ("circle", "--nope 1", "unrecognized arguments: --nope 1"),
+    ("bench", "--nope", "unrecognized arguments: --nope"),
+    ("sweep", "--workers abc", "argument --workers: invalid int value: 'abc'"),
+    ("circle", "--duration 1e9", "9e+12 robot-steps would need about"),
+    ("validate", "--duration 1e7", "robot-steps would need about"),
+    ("smc_step", "--timesteps 1e-9", "robot-steps would need about"),
+    ("claims", "--duration 1e9", "1e+12 samples) would need about"),
+    ("sweep", "--duration 1e7", "1e+10 samples) would need about"),
+    ("circle", "--timestep 1", "the robot does not rest on its wheels"),
+    ("sweep", "--timestep 1", "the robot does not rest on its wheels"),
     # numbers: sign, NaN, infinity, type
     ("circle", "--duration 0", "duration must be a positive"),
     ("circle", "--duration nan", "must be a finite number"),
@@ -110,11 +153,123 @@ CATALOGUE = [
 ]
 
 
+# Every field of every experiment's configuration, through its flag: a value of the wrong kind (and
+# NaN for every number) gets the field's own one line. Text fields take a name from a registry or a
+# file, each with its own message.
+EXPERIMENT_CONFIGS = {
+    "circle": ExperimentConfig,
+    "claims": ExperimentConfig,
+    "validate": ValidationConfig,
+    "references": ReferencesConfig,
+    "grid": GridConfig,
+    "smc_step": SmcStepConfig,
+    "sweep": SweepConfig,
+}
+TEXT_VALUES = {  # the field's last name -> (a bad value, the fragment of its line; {path} is the field)
+    "name": ("spiral", "unknown reference 'spiral'"),
+    "model": ("nope.xml", "MJCF file not found"),
+    "scaling": ("foo", "unknown disturbance scaling 'foo'"),
+    "coriolis": ("nope", "unknown Coriolis model 'nope'"),
+    "analytic_coriolis": ("nope", "unknown Coriolis model 'nope'"),
+    "paper_torque": ("some", "unknown paper torque 'some'"),
+    "outer_law": ("nope", "unknown outer law 'nope'"),
+    "integrator": ("verlet", "unknown integrator 'verlet'"),
+    "wheel_shape": ("cube", "wheel shape must be sphere or cylinder"),
+    "laws": ("nope", "unknown feasible cascade 'nope'"),
+    "outer_laws": ("nope", "unknown outer law 'nope'"),
+    "inner_laws": ("nope", "unknown inner law 'nope'"),
+    "cascades": ("x", "unknown cascade 'x'"),
+    "plants": ("nope", "unknown plant 'nope'"),
+    "vary": ("nope=1", "no config field 'nope'"),
+    "references": ("nope", "unknown reference 'nope'"),
+    "model_errors": ("q=0.1", "write NAME=FRACTION"),
+    "wheels": ("a", "{path} takes 2 values, got 1"),
+    "distances": ("1,x", "{path}[1] must be a number"),
+    "heading_errors": ("1,x", "{path}[1] must be a number"),
+    "timesteps": ("1,x", "{path}[1] must be a number"),
+    "start": ("1,2", "{path} takes 3 values, got 2"),
+    "solref": ("0.02", "{path} takes 2 values, got 1"),
+    "solimp": ("0.9,0.95", "{path} takes 3 values, got 2"),
+    "starts": ("spiral", "unknown start design 'spiral'"),  # the sweep's start design (text)
+}
+NUMBER_VALUES = {  # a field's type -> bad values and their fragments
+    float: [("abc", "{path} must be a number"), ("nan", "{path} must be a finite number")],
+    int: [("1.5", "{path} must be a whole number")],
+    bool: [("maybe", "{path} must be true or false")],
+    tuple[tuple[float, ...], ...]: [("1,2", "a start is x,y,theta or x,y,theta,v,omega")],
+}
+
+
+def _bare(kind):
+    """``float`` for ``float | None``, and so on."""
+    args = [a for a in typing.get_args(kind) if a is not type(None)]
+    return args[0] if type(None) in typing.get_args(kind) and len(args) == 1 else kind
+
+
+def field_entries() -> list[tuple[str, str, str]]:
+    entries = []
+    for experiment, config_class in EXPERIMENT_CONFIGS.items():
+        for leaf in leaves(config_class):
+            kind, name = _bare(leaf.type), leaf.path.rpartition(".")[2]
+            values = NUMBER_VALUES.get(kind) or [TEXT_VALUES[name]]
+            flag = "--" + leaf.path.replace("_", "-")
+            entries += [(experiment, f"{flag} {value}", fragment.format(path=leaf.path)) for value, fragment in values]
+    return entries
+
+
+CATALOGUE += field_entries()
+
+
+def _robot_edits() -> dict:
+    """Robots that are not a differential drive, in each way the adapter checks: file name -> edit of
+    the shipped robot's MJCF text, or of its ``MjSpec``."""
+    import mujoco
+
+    def spec_edit(edit):
+        def make(text):
+            spec = mujoco.MjSpec.from_string(text)
+            edit(spec)
+            return spec.to_xml()
+
+        return make
+
+    def third_wheel(spec):
+        body = spec.body("base").add_body(name="rear_wheel", pos=[-0.3, 0, 0])
+        body.add_joint(name="rear_wheel", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 1, 0])
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.05, 0, 0], mass=0.1)
+        spec.add_actuator(name="rear_wheel", target="rear_wheel", trntype=mujoco.mjtTrn.mjTRN_JOINT).set_to_motor()
+        spec.delete(spec.key("home"))
+
+    def other_body(spec):
+        spec.body("left_wheel").add_body(name="hub", pos=[0, 0, 0]).add_geom(size=[0.01, 0, 0], mass=0.01)
+        spec.body("hub").add_joint(name="hub", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 1, 0])
+        spec.delete(spec.key("home"))
+
+    return {
+        "skewed.xml": spec_edit(lambda spec: setattr(spec.body("left_wheel"), "pos", [0.1, 0.5, 0.0])),
+        "tilted.xml": spec_edit(lambda spec: setattr(spec.joint("left_wheel"), "axis", [0.2, 1.0, 0.0])),
+        "samepoint.xml": spec_edit(lambda spec: setattr(spec.body("left_wheel"), "pos", [0.0, -0.5, 0.0])),
+        "threewheels.xml": spec_edit(third_wheel),
+        "fixedbase.xml": spec_edit(lambda spec: (spec.delete(spec.joint("base")), spec.delete(spec.key("home")))),
+        "sliding.xml": spec_edit(lambda spec: setattr(spec.joint("left_wheel"), "type", mujoco.mjtJoint.mjJNT_SLIDE)),
+        "zeromass.xml": lambda text: text.replace('<inertial mass="6"', '<inertial mass="0"'),
+        "negativemass.xml": lambda text: text.replace('<inertial mass="0.5"', '<inertial mass="-0.5"', 1),
+        "negativeinertia.xml": lambda text: text.replace('diaginertia="1.505 1.505 3"', 'diaginertia="1.505 1.505 -3"'),
+    }
+
+
 @pytest.fixture(scope="module")
 def bad_files(tmp_path_factory):
+    from ddmr_mj.mj.loading import models_dir
+
     folder = tmp_path_factory.mktemp("bad")
     for name, text in BAD_FILES.items():
         (folder / name).write_text(text)
+    robot = (models_dir() / "ddmr" / "ddmr.xml").read_text()
+    for name, edit in _robot_edits().items():
+        edited = edit(robot)
+        assert edited != robot, name
+        (folder / name).write_text(edited)
     return folder
 
 
@@ -135,4 +290,4 @@ def test_the_catalogue_says_how_many_entries_it_holds(capsys):
     experiments = sorted({experiment for experiment, _, _ in CATALOGUE})
     with capsys.disabled():
         print(f"\nbad-input catalogue: {len(CATALOGUE)} entries over {', '.join(experiments)}")
-    assert len(CATALOGUE) >= 60 and len(experiments) == 8
+    assert len(CATALOGUE) >= 300 and len(experiments) == 8

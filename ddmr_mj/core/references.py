@@ -12,6 +12,7 @@ import dataclasses
 
 import numpy as np
 
+from ddmr_mj.core.budget import check_samples
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.registry import Registry
 from ddmr_mj.core.schema import setting
@@ -83,7 +84,9 @@ def sample_times(time, duration, timestep) -> np.ndarray:
     for label, value in (("duration", duration), ("timestep", timestep)):
         if not isinstance(value, (int, float)) or not np.isfinite(value) or value <= 0:
             raise DdmrError(f"{label} must be a positive number of seconds, got {value!r}")
-    return np.arange(int(round(duration / timestep)) + 1) * float(timestep)
+    samples = int(round(duration / timestep)) + 1
+    check_samples(samples, duration, timestep)
+    return np.arange(samples) * float(timestep)
 
 
 def _circle(config: ReferenceConfig, time: np.ndarray, omega: float) -> ReferenceSamples:

@@ -17,7 +17,7 @@ from ddmr_mj.core.castor import CastorDrag
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.scrub import TyreScrub
 from ddmr_mj.mj.extraction import subtree
-from ddmr_mj.mj.plant import MujocoPlant
+from ddmr_mj.mj.plant import MujocoPlant, engine_error
 from ddmr_mj.mj.robot import RobotModel
 
 _UP = np.array([0.0, 0.0, 1.0])
@@ -65,8 +65,11 @@ def settled(robot: RobotModel) -> mujoco.MjData:
     plant = MujocoPlant(robot)
     plant.reset(np.zeros(3))
     data = plant.datas[0]
-    for _ in range(int(round(_SETTLE_TIME / robot.timestep))):
-        mujoco.mj_step(robot.model, data)
+    try:
+        for _ in range(int(round(_SETTLE_TIME / robot.timestep))):
+            mujoco.mj_step(robot.model, data)
+    except mujoco.FatalError as error:
+        raise engine_error(robot, error) from None
     return data
 
 
@@ -76,7 +79,14 @@ def grip_torque(robot: RobotModel) -> np.ndarray:
     mu is the sliding friction of the contact MuJoCo resolved, N its normal force.
     """
     contacts = wheel_contacts(robot, settled(robot))
-    return np.array([c.friction[0] * c.normal_force for c in contacts]) * robot.params.wheel_radius
+    normal = np.array([c.normal_force for c in contacts])
+    if not np.all(normal > 0):  # np.all: NaN fails too
+        raise DdmrError(
+            f"the robot does not rest on its wheels: after {_SETTLE_TIME:g} s at rest their normal forces are"
+            f" {', '.join(f'{n:.3g}' for n in normal)} N at a {robot.timestep:g} s timestep"
+            " (a step this large may make it bounce; try a smaller --timestep)"
+        )
+    return np.array([c.friction[0] for c in contacts]) * normal * robot.params.wheel_radius
 
 
 def tyre_scrub(robot: RobotModel, data: mujoco.MjData | None = None) -> TyreScrub | None:

@@ -9,13 +9,16 @@ and versions that produced it.
 from __future__ import annotations
 
 import contextlib
+import math
 import pathlib
 
 import mujoco
 import numpy as np
 
+from ddmr_mj.core.budget import check_robot_steps
 from ddmr_mj.core.config import ExperimentConfig, GridConfig, ReferencesConfig, SmcStepConfig, ValidationConfig
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.mj.analysis import grip_torque
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.reports import circle, grid, references, smc_step, validation
 from ddmr_mj.reports.format import pose
@@ -26,7 +29,7 @@ from ddmr_mj.studies.circle import CircleResult, robot_settings, run_circle, tot
 from ddmr_mj.studies.grid import grid_steps, run_grid
 from ddmr_mj.studies.references import references_steps, run_references
 from ddmr_mj.studies.smc_step import smc_step_study
-from ddmr_mj.studies.validation import settings_study, structural_check, validate
+from ddmr_mj.studies.validation import settings_study, structural_check, validate, validation_steps
 
 VIDEO_COLOURS = (
     (0.9, 0.25, 0.2, 1.0),
@@ -69,7 +72,9 @@ def run_circle_experiment(
 ) -> pathlib.Path:
     """The circle experiment into a new run folder under ``out``; returns the folder."""
     robot = load_robot(config.robot.model, wheels=config.robot.wheels, settings=robot_settings(config))
-    stride = _video_stride(robot, fps, size) if renderer != "none" else None
+    grip_torque(robot)  # a robot that cannot stand (a timestep too large) fails here, before the runs
+    check_robot_steps(total_steps(config, robot.timestep), "the circle experiment")
+    stride = _video_stride(robot, fps, size, renderer)
     with new_run_dir(out, config.reference.name) as run, _quiet_mujoco_warnings() as warnings:
         write_config(run.work, "circle", config)
         with _progress(total_steps(config, robot.timestep), progress) as update:
@@ -83,15 +88,17 @@ def run_circle_experiment(
     return run.final
 
 
-def _video_stride(robot, fps: float, size: tuple[int, int]) -> int:
-    """Physics steps per frame; fails here, before any run, if the video cannot be made."""
+def _video_stride(robot, fps: float, size: tuple[int, int], renderer: str) -> int | None:
+    """Physics steps per frame (none without a renderer); fails here, before any run, if the video cannot be made."""
     from ddmr_mj.mj.render import make_renderer
 
     width, height = size
     if width < 16 or height < 16:
         raise DdmrError(f"video size must be at least 16x16 px, got {width}x{height}")
-    if not fps >= 25:
-        raise DdmrError(f"--fps must be at least 25, got {fps:g}")
+    if not (fps >= 25 and math.isfinite(fps)):
+        raise DdmrError(f"--fps must be a finite number of at least 25, got {fps:g}")
+    if renderer == "none":
+        return None
     buffer = robot.model.vis.global_
     if buffer.offwidth < width or buffer.offheight < height:
         raise DdmrError(
@@ -166,6 +173,7 @@ def _paper_actors(result: CircleResult, setting: str, stride: int):
 def run_validation_experiment(config: ValidationConfig, *, out) -> tuple[pathlib.Path, dict]:
     """Open-loop validation, structural check and (if configured) the settings study; returns (folder, payload)."""
     robot = load_robot(config.robot.model, wheels=config.robot.wheels, settings=robot_settings(config))
+    check_robot_steps(validation_steps(robot, config.duration), "the validation")
     with new_run_dir(out, "validate") as run:
         write_config(run.work, "validate", config)
         result = validate(robot, duration=config.duration, torque_scale=config.torque_scale)
@@ -185,6 +193,8 @@ def run_references_experiment(config: ReferencesConfig, *, out, progress: bool =
     robot = load_robot(
         config.experiment.robot.model, wheels=config.experiment.robot.wheels, settings=robot_settings(config.experiment)
     )
+    grip_torque(robot)
+    check_robot_steps(references_steps(config, robot.timestep), "the references experiment")
     with new_run_dir(out, "references") as run, _quiet_mujoco_warnings():
         write_config(run.work, "references", config)
         with _progress(references_steps(config, robot.timestep), progress) as update:
@@ -194,6 +204,8 @@ def run_references_experiment(config: ReferencesConfig, *, out, progress: bool =
 
 
 def run_smc_step_experiment(config: SmcStepConfig, *, out) -> pathlib.Path:
+    for timestep in config.timesteps:  # one step's two runs at a time
+        check_robot_steps(2 * (int(round(config.duration / timestep)) + 1), f"the {timestep:g} s step")
     rows = smc_step_study(config)
     with new_run_dir(out, "smc_step") as run:
         write_config(run.work, "smc_step", config)
@@ -202,7 +214,9 @@ def run_smc_step_experiment(config: SmcStepConfig, *, out) -> pathlib.Path:
 
 
 def run_grid_experiment(config: GridConfig, *, out, progress: bool = True) -> pathlib.Path:
-    robot = load_robot(config.robot.model, wheels=config.robot.wheels)  # a bad robot fails here, before the runs
+    robot = load_robot(config.robot.model, wheels=config.robot.wheels, settings=robot_settings(config))
+    grip_torque(robot)  # a bad robot, or one that cannot stand, fails here, before the runs
+    check_robot_steps(grid_steps(config, robot.timestep), "the grid")
     with new_run_dir(out, "grid") as run, _quiet_mujoco_warnings():
         write_config(run.work, "grid", config)
         with _progress(grid_steps(config, robot.timestep), progress) as update:

@@ -13,6 +13,7 @@ import dataclasses
 import numpy as np
 
 from ddmr_mj.core.analytic import AnalyticPlant
+from ddmr_mj.core.budget import check_samples
 from ddmr_mj.core.closed_loop import simulate
 from ddmr_mj.core.config import PAPER_STARTS, ExperimentConfig
 from ddmr_mj.core.controllers import OUTER_LAWS, Cascade, InnerLawConfig, finite_reaching_time
@@ -33,6 +34,7 @@ def perfect_inner_loop(outer, reference: ReferenceConfig, start, *, duration: fl
         return np.array([velocity[0] * np.cos(pose[2]), velocity[0] * np.sin(pose[2]), velocity[1]])
 
     steps = int(round(duration / timestep))
+    check_samples(steps + 1, duration, timestep)
     time = np.arange(steps + 1) * timestep
     poses = np.empty((steps + 1, 3))
     poses[0] = start

@@ -99,6 +99,13 @@ def analytic_variants(robot: RobotModel, scrub: TyreScrub | None, castors: tuple
     return variants
 
 
+def validation_steps(robot: RobotModel, duration: float) -> int:
+    """An upper bound on the robot-steps :func:`validate` records: every profile on MuJoCo and on
+    each analytic variant (at most every Coriolis term, the extended model and each of its four parts)."""
+    variants = len(CORIOLIS_MODELS) + 1 + 4
+    return (int(round(duration / robot.timestep)) + 1) * len(PROFILES) * (1 + variants)
+
+
 def castor_first(params) -> float:
     """+1 if the robot drives forward with its castor leading (COM ahead of the axle), else -1.
 
