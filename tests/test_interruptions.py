@@ -62,3 +62,82 @@ def test_kill_9_leaves_only_a_hidden_folder_marked_incomplete(tmp_path):
     (left,) = tmp_path.iterdir()
     assert left == partial and left.name.startswith(".") and (left / INCOMPLETE).is_file()
     assert not (left / "validation.json").exists()  # the results are written last, inside the marked folder
+
+
+# Every other experiment, each signal at one of three moments: as its run folder appears (the
+# configuration is being written and the computation starts), a second later (mid-computation),
+# or, for smc_step, which computes first and makes its folder only for the fraction of a second it
+# takes to write its report (too short to hit reliably), two seconds after it started.
+EXPERIMENTS = {
+    "circle": ["--duration", "3", "--feasible.duration", "3", "--no-progress"],
+    "references": ["--experiment.duration", "2", "--no-progress"],
+    "grid": ["--references", "circle", "--distances", "1", "--bearings", "2", "--heading-errors", "0",
+             "--feasible.duration", "6", "--converge-by", "6", "--no-progress"],
+    "smc_step": ["--timesteps", "1e-3,1e-4,5e-5", "--duration", "1"],
+    "claims": [],
+    "bench": ["--no-sweep"],
+    "sweep": ["--seeds", "4", "--batch-size", "2", "--workers", "1", "--no-progress"],
+}  # fmt: skip
+AT_ONCE, A_SECOND_LATER, MID_COMPUTATION = "as its folder appears", "a second later", "2 s after the start"
+
+
+def _moments(experiment: str, index: int) -> list[tuple[int, str]]:
+    if experiment == "smc_step":
+        return [(sig, MID_COMPUTATION) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL)]
+    return [
+        (signal.SIGINT, AT_ONCE),
+        (signal.SIGTERM, A_SECOND_LATER),
+        (signal.SIGKILL, [AT_ONCE, A_SECOND_LATER][index % 2]),
+    ]
+
+
+CASES = [(e, sig, moment) for i, e in enumerate(EXPERIMENTS) for sig, moment in _moments(e, i)]
+
+
+def _start_experiment(experiment: str, out: pathlib.Path) -> subprocess.Popen:
+    command = [sys.executable, "-m", f"experiments.{experiment}", "--out", str(out), *EXPERIMENTS[experiment]]
+    env = dict(os.environ, MUJOCO_GL="egl")
+    return subprocess.Popen(command, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for_partial(process: subprocess.Popen, out: pathlib.Path, timeout: float = 120.0) -> pathlib.Path:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        partial = list(out.glob(".*.partial"))
+        if partial:
+            return partial[0]
+        assert process.poll() is None, process.communicate()
+        time.sleep(0.01)
+    process.kill()
+    raise AssertionError("the run folder never appeared")
+
+
+@pytest.mark.parametrize(
+    "experiment, sig, moment", CASES, ids=[f"{e}-{signal.Signals(s).name}-{m}" for e, s, m in CASES]
+)
+def test_every_experiment_stopped_by_any_signal_leaves_no_result(tmp_path, experiment, sig, moment):
+    started = time.monotonic()
+    process = _start_experiment(experiment, tmp_path)
+    if moment == MID_COMPUTATION:
+        time.sleep(max(0.0, started + 2.0 - time.monotonic()))
+    else:
+        _wait_for_partial(process, tmp_path)
+        time.sleep(1.0 if moment == A_SECOND_LATER else 0.0)
+    assert process.poll() is None, f"{experiment} finished before the signal: lengthen it"
+    process.send_signal(sig)
+    _, stderr = process.communicate(timeout=120)
+    left = list(tmp_path.iterdir())
+    assert all(p.name.startswith(".") and p.name.endswith(".partial") for p in left), left  # no finished folder
+    for folder in left:  # what is left says it is unfinished: its marker, or (killed between the
+        assert (folder / INCOMPLETE).is_file() or not any(folder.iterdir())  # folder and its marker) empty
+    if sig == signal.SIGKILL:
+        assert process.returncode == -signal.SIGKILL and len(left) <= 1
+        return
+    assert process.returncode == 128 + sig, stderr
+    lines = stderr.strip().splitlines()
+    assert "Traceback" not in stderr and lines[-1].startswith(f"error: interrupted by {signal.Signals(sig).name}; ")
+    if left:  # only the sweep keeps its folder, once it holds its configuration, for --resume
+        assert experiment == "sweep" and len(left) == 1
+        assert lines[-1].endswith(f"the finished runs are kept; resume with --resume {left[0]}")
+    else:  # removed, or stopped before there was one (the one line says which)
+        assert lines[-1].endswith(("the unfinished run folder was removed", "nothing was written"))

@@ -31,8 +31,12 @@ def new_run_dir(out: str | pathlib.Path, prefix: str):
     run = reserve_run_dir(out, prefix, "this run did not finish: nothing in this folder is a result\n")
     try:
         yield run
-    except BaseException:
+    except BaseException as error:
+        from ddmr_mj.cli import Interrupted
+
         shutil.rmtree(run.work, ignore_errors=True)
+        if isinstance(error, Interrupted):  # its one line says what became of the run
+            error.note = "the unfinished run folder was removed"
         raise
     (run.work / INCOMPLETE).unlink()
     run.work.rename(run.final)
@@ -46,6 +50,7 @@ def reserve_run_dir(out: str | pathlib.Path, prefix: str, incomplete_note: str) 
         raise DdmrError(f"--out {out} exists and is not a folder")
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     name, n = f"{prefix}-{stamp}", 1
+    run = None
     try:
         out.mkdir(parents=True, exist_ok=True)
         while (out / name).exists() or (out / f".{name}.partial").exists():
@@ -54,8 +59,12 @@ def reserve_run_dir(out: str | pathlib.Path, prefix: str, incomplete_note: str) 
         run = RunDir(work=out / f".{name}.partial", final=out / name)
         run.work.mkdir()
         (run.work / INCOMPLETE).write_text(incomplete_note)
-    except OSError as error:
-        raise DdmrError(f"--out {out} cannot be written: {error.strerror or error}") from None
+    except BaseException as error:  # the folder without its marker is not left behind (a kill -9 can, empty)
+        if run is not None:
+            shutil.rmtree(run.work, ignore_errors=True)
+        if isinstance(error, OSError):
+            raise DdmrError(f"--out {out} cannot be written: {error.strerror or error}") from None
+        raise
     return run
 
 

@@ -22,18 +22,18 @@ import json
 import math
 import os
 import pathlib
+import shutil
 import time
 
-import numpy as np
-
+from ddmr_mj.core.budget import check_samples
 from ddmr_mj.core.config import SweepConfig
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.schema import from_dict, with_overrides
 from ddmr_mj.core.sweep_plan import batch_tasks, plan_runs, sweep_points
-from ddmr_mj.reports.format import write_json
+from ddmr_mj.reports.format import write_json, write_npz
 from ddmr_mj.reports.rundir import INCOMPLETE, reserve_run_dir, write_config
 from ddmr_mj.studies import sweep_stats
-from ddmr_mj.studies.sweep import COLUMNS
+from ddmr_mj.studies.sweep import COLUMNS, plant_settings
 from ddmr_mj.workers import SerialExecutor, executor, run_batch_task
 
 PARTS = "parts"
@@ -92,7 +92,7 @@ def write_traces(path: pathlib.Path, traces: dict) -> None:
     """One batch's traces (``run_id``, ``time`` and (T, B, ...) arrays) as .npz, whole or not at all."""
     path.parent.mkdir(exist_ok=True)
     temporary = path.with_name(path.name + ".tmp.npz")
-    np.savez_compressed(temporary, **traces)
+    write_npz(temporary, traces)
     os.replace(temporary, path)
 
 
@@ -115,12 +115,19 @@ def read_rows(folder: pathlib.Path) -> list[dict]:
     return rows
 
 
-def _new_folder(out) -> pathlib.Path:
+def _new_folder(out, config: SweepConfig) -> pathlib.Path:
+    """A new sweep folder holding its ``config.json`` (so that ``--resume`` can go on from it), or
+    nothing at all where that fails or is interrupted."""
     run = reserve_run_dir(out, "sweep", "this sweep did not finish: its parts are kept; resume it with --resume\n")
     try:
         (run.work / PARTS).mkdir()
+        write_config(run.work, "sweep", config)
     except OSError as error:
+        shutil.rmtree(run.work, ignore_errors=True)
         raise DdmrError(f"--out {out} cannot be written: {error.strerror or error}") from None
+    except BaseException:
+        shutil.rmtree(run.work, ignore_errors=True)
+        raise
     return run.work
 
 
@@ -165,14 +172,35 @@ def run_sweep(
     if resume is not None:
         folder, config = open_resume(resume)
     else:
+        from ddmr_mj.mj.analysis import grip_torque
         from ddmr_mj.mj.loading import load_robot
 
         plan_runs(config)  # a bad plan fails here, before any run
-        robots = {with_overrides(config, dict(point)).robot for point in sweep_points(config)}
-        for robot in robots:  # and so does a bad robot, of any point
-            load_robot(robot.model, wheels=robot.wheels)
-        folder = _new_folder(out)
-        write_config(folder, "sweep", config)
+        points = [with_overrides(config, dict(point)) for point in sweep_points(config)]
+        robots = {}
+        for point in points:  # a bad robot of any point fails here, one that cannot stand or step (arena,
+            settings = plant_settings(point)  # timestep), and a duration too long to sample
+            if (point.robot, settings) not in robots:
+                robots[point.robot, settings] = load_robot(
+                    point.robot.model, wheels=point.robot.wheels, settings=settings
+                )
+                grip_torque(robots[point.robot, settings])
+            timestep = robots[point.robot, settings].timestep
+            for cascade, duration in (("paper", point.duration), ("feasible", point.feasible.duration)):
+                if cascade in point.cascades:
+                    check_samples(int(round(duration / timestep)) + 1, duration, timestep)
+        folder = _new_folder(out, config)
+    try:
+        return _complete(folder, config, execution, progress)
+    except Interrupted as stop:  # at any moment from here on, the folder is kept for --resume
+        stop.note = f"the finished runs are kept; resume with --resume {folder}"
+        raise
+
+
+def _complete(
+    folder: pathlib.Path, config: SweepConfig, execution: Execution, progress: bool
+) -> tuple[pathlib.Path, int]:
+    """Run what ``folder`` lacks of ``config``'s plan, write the report, and rename the folder into place."""
     runs = plan_runs(config)
     done = {row["run_id"] for row in read_rows(folder)}
     planned = {run.run_id for run in runs}
@@ -185,12 +213,7 @@ def run_sweep(
     if not todo and not (folder / INCOMPLETE).exists():
         return folder, 0  # finished: nothing to do, nothing touched
     started = time.perf_counter()
-    try:
-        _run_tasks(config, folder, todo, len(runs), len(done), execution, progress)
-    except (Interrupted, KeyboardInterrupt) as stop:
-        if isinstance(stop, Interrupted):
-            stop.note = f"the finished runs are kept; resume with --resume {folder}"
-        raise
+    _run_tasks(config, folder, todo, len(runs), len(done), execution, progress)
     wall = time.perf_counter() - started
     rows = read_rows(folder)
     order = {run.run_id: i for i, run in enumerate(runs)}
