@@ -55,6 +55,7 @@ def test_validate_cli_writes_a_complete_run_folder(tmp_path):
         "validation.md",
         "paths.png",
         "gaps.png",
+        "timings.json",
     }
     report = json.loads((run / "validation.json").read_text())
     assert set(report["profiles"]) == {p.name for p in PROFILES}

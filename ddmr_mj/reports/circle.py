@@ -15,7 +15,8 @@ from ddmr_mj.core.config import PLANTS
 from ddmr_mj.core.metrics import cumulative_indices
 from ddmr_mj.core.schema import to_dict
 from ddmr_mj.reports import plots
-from ddmr_mj.reports.format import number, pose, table, write_json
+from ddmr_mj.reports.format import number, pose, table, write_json, write_npz
+from ddmr_mj.reports.incidents import incident_lines
 from ddmr_mj.studies.circle import (
     INDEX_NAMES,
     PAPER_TABLE2,
@@ -94,7 +95,7 @@ def write_traces(path: pathlib.Path, result: CircleResult) -> None:
             value = getattr(run.traces, field)
             if value is not None:
                 arrays[prefix + field] = value
-    np.savez_compressed(path, **arrays)
+    write_npz(path, arrays)
 
 
 def write_report(folder: pathlib.Path, result: CircleResult, *, video: str | None, command: str) -> dict:
@@ -318,6 +319,7 @@ def markdown(result: CircleResult, payload: dict, figures: dict[str, str], *, vi
     lines += _claim_lines(payload["claim_check"])
     lines += _reaching_lines(payload["reaching_times"])
     lines += _parting_lines(result, payload)
+    lines += incident_lines(payload["runs"] + (payload["feasible"] or {}).get("rows", []))
     lines += ["## Figures", ""] + [line for key, name in figures.items() for line in (f"![{key}]({name})", "")]
     lines += ["## Where our numbers differ from the paper's, and why", "", *_differences(result, payload), ""]
     return "\n".join(lines) + "\n"

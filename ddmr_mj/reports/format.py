@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import pathlib
+import zipfile
 
 import numpy as np
 
@@ -29,6 +30,21 @@ def json_ready(value):
 def write_json(path: pathlib.Path, payload) -> pathlib.Path:
     """``payload`` as indented JSON (strict: no NaN) at ``path``."""
     path.write_text(json.dumps(json_ready(payload), indent=2, allow_nan=False) + "\n")
+    return path
+
+
+def write_npz(path: pathlib.Path, arrays: dict[str, np.ndarray]) -> pathlib.Path:
+    """``arrays`` as a compressed ``.npz`` that ``np.load`` reads, the same bytes for the same arrays.
+
+    ``np.savez_compressed`` stamps every member with the current time, so two identical runs
+    would write different files; here every member carries the zip format's earliest date.
+    """
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        for name, value in arrays.items():
+            member = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            member.compress_type = zipfile.ZIP_DEFLATED
+            with archive.open(member, "w", force_zip64=True) as stream:
+                np.lib.format.write_array(stream, np.asanyarray(value), allow_pickle=False)
     return path
 
 

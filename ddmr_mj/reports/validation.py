@@ -19,6 +19,11 @@ def write_report(folder: pathlib.Path, result: Validation, structure: dict, stud
         "gaps": plots.validation_gaps(folder / "gaps.png", names, headline, result.mujoco).name,
     }
     robot = result.robot
+    timings = {"mujoco_profiles_wall_s": result.wall_time}
+    if study is not None:  # a machine's measure: kept apart, so the results are the same bytes run after run
+        timings["study_wall_time_vs_default"] = {row["variant"]: row["wall_time_ratio"] for row in study}
+        study = [{key: value for key, value in row.items() if key != "wall_time_ratio"} for row in study]
+    write_json(folder / "timings.json", timings)
     payload = {
         "model": str(robot.path),
         "params": dataclasses.asdict(robot.params),
@@ -127,16 +132,15 @@ def _study_lines(study: list[dict]) -> list[str]:
         "model (derived Coriolis term, point-contact tyres, frictionless castor) and with the extended one "
         "where the setting gives the robot something it adds (cylinder tyres' scrub, castor drag). Contact "
         "settings are those of the wheel and castor geoms, which reach the floor contact through their "
-        "contact priority.",
+        "contact priority. Each variant's wall time against the default's is in `timings.json`.",
         "",
-        "| variant | settings | ideal model | extended model | worst profile | max heading gap [mrad] | max slip [mm/s] | wall time vs default |",
-        "|---|---|---|---|---|---|---|---|",
+        "| variant | settings | ideal model | extended model | worst profile | max heading gap [mrad] | max slip [mm/s] |",
+        "|---|---|---|---|---|---|---|",
     ]
     for row in study:
         extended = percent(row["max_position_gap_fraction"]) if row["analytic_model"] == "extended" else "same"
         lines.append(
             f"| {row['variant']} | {row['settings']} | {percent(row['ideal_max_position_gap_fraction'])} | {extended} | "
-            f"{row['worst_profile']} | {row['max_heading_gap_rad'] * 1e3:.2f} | {row['max_wheel_slip_m_s'] * 1e3:.2f} | "
-            f"{row['wall_time_ratio']:.2f} |"
+            f"{row['worst_profile']} | {row['max_heading_gap_rad'] * 1e3:.2f} | {row['max_wheel_slip_m_s'] * 1e3:.2f} |"
         )
     return lines
