@@ -214,13 +214,15 @@ class MujocoPlant:
             mujoco.mj_step(self.model, self.datas[0])
         except mujoco.FatalError as error:
             raise engine_error(self.robot, error) from None
-        if self._warnings[0].tobytes() != self._warning_bytes[0]:
+        if self._warnings[0].tobytes() != self._warning_bytes[0]:  # rare: MuJoCo warned
             self._check_warnings(0, self._time + self.timestep)
-        if self.diverged_at[0] != self.diverged_at[0]:  # still live (NaN)
-            self._single_pose, heading = self._pose_of_one()
-            yaw = self._single_yaw
-            self._single_yaw = yaw + (heading - yaw + np.pi) % (2 * np.pi) - np.pi
-            self._yaw[0] = self._single_yaw
+            if self.diverged_at[0] == self.diverged_at[0]:  # and reset the data
+                self._time += self.timestep
+                return
+        self._single_pose, heading = self._pose_of_one()
+        yaw = self._single_yaw
+        self._single_yaw = yaw + (heading - yaw + np.pi) % (2 * np.pi) - np.pi
+        self._yaw[0] = self._single_yaw
         self._time += self.timestep
 
     def snapshot(self) -> np.ndarray:
