@@ -84,7 +84,7 @@ def run_circle_experiment(
             video = _write_circle_video(run.work, result, video_setting, stride, fps, size).name
         circle.write_report(run.work, result, video=video, command=command)
     if warnings:
-        print(f"MuJoCo warned {len(warnings)} times (runs it flagged unstable are marked in the report)")
+        print(f"MuJoCo warned {len(warnings)} times; report.md lists each warning with its run")
     return run.final
 
 
