@@ -12,16 +12,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
-import pathlib
 import signal
 import sys
 import types
 import typing
 
-from ddmr_mj.core.errors import DdmrError
-from ddmr_mj.core.schema import from_dict, leaves, with_overrides
+from ddmr_mj.core.errors import DdmrError, Interrupted
+from ddmr_mj.core.schema import leaves, with_overrides
 
 RENDERERS = ("egl", "osmesa", "none")
 
@@ -31,6 +29,8 @@ class ArgumentParser(argparse.ArgumentParser):
     :class:`DdmrError`: one line and exit status 2 through :func:`run_main`, like every other bad input."""
 
     def error(self, message: str):
+        if "expected one argument" in message:  # "--start -1,0,0": argparse takes the value for a flag
+            message += "; a value that starts with '-' is written --flag=VALUE (--start=-1,0,0)"
         raise DdmrError(f"{message} (see {self.prog} --help)")
 
 
@@ -66,34 +66,9 @@ def config_from_args(args: argparse.Namespace, config_class, experiment: str):
 
 def load_config(path: str | os.PathLike, config_class, experiment: str):
     """Read a ``config.json`` written by a run (or a run folder holding one) back into ``config_class``."""
-    path = pathlib.Path(path)
-    if path.is_dir():
-        path = path / "config.json"
-    if not path.is_file():
-        raise DdmrError(f"--config {path}: no such file")
-    try:
-        saved = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise DdmrError(f"--config {path} is not JSON ({error})") from None
-    if not isinstance(saved, dict) or "config" not in saved:
-        raise DdmrError(f"--config {path} holds no 'config' table (is it a run folder's config.json?)")
-    if saved.get("experiment") != experiment:
-        raise DdmrError(f"--config {path} is the configuration of {saved.get('experiment')!r}, not of {experiment!r}")
-    try:
-        return from_dict(config_class, saved["config"])  # fields it lacks (an older version's) keep their defaults
-    except DdmrError as error:
-        raise DdmrError(f"--config {path}{_written_by(saved)} does not fit this version: {error}") from None
+    from ddmr_mj.reports.rundir import read_config
 
-
-def _written_by(saved: dict) -> str:
-    """' (written by ddmr-mj V, commit C)' from a config.json's provenance, or '' where it has none."""
-    provenance = saved.get("provenance")
-    if not isinstance(provenance, dict):
-        return ""
-    version, commit = provenance.get("ddmr_mj"), provenance.get("git_commit")
-    words = [f"ddmr-mj {version}" if version else None, f"commit {str(commit)[:10]}" if commit else None]
-    words = [w for w in words if w]
-    return f" (written by {', '.join(words)})" if words else ""
+    return read_config(path, config_class, experiment, flag="--config")
 
 
 def _metavar(kind) -> str:
@@ -136,24 +111,20 @@ def select_renderer(name: str) -> None:
         ) from None
 
 
-class Interrupted(BaseException):
-    """A SIGINT (Ctrl-C) or SIGTERM arrived: unwinds like KeyboardInterrupt, so run folders clean up."""
-
-    def __init__(self, signum: int):
-        super().__init__(signum)
-        self.signum = signum
-        self.note = "nothing was written"  # what became of the run, for the one line; set where a folder exists
-
-
 def _interrupt(signum, _frame):
+    # One stop is enough: a second Ctrl-C must not cut the clean-up of the first short.
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
     raise Interrupted(signum)
 
 
 def run_main(main, argv=None) -> int:
     """Call ``main(argv)``; a DdmrError becomes 'error: ...' on stderr and exit status 2.
 
-    Ctrl-C and SIGTERM stop the run: its unfinished folder is removed (``new_run_dir``), one line
-    says so, and the exit status is 128 + the signal number (130, 143), as a shell reports it.
+    Ctrl-C and SIGTERM stop the run: its unfinished folder is removed (``new_run_dir``; a sweep
+    keeps its finished batches for ``--resume``), one line says what became of it, and the exit
+    status is 128 + the signal number (130, 143), as a shell reports it. Signals after the first
+    are ignored, so that its clean-up finishes.
     A ``kill -9`` cannot be caught; it leaves the hidden ``.<name>.partial`` folder with its
     ``INCOMPLETE`` marker, never a folder that looks finished.
     """

@@ -79,12 +79,12 @@ def test_a_robot_mujoco_resets_is_marked_diverged_and_reads_nan(robot):
     plant = RolloutPlant(robot, batch_size=2, nthread=0)
     plant.reset(np.zeros((2, 3)))
     plant.step(np.zeros((2, 2)))
-    plant._state[1, 1 + robot.base_qpos_address] = np.nan  # an unstable state: MuJoCo resets it
-    plant.step(np.zeros((2, 2)))
-    assert np.isnan(plant.diverged_at[0]) and plant.diverged_at[1] == pytest.approx(2 * plant.timestep)
+    plant._state[1, 1 + robot.base_qpos_address] = np.nan  # an unstable state at t = dt: MuJoCo resets it
+    plant.step(np.zeros((2, 2)))  # the state the step started from is not a result: dated dt
+    assert np.isnan(plant.diverged_at[0]) and plant.diverged_at[1] == pytest.approx(plant.timestep)
     assert np.isfinite(plant.pose[0]).all() and np.isnan(plant.pose[1]).all()
     plant.step(np.zeros((2, 2)))  # it is stepped on from its start, silently, and still reads NaN
-    assert np.isnan(plant.pose[1]).all() and plant.diverged_at[1] == pytest.approx(2 * plant.timestep)
+    assert np.isnan(plant.pose[1]).all() and plant.diverged_at[1] == pytest.approx(plant.timestep)
 
 
 def test_a_reset_at_the_first_step_is_caught_and_both_plants_date_it_alike(robot):
@@ -96,5 +96,5 @@ def test_a_reset_at_the_first_step_is_caught_and_both_plants_date_it_alike(robot
     for _ in range(3):
         for plant in plants:
             plant.step(np.zeros((1, 2)))
-    assert plants[0].diverged_at[0] == plants[1].diverged_at[0] == plants[0].timestep
+    assert plants[0].diverged_at[0] == plants[1].diverged_at[0] == 0.0  # the start was the bad state
     assert plants[0].time == plants[1].time

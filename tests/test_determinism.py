@@ -66,5 +66,11 @@ def test_an_older_folder_is_read_back_or_refused_naming_its_version(tmp_path, ca
     capsys.readouterr()
     assert run_main(main, ["--out", str(tmp_path / "never"), "--config", str(tmp_path / "other.json")]) == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
-    assert "(written by ddmr-mj 0.0.1, commit 0123456789) does not fit this version: unknown config field 'gone'" in line
+    assert "(written by ddmr-mj 0.0.1, commit 0123456789, not this version): unknown config field 'gone'" in line
     assert not (tmp_path / "never").exists()
+
+    bad = dict(saved, config={**saved["config"], "duration": -1})  # this version's own file, a bad value
+    (tmp_path / "bad.json").write_text(json.dumps(bad))
+    assert run_main(main, ["--out", str(tmp_path / "never"), "--config", str(tmp_path / "bad.json")]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "bad.json: duration must be a positive number of seconds, got -1.0" in line and "version" not in line

@@ -64,10 +64,8 @@ def test_kill_9_leaves_only_a_hidden_folder_marked_incomplete(tmp_path):
     assert not (left / "validation.json").exists()  # the results are written last, inside the marked folder
 
 
-# Every other experiment, each signal at one of three moments: as its run folder appears (the
-# configuration is being written and the computation starts), a second later (mid-computation),
-# or, for smc_step, which computes first and makes its folder only for the fraction of a second it
-# takes to write its report (too short to hit reliably), two seconds after it started.
+# Every other experiment, each signal at one of two moments: as its run folder appears (the
+# configuration is being written and the computation starts) and a second later (mid-computation).
 EXPERIMENTS = {
     "circle": ["--duration", "3", "--feasible.duration", "3", "--no-progress"],
     "references": ["--experiment.duration", "2", "--no-progress"],
@@ -78,12 +76,10 @@ EXPERIMENTS = {
     "bench": ["--no-sweep"],
     "sweep": ["--seeds", "4", "--batch-size", "2", "--workers", "1", "--no-progress"],
 }  # fmt: skip
-AT_ONCE, A_SECOND_LATER, MID_COMPUTATION = "as its folder appears", "a second later", "2 s after the start"
+AT_ONCE, A_SECOND_LATER = "as its folder appears", "a second later"
 
 
 def _moments(experiment: str, index: int) -> list[tuple[int, str]]:
-    if experiment == "smc_step":
-        return [(sig, MID_COMPUTATION) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL)]
     return [
         (signal.SIGINT, AT_ONCE),
         (signal.SIGTERM, A_SECOND_LATER),
@@ -116,13 +112,9 @@ def _wait_for_partial(process: subprocess.Popen, out: pathlib.Path, timeout: flo
     "experiment, sig, moment", CASES, ids=[f"{e}-{signal.Signals(s).name}-{m}" for e, s, m in CASES]
 )
 def test_every_experiment_stopped_by_any_signal_leaves_no_result(tmp_path, experiment, sig, moment):
-    started = time.monotonic()
     process = _start_experiment(experiment, tmp_path)
-    if moment == MID_COMPUTATION:
-        time.sleep(max(0.0, started + 2.0 - time.monotonic()))
-    else:
-        _wait_for_partial(process, tmp_path)
-        time.sleep(1.0 if moment == A_SECOND_LATER else 0.0)
+    _wait_for_partial(process, tmp_path)
+    time.sleep(1.0 if moment == A_SECOND_LATER else 0.0)
     assert process.poll() is None, f"{experiment} finished before the signal: lengthen it"
     process.send_signal(sig)
     _, stderr = process.communicate(timeout=120)

@@ -219,9 +219,11 @@ class AnalyticPlant:
                 state = self._rk4(self._state, torque - impulse / self.timestep)
         self._state = state
         self._time += self.timestep
-        mark_diverged(self.diverged_at, self.diverged_reason, bad_torque, self._time, BAD_TORQUE)
-        blown = ~np.all(np.abs(self._state) <= MAX_VALUE, axis=1)  # NaN fails <= too
-        mark_diverged(self.diverged_at, self.diverged_reason, blown, self._time, _BLOWN_UP)
+        if bad_torque is not None:
+            mark_diverged(self.diverged_at, self.diverged_reason, bad_torque, self._time, BAD_TORQUE)
+        if not np.abs(self._state).max() <= MAX_VALUE:  # NaN fails <= too; the common case checks once
+            blown = ~np.all(np.abs(self._state) <= MAX_VALUE, axis=1)
+            mark_diverged(self.diverged_at, self.diverged_reason, blown, self._time, _BLOWN_UP)
         self._state[~np.isnan(self.diverged_at)] = np.nan
 
     def _friction(self, start_speeds: np.ndarray, free_speeds: np.ndarray) -> np.ndarray:

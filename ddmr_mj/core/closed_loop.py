@@ -14,7 +14,7 @@ import numpy as np
 
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import apply_2x2
-from ddmr_mj.core.plant import Plant, as_batch
+from ddmr_mj.core.plant import MAX_VALUE, Plant, as_batch
 from ddmr_mj.core.references import ReferenceSamples
 from ddmr_mj.core.single import scalar_cascade
 from ddmr_mj.core.traces import Traces, record_divergence
@@ -28,6 +28,8 @@ def start_array(starts) -> np.ndarray:
     for row in rows:
         if len(row) not in (3, 5):
             raise DdmrError(f"a start is x,y,theta or x,y,theta,v,omega, got {row}")
+        if not all(abs(v) <= MAX_VALUE for v in row):  # NaN fails too
+            raise DdmrError(f"a start's numbers must be finite and within +-1e10 (MuJoCo's bound), got {row}")
     return np.array([row + (0.0, 0.0) * (len(row) == 3) for row in rows], dtype=float).reshape(-1, 5)
 
 

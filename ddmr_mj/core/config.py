@@ -26,6 +26,7 @@ from ddmr_mj.core.schema import setting
 # ReferenceConfig they give the stated initial errors (1, 2, pi/6) and (2, 1, pi/6) (paper-notes 23).
 PAPER_STARTS = ((1.0, -1.0, 0.0), (0.0, 0.0, 0.0))
 PLANTS = ("analytic", "mujoco")
+MIN_TIMESTEP = 1e-6  # [s] the finest MuJoCo step accepted: 1 s of simulation is then a million steps
 TORQUE_SETTINGS = ("unlimited", "motor")
 
 
@@ -49,6 +50,8 @@ class RobotConfig:
             raise DdmrError(f"robot wheels take two joint names RIGHT,LEFT, got {','.join(self.wheels)!r}")
         if self.timestep is not None and not self.timestep > 0:
             raise DdmrError(f"timestep must be a positive number of seconds, got {self.timestep}")
+        if self.timestep is not None and self.timestep < MIN_TIMESTEP:
+            raise DdmrError(f"timestep must be at least {MIN_TIMESTEP:g} s, got {self.timestep:g}")
         if self.wheel_shape is not None and self.wheel_shape not in ("sphere", "cylinder"):
             raise DdmrError(f"wheel shape must be sphere or cylinder, got {self.wheel_shape!r}")
 
@@ -136,6 +139,8 @@ class ExperimentConfig:
         for start in self.starts:
             if len(start) not in (3, 5):
                 raise DdmrError(f"a start is x,y,theta or x,y,theta,v,omega, got {start}")
+            if not all(abs(v) <= 1e10 for v in start):
+                raise DdmrError(f"a start's numbers must be within +-1e10 (MuJoCo's bound), got {start}")
         _check_names("outer law", self.outer_laws, OUTER_LAWS)
         _check_names("inner law", self.inner_laws, INNER_LAWS)
         CORIOLIS_MODELS.check(self.analytic_coriolis)

@@ -153,6 +153,11 @@ class TractionLimits:
         mu, g = _positive("friction", friction), _positive("gravity", gravity)
         radius, half_track = params.wheel_radius, params.half_track
         grip = float(np.min(grips))
+        if not motor < grip:
+            raise DdmrError(
+                f"the motor limit {motor:.3g} N m is not below the tyres' grip mu N R = {grip:.3g} N m: a feasible"
+                " cascade needs friction to spare for turning; give a lower --torque-limit, or run none (--feasible '')"
+            )
         wheel_normal_total = float(np.sum(grips)) / (mu * radius) if grips.size > 1 else 2 * grip / (mu * radius)
         lateral_grip = min(mu * g, mu * wheel_normal_total / params.total_mass)
         lateral = lateral_grip * math.sqrt(max(0.0, 1.0 - (min(motor, grip) / grip) ** 2))

@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ddmr_mj.core.budget import sample_count
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.plant import Plant
 from ddmr_mj.core.traces import Traces, record_divergence
@@ -80,7 +81,7 @@ def run_open_loop(
         raise DdmrError(f"plant batch {plant.batch_size} does not match {len(profiles)} profiles")
     if not duration > 0:
         raise DdmrError(f"duration must be positive, got {duration}")
-    steps = int(round(duration / plant.timestep))
+    steps = sample_count(duration, plant.timestep) - 1
     plant.reset(np.zeros(3))
     time = np.arange(steps + 1) * plant.timestep
     pose = np.empty((steps + 1, plant.batch_size, 3))

@@ -59,16 +59,21 @@ def as_batch(array, batch_size: int, width: int, name: str, *, finite: bool = Tr
     return np.broadcast_to(value, (batch_size, width)).copy()
 
 
-def torque_input(torque, diverged_at: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
-    """(``torque`` as (batch, 2) [N m], the live rows whose torque is bad).
+def torque_input(torque, diverged_at: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray | None]:
+    """(``torque`` as (batch, 2) [N m], the live rows whose torque is bad, or none if no row is).
 
     A bad torque (NaN, infinite, or beyond :data:`MAX_VALUE`) cannot be applied: the plant stops
     that robot (:data:`BAD_TORQUE`) instead of stepping it. The rows of diverged robots (which read
     NaN) and bad rows are set to zero.
     """
     value = as_batch(torque, len(diverged_at), 2, name, finite=False)
-    bad = ~np.all(np.abs(value) <= MAX_VALUE, axis=1) & np.isnan(diverged_at)  # NaN fails <=
-    value[bad | ~np.isnan(diverged_at)] = 0.0
+    live = diverged_at != diverged_at  # NaN: still running
+    if np.abs(value).max() <= MAX_VALUE:  # the common case (NaN fails <=): nothing bad
+        if not live.all():
+            value[~live] = 0.0
+        return value, None
+    bad = ~np.all(np.abs(value) <= MAX_VALUE, axis=1) & live
+    value[bad | ~live] = 0.0
     return value, bad
 
 

@@ -12,7 +12,7 @@ import dataclasses
 
 import numpy as np
 
-from ddmr_mj.core.budget import check_samples
+from ddmr_mj.core.budget import check_samples, sample_count
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.registry import Registry
 from ddmr_mj.core.schema import setting
@@ -84,7 +84,7 @@ def sample_times(time, duration, timestep) -> np.ndarray:
     for label, value in (("duration", duration), ("timestep", timestep)):
         if not isinstance(value, (int, float)) or not np.isfinite(value) or value <= 0:
             raise DdmrError(f"{label} must be a positive number of seconds, got {value!r}")
-    samples = int(round(duration / timestep)) + 1
+    samples = sample_count(duration, timestep)
     check_samples(samples, duration, timestep)
     return np.arange(samples) * float(timestep)
 

@@ -56,12 +56,14 @@ def divergence(traces: Traces, i: int, plant: str) -> dict | None:
     if np.isnan(at):
         return None
     half_step = 0.5 * (traces.time[1] - traces.time[0]) if len(traces.time) > 1 else 0.0
-    last = max(int(np.searchsorted(traces.time, at - half_step)) - 1, 0)  # the samples before ``at`` are results
+    results = int(np.searchsorted(traces.time, at - half_step))  # the samples before ``at`` are results
     reason = traces.diverged_reason[i] if traces.diverged_reason is not None else None
+    record = {"time_s": at, "plant": plant, "reason": reason}
+    if results == 0:  # its very start was not a result
+        return {**record, "last_time_s": None, "last_pose": None, "last_wheel_speeds_rad_s": None}
+    last = results - 1
     return {
-        "time_s": at,
-        "plant": plant,
-        "reason": reason,
+        **record,
         "last_time_s": float(traces.time[last]),
         "last_pose": [float(v) for v in traces.pose[last, i]],
         "last_wheel_speeds_rad_s": [float(v) for v in traces.wheel_speeds[last, i]],

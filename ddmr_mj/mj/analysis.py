@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 
 from ddmr_mj.core.castor import CastorDrag
+from ddmr_mj.core.config import MIN_TIMESTEP
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.scrub import TyreScrub
 from ddmr_mj.mj.extraction import subtree
@@ -22,6 +23,8 @@ from ddmr_mj.mj.robot import RobotModel
 
 _UP = np.array([0.0, 0.0, 1.0])
 _SETTLE_TIME = 0.2  # [s] for the contacts of a robot put down at rest
+_SETTLE_STEPS = 50  # and at least this many steps, so that a coarse timestep shows what it does
+_AT_REST = 1e-2  # [m/s, rad/s] the base's largest velocity component once it stands
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,15 +64,33 @@ def wheel_contacts(robot: RobotModel, data: mujoco.MjData) -> tuple[WheelContact
 
 
 def settled(robot: RobotModel) -> mujoco.MjData:
-    """The robot put down at rest at the origin and stepped until its contacts carry its weight."""
+    """The robot put down at rest at the origin and stepped until its contacts carry its weight.
+
+    It stands for :data:`_SETTLE_TIME`, and at least :data:`_SETTLE_STEPS` steps.
+
+    Raises:
+        DdmrError: it is not at rest by then (it bounces at a coarse timestep, tips over, rolls
+            away), or MuJoCo fails in a step.
+    """
     plant = MujocoPlant(robot)
     plant.reset(np.zeros(3))
     data = plant.datas[0]
+    if not robot.timestep >= MIN_TIMESTEP:
+        raise DdmrError(f"the timestep {robot.timestep:g} s is below {MIN_TIMESTEP:g} s; raise --timestep")
+    steps = max(round(_SETTLE_TIME / robot.timestep), _SETTLE_STEPS)
     try:
-        for _ in range(int(round(_SETTLE_TIME / robot.timestep))):
+        for _ in range(steps):
             mujoco.mj_step(robot.model, data)
     except mujoco.FatalError as error:
         raise engine_error(robot, error) from None
+    dof = robot.model.jnt_dofadr[robot.model.body_jntadr[robot.base_body_id]]
+    speed = float(np.max(np.abs(data.qvel[dof : dof + 6])))
+    if not speed < _AT_REST:  # NaN fails too
+        raise DdmrError(
+            f"the robot is not at rest after standing {steps * robot.timestep:g} s ({steps} steps of"
+            f" {robot.timestep:g} s): its base still moves at {speed:.3g} m/s or rad/s (a step this large may"
+            " make it bounce, or it tips over; try a smaller --timestep)"
+        )
     return data
 
 
@@ -77,14 +98,16 @@ def grip_torque(robot: RobotModel) -> np.ndarray:
     """mu N R of each wheel at rest [N m], shape (2,): the most torque the tyre can transmit.
 
     mu is the sliding friction of the contact MuJoCo resolved, N its normal force.
+
+    Raises:
+        DdmrError: the robot does not stand on its wheels (:func:`settled`, or a wheel carries nothing).
     """
     contacts = wheel_contacts(robot, settled(robot))
     normal = np.array([c.normal_force for c in contacts])
     if not np.all(normal > 0):  # np.all: NaN fails too
         raise DdmrError(
-            f"the robot does not rest on its wheels: after {_SETTLE_TIME:g} s at rest their normal forces are"
-            f" {', '.join(f'{n:.3g}' for n in normal)} N at a {robot.timestep:g} s timestep"
-            " (a step this large may make it bounce; try a smaller --timestep)"
+            f"the robot does not rest on its wheels: standing at rest, their normal forces are"
+            f" {', '.join(f'{n:.3g}' for n in normal)} N"
         )
     return np.array([c.friction[0] for c in contacts]) * normal * robot.params.wheel_radius
 

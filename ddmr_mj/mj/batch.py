@@ -41,7 +41,7 @@ from mujoco import rollout
 
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import apply_2x2
-from ddmr_mj.core.plant import BAD_TORQUE, as_batch, mark_diverged, torque_input
+from ddmr_mj.core.plant import BAD_TORQUE, MAX_VALUE, as_batch, mark_diverged, torque_input
 from ddmr_mj.mj.plant import axle_position, engine_error, place_robot, position_and_heading, unwrap_yaw
 from ddmr_mj.mj.robot import RobotModel
 from ddmr_mj.mj.settings import CONTACT_SENSORS, SENSOR_SIDES, contact_sensor_name
@@ -209,9 +209,15 @@ class RolloutPlant:
         # MuJoCo's clock went from state time t to t + dt, unless it reset the data (clock at 0, then
         # a step: dt); the clock starts at _CLOCK_START, so that a reset shows at the first step too.
         reset = ~(self._next[:, 0, 0] > self._state[:, 0] + 0.5 * self.timestep)
+        if reset.any():  # MuJoCo checks the state a step starts from: a bad one is not a result
+            state = self._state[:, 1 : 1 + self._nq + self.model.nv]
+            bad_start = reset & ~np.all(np.abs(state) <= MAX_VALUE, axis=1)
+            mark_diverged(self.diverged_at, self.diverged_reason, bad_start, self._time, _RESET)
         self._time += self.timestep
-        mark_diverged(self.diverged_at, self.diverged_reason, bad_torque, self._time, BAD_TORQUE)
-        mark_diverged(self.diverged_at, self.diverged_reason, reset, self._time, _RESET)
+        if bad_torque is not None:
+            mark_diverged(self.diverged_at, self.diverged_reason, bad_torque, self._time, BAD_TORQUE)
+        if reset.any():  # a bad acceleration, from a state that still was a result
+            mark_diverged(self.diverged_at, self.diverged_reason, reset, self._time, _RESET)
         live = np.isnan(self.diverged_at)
         # A diverged robot is stepped on from its start state (cheap, and silent: its own last state
         # would make MuJoCo warn and reset again every step); its outputs read NaN.

@@ -36,10 +36,17 @@ def unstable(warning_counts: np.ndarray) -> bool:
     return bool(warning_counts[bad_qpos] or warning_counts[bad_qvel] or warning_counts[bad_qacc])
 
 
-def instability_reason(warning_counts: np.ndarray) -> str:
-    """The divergence reason for a data MuJoCo reset: which of its state checks failed."""
+def instability(warning_counts: np.ndarray, start: float, timestep: float) -> tuple[float, str]:
+    """(diverged_at [s], reason) for a data MuJoCo reset in the step from time ``start`` [s].
+
+    MuJoCo checks qpos and qvel of the state the step starts from: that state is not a result, and
+    the run diverged at ``start``. A bad acceleration is found from a state that still is one: the
+    run diverged at ``start + timestep``.
+    """
     names = [WARNING_NAMES[w] for w in _INSTABILITY_WARNINGS if warning_counts[w]]
-    return f"MuJoCo found a bad number in the state ({', '.join(names)}) and reset it"
+    bad_qpos, bad_qvel, _ = _INSTABILITY_WARNINGS
+    at = start if warning_counts[bad_qpos] or warning_counts[bad_qvel] else start + timestep
+    return at, f"MuJoCo found a bad number in the state ({', '.join(names)}) and reset it"
 
 
 def engine_error(robot: RobotModel, error: Exception) -> DdmrError:
@@ -133,17 +140,31 @@ class MujocoPlant:
         and ``count`` (how many times)."""
         return [dict(entry) for _, entry in sorted(self._warning_log.items())]
 
-    def _check_warnings(self, i: int, time: float) -> None:
-        """Record the warnings robot ``i`` got since it was last checked; stop it if MuJoCo reset it."""
+    def _check_warnings(self, i: int) -> None:
+        """Record the warnings robot ``i`` got in the step just taken; stop it if MuJoCo reset it.
+
+        A warning is dated at the step's start, the state MuJoCo checked (as its own message does).
+        MuJoCo's reset zeroes the counters before it counts the instability, so a counter that went
+        down means a reset: the counts are then new since it.
+        """
         counts = self._warnings[i]
         seen = np.frombuffer(self._warning_bytes[i], dtype=counts.dtype)
-        for w in np.flatnonzero(counts != seen):
-            entry = self._warning_log.setdefault((i, w), {"robot": i, "warning": WARNING_NAMES[w], "first_s": time})
-            entry.update(last_s=time, count=int(counts[w]))
+        if np.any(counts < seen):
+            seen = np.zeros_like(seen)
+        start = self._time  # the step's start: step() advances the clock after its checks
+        for w in np.flatnonzero(counts > seen):
+            entry = self._warning_log.setdefault(
+                (i, w), {"robot": i, "warning": WARNING_NAMES[w], "first_s": start, "count": 0}
+            )
+            entry["last_s"] = start
+            entry["count"] += int(counts[w] - seen[w])
         self._warning_bytes[i] = counts.tobytes()
         if unstable(counts):  # MuJoCo reset this data
             mark_diverged(
-                self.diverged_at, self.diverged_reason, _row(i, self.batch_size), time, instability_reason(counts)
+                self.diverged_at,
+                self.diverged_reason,
+                _row(i, self.batch_size),
+                *instability(counts, start, self.timestep),
             )
 
     def step(self, wheel_torque, disturbance_torque=None) -> None:
@@ -155,8 +176,9 @@ class MujocoPlant:
         """
         live = np.isnan(self.diverged_at)
         torque, bad_torque = torque_input(wheel_torque, self.diverged_at, "wheel_torque")
-        mark_diverged(self.diverged_at, self.diverged_reason, bad_torque, self._time + self.timestep, BAD_TORQUE)
-        live &= ~bad_torque
+        if bad_torque is not None:
+            mark_diverged(self.diverged_at, self.diverged_reason, bad_torque, self._time + self.timestep, BAD_TORQUE)
+            live &= ~bad_torque
         disturbance = None
         if disturbance_torque is not None:
             disturbance = as_batch(disturbance_torque, self.batch_size, 2, "disturbance_torque")
@@ -170,7 +192,7 @@ class MujocoPlant:
             except mujoco.FatalError as error:
                 raise engine_error(self.robot, error) from None
             if self._warnings[i].tobytes() != self._warning_bytes[i]:
-                self._check_warnings(i, self._time + self.timestep)
+                self._check_warnings(i)
         self._time += self.timestep
         live = np.isnan(self.diverged_at)
         self._yaw[live] = unwrap_yaw(self._yaw[live], heading_angle(self.robot, self._qpos()[live]))
@@ -215,7 +237,7 @@ class MujocoPlant:
         except mujoco.FatalError as error:
             raise engine_error(self.robot, error) from None
         if self._warnings[0].tobytes() != self._warning_bytes[0]:  # rare: MuJoCo warned
-            self._check_warnings(0, self._time + self.timestep)
+            self._check_warnings(0)
             if self.diverged_at[0] == self.diverged_at[0]:  # and reset the data
                 self._time += self.timestep
                 return

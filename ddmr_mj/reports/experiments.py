@@ -15,17 +15,18 @@ import pathlib
 import mujoco
 import numpy as np
 
-from ddmr_mj.core.budget import check_robot_steps
+from ddmr_mj.core.budget import check_robot_steps, sample_count
 from ddmr_mj.core.config import ExperimentConfig, GridConfig, ReferencesConfig, SmcStepConfig, ValidationConfig
 from ddmr_mj.core.errors import DdmrError
-from ddmr_mj.mj.analysis import grip_torque
+from ddmr_mj.mj.analysis import grip_torque, tyre_friction
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.reports import circle, grid, references, smc_step, validation
 from ddmr_mj.reports.format import pose
 from ddmr_mj.reports.plots import LAW_NAMES
 from ddmr_mj.reports.rundir import new_run_dir, write_config
 from ddmr_mj.reports.video import label_frames, write_video
-from ddmr_mj.studies.circle import CircleResult, robot_settings, run_circle, total_steps
+from ddmr_mj.studies.circle import CircleResult, robot_settings, run_circle, torque_limits, total_steps
+from ddmr_mj.studies.feasible import traction_limits
 from ddmr_mj.studies.grid import grid_steps, run_grid
 from ddmr_mj.studies.references import references_steps, run_references
 from ddmr_mj.studies.smc_step import smc_step_study
@@ -72,8 +73,8 @@ def run_circle_experiment(
 ) -> pathlib.Path:
     """The circle experiment into a new run folder under ``out``; returns the folder."""
     robot = load_robot(config.robot.model, wheels=config.robot.wheels, settings=robot_settings(config))
-    grip_torque(robot)  # a robot that cannot stand (a timestep too large) fails here, before the runs
     check_robot_steps(total_steps(config, robot.timestep), "the circle experiment")
+    check_stands_and_limits(config, robot)
     stride = _video_stride(robot, fps, size, renderer)
     with new_run_dir(out, config.reference.name) as run, _quiet_mujoco_warnings() as warnings:
         write_config(run.work, "circle", config)
@@ -86,6 +87,14 @@ def run_circle_experiment(
     if warnings:
         print(f"MuJoCo warned {len(warnings)} times; report.md lists each warning with its run")
     return run.final
+
+
+def check_stands_and_limits(config, robot) -> None:
+    """Fail before any run if the robot cannot stand (a timestep too coarse) or the motor limit
+    leaves a feasible cascade nothing to turn with."""
+    grip = grip_torque(robot)
+    if config.feasible.laws:
+        traction_limits(robot, torque_limits(config, robot, grip)["motor"], grip, tyre_friction(robot))
 
 
 def _video_stride(robot, fps: float, size: tuple[int, int], renderer: str) -> int | None:
@@ -174,6 +183,7 @@ def run_validation_experiment(config: ValidationConfig, *, out) -> tuple[pathlib
     """Open-loop validation, structural check and (if configured) the settings study; returns (folder, payload)."""
     robot = load_robot(config.robot.model, wheels=config.robot.wheels, settings=robot_settings(config))
     check_robot_steps(validation_steps(robot, config.duration), "the validation")
+    grip_torque(robot)  # it must stand at its timestep
     with new_run_dir(out, "validate") as run:
         write_config(run.work, "validate", config)
         result = validate(robot, duration=config.duration, torque_scale=config.torque_scale)
@@ -193,8 +203,8 @@ def run_references_experiment(config: ReferencesConfig, *, out, progress: bool =
     robot = load_robot(
         config.experiment.robot.model, wheels=config.experiment.robot.wheels, settings=robot_settings(config.experiment)
     )
-    grip_torque(robot)
     check_robot_steps(references_steps(config, robot.timestep), "the references experiment")
+    check_stands_and_limits(config.experiment, robot)
     with new_run_dir(out, "references") as run, _quiet_mujoco_warnings():
         write_config(run.work, "references", config)
         with _progress(references_steps(config, robot.timestep), progress) as update:
@@ -205,18 +215,20 @@ def run_references_experiment(config: ReferencesConfig, *, out, progress: bool =
 
 def run_smc_step_experiment(config: SmcStepConfig, *, out) -> pathlib.Path:
     for timestep in config.timesteps:  # one step's two runs at a time
-        check_robot_steps(2 * (int(round(config.duration / timestep)) + 1), f"the {timestep:g} s step")
-    rows = smc_step_study(config)
-    with new_run_dir(out, "smc_step") as run:
+        samples = sample_count(config.duration, timestep)
+        check_robot_steps(
+            2 * samples, f"the {timestep:g} s step", "shorten --duration or drop the finest of --timesteps"
+        )
+    with new_run_dir(out, "smc_step") as run:  # first: an --out that cannot be written fails at once
         write_config(run.work, "smc_step", config)
-        smc_step.write_smc_step_report(run.work, config, rows)
+        smc_step.write_smc_step_report(run.work, config, smc_step_study(config))
     return run.final
 
 
 def run_grid_experiment(config: GridConfig, *, out, progress: bool = True) -> pathlib.Path:
     robot = load_robot(config.robot.model, wheels=config.robot.wheels, settings=robot_settings(config))
-    grip_torque(robot)  # a bad robot, or one that cannot stand, fails here, before the runs
     check_robot_steps(grid_steps(config, robot.timestep), "the grid")
+    check_stands_and_limits(config, robot)
     with new_run_dir(out, "grid") as run, _quiet_mujoco_warnings():
         write_config(run.work, "grid", config)
         with _progress(grid_steps(config, robot.timestep), progress) as update:

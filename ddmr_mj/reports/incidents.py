@@ -49,8 +49,8 @@ def incident_lines(rows: list[dict], runs: int | None = None) -> list[str]:
                 run_label(row),
                 number(d["time_s"], 4),
                 d["reason"] or "–",
-                f"{pose(d['last_pose'])} at {number(d['last_time_s'], 4)} s",
-                ", ".join(number(v, 4) for v in d["last_wheel_speeds_rad_s"]),
+                f"{pose(d['last_pose'])} at {number(d['last_time_s'], 4)} s" if d["last_pose"] else "none: its start",
+                ", ".join(number(v, 4) for v in d["last_wheel_speeds_rad_s"] or ()) or "–",
             ]
             for row in diverged
             for d in (row["divergence"],)

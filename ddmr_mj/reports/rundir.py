@@ -7,8 +7,9 @@ import dataclasses
 import datetime
 import pathlib
 import shutil
+import signal
 
-from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.errors import DdmrError, Interrupted
 
 INCOMPLETE = "INCOMPLETE"  # marker file of a run folder that has not finished
 
@@ -32,14 +33,29 @@ def new_run_dir(out: str | pathlib.Path, prefix: str):
     try:
         yield run
     except BaseException as error:
-        from ddmr_mj.cli import Interrupted
-
         shutil.rmtree(run.work, ignore_errors=True)
         if isinstance(error, Interrupted):  # its one line says what became of the run
             error.note = "the unfinished run folder was removed"
         raise
-    (run.work / INCOMPLETE).unlink()
-    run.work.rename(run.final)
+    finish_run_dir(run.work, run.final)
+
+
+def finish_run_dir(work: pathlib.Path, final: pathlib.Path) -> None:
+    """Rename ``work`` to ``final``, then remove its ``INCOMPLETE`` marker, with Ctrl-C and SIGTERM
+    held back meanwhile: a folder is never left finished-looking unless it is finished, and a
+    signal that arrives then is raised after, saying the run had finished."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        if final != work:
+            work.rename(final)
+        (final / INCOMPLETE).unlink(missing_ok=True)
+    finally:
+        try:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, held)  # a signal held back is raised here
+        except Interrupted as stop:
+            stop.note = f"the run had finished: {final}"
+            raise
 
 
 def reserve_run_dir(out: str | pathlib.Path, prefix: str, incomplete_note: str) -> RunDir:
@@ -114,3 +130,46 @@ def write_config(folder: pathlib.Path, experiment: str, config) -> pathlib.Path:
     return write_json(
         folder / "config.json", {"experiment": experiment, "config": to_dict(config), "provenance": provenance()}
     )
+
+
+def read_config(path, config_class, experiment: str, *, flag: str):
+    """The configuration a run folder's ``config.json`` (or that file) holds, as ``config_class``.
+
+    Fields it lacks (an older version's) keep their defaults. A field this version does not have,
+    or a value it refuses, is a one-line error; where the file was written by another version or
+    commit, the line names it.
+    """
+    import json
+
+    from ddmr_mj.core.schema import from_dict
+
+    path = pathlib.Path(path)
+    if path.is_dir():
+        path = path / "config.json"
+    if not path.is_file():
+        raise DdmrError(f"{flag} {path}: no such file")
+    try:
+        saved = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise DdmrError(f"{flag} {path} is not JSON ({error})") from None
+    if not isinstance(saved, dict) or "config" not in saved:
+        raise DdmrError(f"{flag} {path} holds no 'config' table (is it a run folder's config.json?)")
+    if saved.get("experiment") != experiment:
+        raise DdmrError(f"{flag} {path} is the configuration of {saved.get('experiment')!r}, not of {experiment!r}")
+    try:
+        return from_dict(config_class, saved["config"])
+    except DdmrError as error:
+        raise DdmrError(f"{flag} {path}{_written_by(saved)}: {error}") from None
+
+
+def _written_by(saved: dict) -> str:
+    """' (written by ddmr-mj V, commit C, not this version)' where a config.json's provenance differs from ours."""
+    theirs = saved.get("provenance")
+    if not isinstance(theirs, dict):
+        return " (it records no version: written by an early one?)"
+    ours = provenance()
+    version, commit = theirs.get("ddmr_mj"), theirs.get("git_commit")
+    if version == ours["ddmr_mj"] and (commit == ours["git_commit"] or not commit or not ours["git_commit"]):
+        return ""
+    words = [f"ddmr-mj {version}" if version else None, f"commit {str(commit)[:10]}" if commit else None]
+    return f" (written by {', '.join(w for w in words if w) or 'an unknown version'}, not this version)"

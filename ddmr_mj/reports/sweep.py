@@ -18,20 +18,19 @@ runs the rest; a finished folder has nothing left and is not touched.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import os
 import pathlib
 import shutil
 import time
 
-from ddmr_mj.core.budget import check_samples
+from ddmr_mj.core.budget import check_robot_steps, check_samples, sample_count
 from ddmr_mj.core.config import SweepConfig
-from ddmr_mj.core.errors import DdmrError
-from ddmr_mj.core.schema import from_dict, with_overrides
+from ddmr_mj.core.errors import DdmrError, Interrupted
+from ddmr_mj.core.schema import with_overrides
 from ddmr_mj.core.sweep_plan import batch_tasks, plan_runs, sweep_points
 from ddmr_mj.reports.format import write_json, write_npz
-from ddmr_mj.reports.rundir import INCOMPLETE, reserve_run_dir, write_config
+from ddmr_mj.reports.rundir import INCOMPLETE, finish_run_dir, read_config, reserve_run_dir, write_config
 from ddmr_mj.studies import sweep_stats
 from ddmr_mj.studies.sweep import COLUMNS, plant_settings
 from ddmr_mj.workers import SerialExecutor, executor, run_batch_task
@@ -134,17 +133,11 @@ def _new_folder(out, config: SweepConfig) -> pathlib.Path:
 def open_resume(folder) -> tuple[pathlib.Path, SweepConfig]:
     """(the folder, its configuration) of a sweep to resume; one-line errors for anything else."""
     folder = pathlib.Path(folder)
-    path = folder / "config.json"
-    if not path.is_file():
+    if not (folder / "config.json").is_file():
         raise DdmrError(f"--resume {folder}: no config.json there (is it a sweep's run folder?)")
-    try:
-        saved = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise DdmrError(f"--resume {folder}: config.json is not JSON ({error})") from None
-    if not isinstance(saved, dict) or saved.get("experiment") != "sweep":
-        raise DdmrError(f"--resume {folder}: it is not a sweep's folder")
+    config = read_config(folder, SweepConfig, "sweep", flag="--resume")
     (folder / PARTS).mkdir(exist_ok=True)
-    return folder, from_dict(SweepConfig, saved["config"])
+    return folder, config
 
 
 def _final_name(folder: pathlib.Path) -> pathlib.Path:
@@ -167,13 +160,13 @@ def run_sweep(
     A run that fails is a row with its status and reason. Interrupted (Ctrl-C, SIGTERM, kill -9),
     the folder keeps every finished batch and ``--resume`` goes on from there.
     """
-    from ddmr_mj.cli import Interrupted
-
     if resume is not None:
         folder, config = open_resume(resume)
     else:
-        from ddmr_mj.mj.analysis import grip_torque
+        from ddmr_mj.mj.analysis import grip_torque, tyre_friction
         from ddmr_mj.mj.loading import load_robot
+        from ddmr_mj.studies.circle import torque_limits
+        from ddmr_mj.studies.feasible import traction_limits
 
         plan_runs(config)  # a bad plan fails here, before any run
         points = [with_overrides(config, dict(point)) for point in sweep_points(config)]
@@ -184,11 +177,20 @@ def run_sweep(
                 robots[point.robot, settings] = load_robot(
                     point.robot.model, wheels=point.robot.wheels, settings=settings
                 )
-                grip_torque(robots[point.robot, settings])
+                grip = grip_torque(robots[point.robot, settings])
+                if "feasible" in point.cascades:  # a motor limit that leaves nothing to turn with
+                    robot = robots[point.robot, settings]
+                    traction_limits(robot, torque_limits(point, robot, grip)["motor"], grip, tyre_friction(robot))
             timestep = robots[point.robot, settings].timestep
             for cascade, duration in (("paper", point.duration), ("feasible", point.feasible.duration)):
                 if cascade in point.cascades:
-                    check_samples(int(round(duration / timestep)) + 1, duration, timestep)
+                    samples = sample_count(duration, timestep)
+                    check_samples(samples, duration, timestep)
+                    if point.traces:  # each worker holds up to two batches' traces
+                        in_flight = 2 * execution.batch_size * (execution.workers or os.cpu_count() or 1)
+                        check_robot_steps(
+                            in_flight * samples, "--traces", "shorten --duration, or lower --batch-size or --workers"
+                        )
         folder = _new_folder(out, config)
     try:
         return _complete(folder, config, execution, progress)
@@ -211,7 +213,9 @@ def _complete(
         )
     todo = [run for run in runs if run.run_id not in done]
     if not todo and not (folder / INCOMPLETE).exists():
-        return folder, 0  # finished: nothing to do, nothing touched
+        final = _final_name(folder)  # finished (a kill may have come before its rename): touched at most by that
+        finish_run_dir(folder, final)
+        return final, 0
     started = time.perf_counter()
     _run_tasks(config, folder, todo, len(runs), len(done), execution, progress)
     wall = time.perf_counter() - started
@@ -228,10 +232,8 @@ def _complete(
             "execution": dataclasses.asdict(execution),
         },
     )
-    (folder / INCOMPLETE).unlink(missing_ok=True)
     final = _final_name(folder)
-    if final != folder:
-        folder.rename(final)
+    finish_run_dir(folder, final)
     return final, len(todo)
 
 

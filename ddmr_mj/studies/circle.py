@@ -15,6 +15,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ddmr_mj.core.analytic import AnalyticPlant
+from ddmr_mj.core.budget import sample_count
 from ddmr_mj.core.closed_loop import simulate, start_array
 from ddmr_mj.core.config import PLANTS, ExperimentConfig
 from ddmr_mj.core.controllers import INNER_LAWS, Cascade, finite_reaching_time
@@ -122,7 +123,7 @@ def total_steps(config: ExperimentConfig, timestep: float) -> int:
     """Robot-steps :func:`run_circle` simulates (for a progress bar)."""
     runs = 2 * len(config.outer_laws) * len(config.inner_laws) * len(PLANTS)
     runs += "gftsmc" in config.inner_laws  # the undisturbed run for Eq. (35)
-    return runs * (int(round(config.duration / timestep)) + 1) + feasible_steps(config, timestep)
+    return runs * sample_count(config.duration, timestep) + feasible_steps(config, timestep)
 
 
 def run_circle(

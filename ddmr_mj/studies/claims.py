@@ -13,7 +13,7 @@ import dataclasses
 import numpy as np
 
 from ddmr_mj.core.analytic import AnalyticPlant
-from ddmr_mj.core.budget import check_samples
+from ddmr_mj.core.budget import check_robot_steps, check_samples, sample_count
 from ddmr_mj.core.closed_loop import simulate
 from ddmr_mj.core.config import PAPER_STARTS, ExperimentConfig
 from ddmr_mj.core.controllers import OUTER_LAWS, Cascade, InnerLawConfig, finite_reaching_time
@@ -33,7 +33,7 @@ def perfect_inner_loop(outer, reference: ReferenceConfig, start, *, duration: fl
         velocity = outer(pose[None], samples.pose, samples.velocity).velocity[0]
         return np.array([velocity[0] * np.cos(pose[2]), velocity[0] * np.sin(pose[2]), velocity[1]])
 
-    steps = int(round(duration / timestep))
+    steps = sample_count(duration, timestep) - 1
     check_samples(steps + 1, duration, timestep)
     time = np.arange(steps + 1) * timestep
     poses = np.empty((steps + 1, 3))
@@ -117,6 +117,9 @@ def table3_at_a_step(
     config: ExperimentConfig, params: RobotParams, *, inner: str, timestep: float, inner_config: InnerLawConfig
 ) -> dict:
     """Table 3's wheel-speed indices of the paper's cascade on the analytic plant at control step ``timestep``."""
+    check_robot_steps(
+        sample_count(config.duration, timestep), f"the run at a {timestep:g} s step", "shorten --duration"
+    )
     reference = sample_reference(config.reference, duration=config.duration, timestep=timestep)
     gaussian, rho = disturbance_samples(config.disturbance, reference.time, np.random.default_rng(config.seed))
     cascade = Cascade.from_names(

@@ -15,6 +15,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ddmr_mj.core.analytic import AnalyticPlant
+from ddmr_mj.core.budget import sample_count
 from ddmr_mj.core.closed_loop import simulate
 from ddmr_mj.core.config import PLANTS, ExperimentConfig
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
@@ -156,7 +157,8 @@ def reference_demand(limits: TractionLimits, function: ReferenceFunction) -> dic
 
 
 def feasible_steps(config: ExperimentConfig, timestep: float) -> int:
-    return len(config.feasible.laws) * len(PLANTS) * (int(round(config.feasible.duration / timestep)) + 1)
+    samples = sample_count(config.feasible.duration, timestep, "a feasible duration")
+    return len(config.feasible.laws) * len(PLANTS) * samples
 
 
 def feasible_rows(config: ExperimentConfig, result: FeasibleResult, start_rows: list[list[float]]) -> list[dict]:

@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from ddmr_mj.core.analytic import CORIOLIS_MODELS, AnalyticPlant, coriolis_torque
+from ddmr_mj.core.budget import sample_count
 from ddmr_mj.core.castor import CastorDrag
 from ddmr_mj.core.metrics import path_length, position_gap
 from ddmr_mj.core.open_loop import PROFILES, Profile, default_torque_scale, run_open_loop
@@ -103,7 +104,7 @@ def validation_steps(robot: RobotModel, duration: float) -> int:
     """An upper bound on the robot-steps :func:`validate` records: every profile on MuJoCo and on
     each analytic variant (at most every Coriolis term, the extended model and each of its four parts)."""
     variants = len(CORIOLIS_MODELS) + 1 + 4
-    return (int(round(duration / robot.timestep)) + 1) * len(PROFILES) * (1 + variants)
+    return sample_count(duration, robot.timestep) * len(PROFILES) * (1 + variants)
 
 
 def castor_first(params) -> float:
