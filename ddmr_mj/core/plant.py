@@ -19,7 +19,7 @@ from ddmr_mj.core.params import RobotParams
 # MuJoCo's mjMAXVAL: beyond it MuJoCo calls a number in the state or the controls bad. Both plants
 # stop a robot whose state or torque leaves [-MAX_VALUE, MAX_VALUE] (or is NaN).
 MAX_VALUE = 1e10
-BAD_TORQUE = "the controller's wheel torque was not finite (NaN, infinite or beyond 1e10 N m)"
+BAD_TORQUE = "the wheel torque asked for was not finite (NaN, infinite or beyond 1e10 N m)"
 
 
 class Plant(Protocol):

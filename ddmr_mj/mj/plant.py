@@ -85,7 +85,7 @@ class MujocoPlant:
         self._yaw = np.zeros(batch_size)
         self._single_yaw, self._single_pose = 0.0, None  # robot 0 in floats (single_state, single_step)
         self._velocity = np.zeros(6)
-        self.diverged_at = np.full(batch_size, np.nan)  # time [s] MuJoCo flagged an unstable state
+        self.diverged_at = np.full(batch_size, np.nan)  # [s] first sample that is not a result (Plant)
         self.diverged_reason: list[str | None] = [None] * batch_size
         self._warning_log: dict[tuple[int, int], dict] = {}  # (robot, warning) -> its record
         self._warning_bytes = [_NO_WARNINGS] * batch_size  # the counters as last seen, to compare cheaply

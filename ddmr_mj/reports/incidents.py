@@ -11,22 +11,25 @@ from __future__ import annotations
 from ddmr_mj.core.traces import Traces, divergence, robot_warnings
 from ddmr_mj.reports.format import number, pose, table
 
-_LABEL_KEYS = ("reference", "plant", "torque_setting", "outer", "inner", "law")
+_LABEL_KEYS = ("reference", "profile", "plant", "torque_setting", "outer", "inner", "law")
 
 
 def run_label(row: dict) -> str:
     """What identifies a run in a table: its reference, plant, torque setting, laws and start."""
     parts = [str(row[key]) for key in _LABEL_KEYS if row.get(key) is not None]
-    return ", ".join(parts) + f", start {pose(row['start'])}"
+    if row.get("start") is not None:
+        parts.append(f"start {pose(row['start'])}")
+    return ", ".join(parts)
 
 
 def incident_rows(label: dict, traces: Traces, plant: str, starts) -> list[dict]:
-    """One row per start of a batch: ``label``, the start, its divergence and its MuJoCo warnings."""
+    """One row per start of a batch (a start may be none: an open-loop profile): ``label``, the
+    start, its divergence and its MuJoCo warnings."""
     return [
         {
             **label,
             "plant": plant,
-            "start": [float(v) for v in start],
+            "start": None if start is None else [float(v) for v in start],
             "divergence": divergence(traces, i, plant),
             "mujoco_warnings": robot_warnings(traces, i),
         }

@@ -7,6 +7,7 @@ import pathlib
 
 from ddmr_mj.reports import plots
 from ddmr_mj.reports.format import percent, write_json
+from ddmr_mj.reports.incidents import incident_lines, incident_rows
 from ddmr_mj.studies.validation import Validation
 
 
@@ -41,6 +42,7 @@ def write_report(folder: pathlib.Path, result: Validation, structure: dict, stud
             p.name: dict(description=p.description, **row)
             for p, row in zip(result.profiles, result.rows[result.headline])
         },
+        "incidents": incident_rows_by_profile(result),
         "analytic_variants": {
             model: {p.name: row["position_gap_fraction"] for p, row in zip(result.profiles, rows)}
             for model, rows in result.rows.items()
@@ -52,6 +54,16 @@ def write_report(folder: pathlib.Path, result: Validation, structure: dict, stud
     write_json(folder / "validation.json", payload)
     (folder / "validation.md").write_text(_markdown(payload))
     return payload
+
+
+def incident_rows_by_profile(result: Validation) -> list[dict]:
+    """Each profile's run on MuJoCo and on the headline analytic model: its divergence and MuJoCo's warnings."""
+    runs = [("mujoco", result.mujoco), (f"analytic ({result.headline})", result.analytic[result.headline])]
+    return [
+        {"profile": profile.name, **row}
+        for plant, traces in runs
+        for profile, row in zip(result.profiles, incident_rows({}, traces, plant, [None] * len(result.profiles)))
+    ]
 
 
 def _markdown(payload: dict) -> str:
@@ -77,6 +89,7 @@ def _markdown(payload: dict) -> str:
             f"{row['max_heading_gap_rad'] * 1e3:.2f} | {row['max_wheel_speed_gap_rad_s']:.3f} | {row['max_wheel_slip_m_s'] * 1e3:.2f} |"
         )
     lines += ["", "![paths](paths.png)", "", "![gaps](gaps.png)", ""]
+    lines += incident_lines(payload["incidents"])
     lines += _structure_lines(payload)
     lines += _robot_lines(payload)
     if payload["study"]:
