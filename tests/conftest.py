@@ -6,6 +6,20 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import pytest  # noqa: E402
 
+try:
+    from hypothesis import HealthCheck, settings
+except ImportError:  # the test extra installs it; the other tests run without it
+    settings = None
+
+# Property-based tests (tests/test_generated_robots.py). "ci", the default: few examples, the same
+# ones every run. "campaign": a long random run, `pytest tests/test_generated_robots.py
+# --hypothesis-profile campaign`. Neither keeps an example database (no .hypothesis/ folder).
+if settings is not None:
+    _common = dict(deadline=None, database=None, print_blob=True, suppress_health_check=[HealthCheck.too_slow])
+    settings.register_profile("ci", max_examples=15, derandomize=True, **_common)
+    settings.register_profile("campaign", max_examples=1000, **_common)
+    settings.load_profile("ci")
+
 
 @pytest.fixture
 def edited_scene(tmp_path):

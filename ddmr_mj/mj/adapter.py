@@ -66,8 +66,19 @@ def add_floor_if_missing(spec: mujoco.MjSpec, model: mujoco.MjModel) -> list[str
     ]
     if world_collision:
         return []
-    spec.worldbody.add_geom(name="ddmr_floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05])
+    taken = {_name(model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in range(model.ngeom)}
+    spec.worldbody.add_geom(name=_free_name(taken, "ddmr_floor"), type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05])
     return ["the file has no floor: added a ground plane at z = 0"]
+
+
+def _free_name(taken: set[str], name: str) -> str:
+    """``name``, or ``name_1``, ``name_2``... where the robot already has an element of that kind called so."""
+    candidate, index = name, 0
+    while candidate in taken:
+        index += 1
+        candidate = f"{name}_{index}"
+    taken.add(candidate)
+    return candidate
 
 
 def adapt_drive(spec: mujoco.MjSpec, model: mujoco.MjModel, wheels: tuple[str, str]) -> list[str]:
@@ -107,24 +118,27 @@ def adapt_drive(spec: mujoco.MjSpec, model: mujoco.MjModel, wheels: tuple[str, s
             changes.append(
                 f"removed {_kind(model, actuator)} actuator {name!r} on wheel joint {_name(model, mujoco.mjtObj.mjOBJ_JOINT, int(model.actuator_trnid[actuator, 0]))!r}"
             )
-    added = []
+    added = []  # (wheel joint, new motor's name): one the robot's remaining actuators do not have
+    taken = {_name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in range(model.nu) if a not in remove}
     for name, joint_id in joint_ids.items():
         if joint_id not in has_motor:
-            added.append(f"{name}_torque")
-            changes.append(f"added motor {name + '_torque'!r} (N m at the wheel) on wheel joint {name!r}")
+            added.append((name, _free_name(taken, f"{name}_torque")))
+            changes.append(f"added motor {added[-1][1]!r} (N m at the wheel) on wheel joint {name!r}")
     if not remove and not added:
         return changes
     kept = [a for a in range(model.nu) if a not in remove]
-    for key in spec.keys:
-        ctrl = np.asarray(key.ctrl, dtype=float)
-        if ctrl.size == model.nu:
-            key.ctrl = np.concatenate([ctrl[kept], np.zeros(len(added))]).tolist()
+    controls = [np.asarray(key.ctrl, dtype=float) for key in spec.keys]
     for actuator in sorted(remove, reverse=True):
         spec.delete(spec.actuators[actuator])
-    for name, actuator_name in zip([n for n, j in joint_ids.items() if j not in has_motor], added):
+    for name, actuator_name in added:
         motor = spec.add_actuator(name=actuator_name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         motor.set_to_motor()
         motor.gear = [1, 0, 0, 0, 0, 0]
+    # Keyframe controls follow, written only now: while a key holds more controls than the spec has
+    # actuators, MjSpec.delete leaves the actuator in place without a word (MuJoCo 4.0).
+    for key, ctrl in zip(spec.keys, controls):
+        if ctrl.size == model.nu:
+            key.ctrl = np.concatenate([ctrl[kept], np.zeros(len(added))]).tolist()
     return changes
 
 

@@ -15,6 +15,7 @@ import pathlib
 import xml.etree.ElementTree as ElementTree
 
 import mujoco
+import numpy as np
 
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.mj import adapter
@@ -70,8 +71,12 @@ def load_robot(
     _check_is_mjcf(path)
     try:
         spec = mujoco.MjSpec.from_file(str(path))
-        original = spec.compile()
     except Exception as error:  # MuJoCo raises ValueError with the parser's message
+        raise DdmrError(f"{path} does not compile: {_one_line(error)}") from None
+    _refuse_negative_inertials(spec, path)
+    try:
+        original = spec.compile()
+    except Exception as error:
         raise DdmrError(f"{path} does not compile: {_one_line(error)}") from None
     changes = adapter.add_floor_if_missing(spec, original) + adapter.adapt_drive(spec, original, wheels)
     changes += raise_contact_priority(spec, wheels)
@@ -82,6 +87,20 @@ def load_robot(
     except Exception as error:
         raise DdmrError(f"{path} does not compile after adaptation: {_one_line(error)}") from None
     return RobotModel(compiled, path, wheels, changes=tuple(changes))
+
+
+def _refuse_negative_inertials(spec: mujoco.MjSpec, path: pathlib.Path) -> None:
+    """Refuse an ``<inertial>`` with a negative mass or moment: MuJoCo compiles it as zero where the body
+    has no joint of its own (a payload, a hub), so the robot would run with a mass the file does not give."""
+    for body in spec.bodies[1:]:
+        if not body.explicitinertial:
+            continue
+        name = repr(body.name) if body.name else f"(unnamed, in {body.parent.name or 'an unnamed body'!r})"
+        if body.mass < 0:
+            raise DdmrError(f"{path}: body {name} has a negative mass ({body.mass:g} kg)")
+        if np.any(np.asarray(body.inertia) < 0):
+            moments = " ".join(f"{m:g}" for m in body.inertia)
+            raise DdmrError(f"{path}: body {name} has a negative inertia ({moments} kg m^2)")
 
 
 def _check_is_mjcf(path: pathlib.Path) -> None:
