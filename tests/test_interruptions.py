@@ -19,21 +19,11 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def _start(out: pathlib.Path) -> subprocess.Popen:
-    command = [sys.executable, "-m", "experiments.validate", "--out", str(out), "--study", "false", "--duration", "10"]
-    env = dict(os.environ, MUJOCO_GL="egl")
-    return subprocess.Popen(command, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return _start_experiment("validate", out)
 
 
-def _wait_for_run_folder(process: subprocess.Popen, out: pathlib.Path, timeout: float = 60.0) -> pathlib.Path:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        partial = list(out.glob(".validate-*.partial"))
-        if partial:
-            return partial[0]
-        assert process.poll() is None, process.communicate()
-        time.sleep(0.02)
-    process.kill()
-    raise AssertionError("the run folder never appeared")
+def _wait_for_run_folder(process: subprocess.Popen, out: pathlib.Path) -> pathlib.Path:
+    return _wait_for_partial(process, out)
 
 
 @pytest.mark.parametrize("delay", [0.0, 1.0], ids=["as the folder appears", "during the runs"])
@@ -67,6 +57,7 @@ def test_kill_9_leaves_only_a_hidden_folder_marked_incomplete(tmp_path):
 # Every other experiment, each signal at one of two moments: as its run folder appears (the
 # configuration is being written and the computation starts) and a second later (mid-computation).
 EXPERIMENTS = {
+    "validate": ["--study", "false", "--duration", "10"],  # its own tests above, at both moments
     "circle": ["--duration", "3", "--feasible.duration", "3", "--no-progress"],
     "references": ["--experiment.duration", "2", "--no-progress"],
     "grid": ["--references", "circle", "--distances", "1", "--bearings", "2", "--heading-errors", "0",
@@ -87,7 +78,7 @@ def _moments(experiment: str, index: int) -> list[tuple[int, str]]:
     ]
 
 
-CASES = [(e, sig, moment) for i, e in enumerate(EXPERIMENTS) for sig, moment in _moments(e, i)]
+CASES = [(e, sig, moment) for i, e in enumerate(EXPERIMENTS) if e != "validate" for sig, moment in _moments(e, i)]
 
 
 def _start_experiment(experiment: str, out: pathlib.Path) -> subprocess.Popen:
