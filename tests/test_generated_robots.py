@@ -11,7 +11,7 @@ one of :data:`ddmr_mj.mj.generated.DEFECTS`) must each get their own one-line ``
 
 The number of examples comes from the hypothesis profile (``tests/conftest.py``): ``ci`` by
 default (the same examples every run, about 20 s), ``campaign`` for a long random run (10 600
-robots, 600 of them validated, some 25 minutes on one core)::
+robots, 600 of them validated, about 20 minutes on one core)::
 
     pytest tests/test_generated_robots.py -p no:cacheprovider --hypothesis-profile campaign
 
@@ -44,9 +44,10 @@ The validated robots (``validated=True``) stay where the comparison's premises h
   the friction, MuJoCo's tyres slide beyond it (measured: a 0.67 kg robot at peak v omega =
   1.02 g, mu = 1, slid at 1.45 m/s, gap 0.71 %; with mu = 1.5, 0.15 %).
 
-The bar is checked over 2 s profiles (``DURATION``; the shipped robots' test uses 5 s). Over
-5 s, some 13 % of the validated domain's robots with 2-7 cm wheels miss it in the turning
-profile (0.55-1.6 %), where the 5 s torque profiles drive them to 10-15 m/s.
+The bar is checked over 2 s profiles (``DURATION``; the shipped robots' test uses 5 s, by
+whose end a robot on 2-3 cm wheels drives at 10-15 m/s). Over 5 s, with the same domain and grip
+check, 4 of 106 distinct robots missed it, all one family (R = 0.20 m, L = 1.7 R): turning
+profile 0.60-0.67 %.
 """
 
 from __future__ import annotations
@@ -352,14 +353,14 @@ def test_robot_written_at_mujocos_six_digits_loads_with_its_parameters_to_1e_4(d
     _assert_frames(robot, design, 1e-4)
 
 
-def _grip_used(robot, friction: float) -> float:
+def _grip_used(robot, friction: float, duration: float = DURATION) -> float:
     """Peak lateral acceleration v omega [g] of the analytic model over the validation's profiles,
     over the tyre friction: the analytic model rolls whatever the grip; MuJoCo's tyres slide beyond it."""
     params = robot.params
     scale = castor_first(params) * default_torque_scale(params, robot.com_height)
     plant = AnalyticPlant(params, timestep=robot.timestep, batch_size=len(PROFILES))
     with np.errstate(over="ignore", invalid="ignore"):
-        traces = run_open_loop(plant, list(PROFILES), duration=DURATION, torque_scale=scale)
+        traces = run_open_loop(plant, list(PROFILES), duration=duration, torque_scale=scale)
     speed, turn = (traces.wheel_speeds @ params.forward_kinematics.T).transpose(2, 0, 1)  # v [m/s], omega [rad/s]
     return float(np.max(np.abs(speed * turn))) / (9.81 * friction)
 
