@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import datetime
+import os
 import pathlib
 import shutil
 import signal
@@ -103,8 +104,16 @@ def provenance() -> dict:
         commit = subprocess.run(
             ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10, check=True
         ).stdout.strip()
+        # GIT_OPTIONAL_LOCKS=0: git status must not take the index lock, or a run interrupted while it
+        # runs (subprocess.run kills it) would leave .git/index.lock behind in the user's checkout.
         status = subprocess.run(
-            ["git", "status", "--porcelain"], cwd=here, capture_output=True, text=True, timeout=10, check=True
+            ["git", "status", "--porcelain"],
+            cwd=here,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+            env={**os.environ, "GIT_OPTIONAL_LOCKS": "0"},
         ).stdout
         dirty = bool(status.strip())
     except (OSError, subprocess.SubprocessError):
