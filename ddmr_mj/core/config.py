@@ -19,6 +19,7 @@ from ddmr_mj.core.controllers import INNER_LAWS, OUTER_LAWS, InnerLawConfig, Out
 from ddmr_mj.core.disturbance import DisturbanceConfig
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.feasible import FEASIBLE_LAWS
+from ddmr_mj.core.plant import MAX_VALUE
 from ddmr_mj.core.references import REFERENCES, ReferenceConfig
 from ddmr_mj.core.schema import setting
 
@@ -139,7 +140,7 @@ class ExperimentConfig:
         for start in self.starts:
             if len(start) not in (3, 5):
                 raise DdmrError(f"a start is x,y,theta or x,y,theta,v,omega, got {start}")
-            if not all(abs(v) <= 1e10 for v in start):
+            if not all(abs(v) <= MAX_VALUE for v in start):
                 raise DdmrError(f"a start's numbers must be within +-1e10 (MuJoCo's bound), got {start}")
         _check_names("outer law", self.outer_laws, OUTER_LAWS)
         _check_names("inner law", self.inner_laws, INNER_LAWS)

@@ -159,13 +159,8 @@ class MujocoPlant:
             entry["last_s"] = start
             entry["count"] += int(counts[w] - seen[w])
         self._warning_bytes[i] = counts.tobytes()
-        if unstable(counts):  # MuJoCo reset this data
-            mark_diverged(
-                self.diverged_at,
-                self.diverged_reason,
-                _row(i, self.batch_size),
-                *instability(counts, start, self.timestep),
-            )
+        if unstable(counts):  # MuJoCo reset this data (only live robots are stepped)
+            self.diverged_at[i], self.diverged_reason[i] = instability(counts, start, self.timestep)
 
     def step(self, wheel_torque, disturbance_torque=None) -> None:
         """One physics step under wheel torque [N m] (clipped by ``ctrlrange``) plus disturbance.
@@ -299,12 +294,6 @@ class MujocoPlant:
             else:
                 limits.append(float("inf"))
         return np.array(limits)
-
-
-def _row(i: int, size: int) -> np.ndarray:
-    rows = np.zeros(size, dtype=bool)
-    rows[i] = True
-    return rows
 
 
 def place_robot(robot: RobotModel, model: mujoco.MjModel, data: mujoco.MjData, pose, wheel_speeds, velocity) -> None:
