@@ -22,6 +22,7 @@ from ddmr_mj.core.controllers import INNER_LAWS, Cascade, finite_reaching_time
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
 from ddmr_mj.core.metrics import indices, path_length, position_gap, reaching_time
 from ddmr_mj.core.references import ReferenceSamples, sample_reference
+from ddmr_mj.core.stacked import StackedCascade, split_traces
 from ddmr_mj.core.traces import Traces, divergence, robot_warnings
 from ddmr_mj.mj.analysis import extended_terms, grip_torque, tyre_friction
 from ddmr_mj.mj.loading import load_robot
@@ -191,38 +192,52 @@ def run_circle(
 
 
 def _paper_runs(config, robots, limits, reference, starts, disturbance, progress, snapshot_every, contact_terms):
-    """((plant, torque setting, outer, inner), traces) of the paper's cascade, every combination."""
+    """((plant, torque setting, outer, inner), traces) of the paper's cascade, every combination.
+
+    Every law pair of one plant and torque setting runs as one batch (each pair on its own rows);
+    the runs come out in the order setting, outer law, inner law, plant.
+    """
     params, timestep = robots["unlimited"].params, robots["unlimited"].timestep
     scrub, castors = contact_terms
+    pairs = [(outer, inner) for outer in config.outer_laws for inner in config.inner_laws]
+    done = {}
     for setting, limit in limits.items():
-        for outer in config.outer_laws:
-            for inner in config.inner_laws:
-                for plant_name in PLANTS:
-                    is_mujoco = plant_name == "mujoco"
-                    if is_mujoco:
-                        plant = MujocoPlant(robots[setting], batch_size=len(starts))
-                    else:
-                        plant = AnalyticPlant(
-                            params,
-                            timestep=timestep,
-                            batch_size=len(starts),
-                            coriolis=config.analytic_coriolis,
-                            joint_terms=robots[setting].joint_terms,  # extended model: the file's joint terms
-                            scrub=scrub,  # its tyres' scrub
-                            castors=castors,  # and its castor's drag
-                        )
-                    traces = simulate(
-                        plant,
-                        make_cascade(config, params, outer, inner, timestep),
-                        reference,
-                        starts,
-                        disturbance,
-                        torque_limit=limit,
-                        measure_contacts=is_mujoco,
-                        snapshot_every=snapshot_every if is_mujoco else None,
-                        progress=progress,
-                    )
-                    yield (plant_name, setting, outer, inner), traces
+        for plant_name in PLANTS:
+            is_mujoco = plant_name == "mujoco"
+            batch = len(pairs) * len(starts)
+            if is_mujoco:
+                plant = MujocoPlant(robots[setting], batch_size=batch)
+            else:
+                plant = AnalyticPlant(
+                    params,
+                    timestep=timestep,
+                    batch_size=batch,
+                    coriolis=config.analytic_coriolis,
+                    joint_terms=robots[setting].joint_terms,  # extended model: the file's joint terms
+                    scrub=scrub,  # its tyres' scrub
+                    castors=castors,  # and its castor's drag
+                )
+            cascade = StackedCascade(
+                [make_cascade(config, params, outer, inner, timestep) for outer, inner in pairs],
+                [len(starts)] * len(pairs),
+            )
+            traces = simulate(
+                plant,
+                cascade,
+                reference,
+                np.tile(starts, (len(pairs), 1)),
+                disturbance,
+                torque_limit=limit,
+                measure_contacts=is_mujoco,
+                snapshot_every=snapshot_every if is_mujoco else None,
+                progress=None if progress is None else (lambda steps: progress(steps * len(pairs))),
+            )
+            for (outer, inner), part in zip(pairs, split_traces(traces, cascade.sizes)):
+                done[plant_name, setting, outer, inner] = part
+    for setting in limits:
+        for outer, inner in pairs:
+            for plant_name in PLANTS:
+                yield (plant_name, setting, outer, inner), done[plant_name, setting, outer, inner]
 
 
 def make_cascade(config: ExperimentConfig, params, outer: str, inner: str, timestep: float) -> Cascade:

@@ -22,6 +22,7 @@ from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for
 from ddmr_mj.core.feasible import FEASIBLE_LAWS, ReferenceFunction, TractionLimits
 from ddmr_mj.core.metrics import convergence_time, indices, path_length, position_gap
 from ddmr_mj.core.references import ReferenceConfig, ReferenceSamples, sample_reference
+from ddmr_mj.core.stacked import StackedCascade, split_traces
 from ddmr_mj.core.traces import divergence, robot_warnings
 from ddmr_mj.mj.analysis import extended_terms
 from ddmr_mj.mj.plant import MujocoPlant
@@ -88,40 +89,50 @@ def run_feasible(
     initial = starts(reference)
     # The extended analytic model: the tyres' scrub where they are cylinders, castor drag where it has friction.
     _, scrub, castors = extended_terms(robot)
+    laws = config.feasible.laws
     runs = []
-    for law in config.feasible.laws:
-        for plant_name in plants:
-            is_mujoco = plant_name == "mujoco"
-            plant = (
-                MujocoPlant(robot, batch_size=len(initial))
-                if is_mujoco
-                else AnalyticPlant(
-                    robot.params,
-                    timestep=timestep,
-                    batch_size=len(initial),
-                    coriolis=config.analytic_coriolis,
-                    joint_terms=robot.joint_terms,  # the extended model: the robot file's damping, friction, limits
-                    scrub=scrub,
-                    castors=castors,
-                )
+    for plant_name in plants if laws else ():
+        # Every law on one plant as one batch (each law on its own rows): one plant step a sample for all.
+        batch = len(laws) * len(initial)
+        is_mujoco = plant_name == "mujoco"
+        plant = (
+            MujocoPlant(robot, batch_size=batch)
+            if is_mujoco
+            else AnalyticPlant(
+                robot.params,
+                timestep=timestep,
+                batch_size=batch,
+                coriolis=config.analytic_coriolis,
+                joint_terms=robot.joint_terms,  # the extended model: the robot file's damping, friction, limits
+                scrub=scrub,
+                castors=castors,
             )
-            cascade = FEASIBLE_LAWS[law](robot.params, limits, function, timestep)
-            traces = simulate(
-                plant,
-                cascade,
-                reference,
-                initial,
-                gaussian + rho,
-                torque_limit=limits.motor_torque,
-                measure_contacts=is_mujoco,
-                snapshot_every=snapshot_every if is_mujoco else None,
-                progress=progress,
-            )
-            runs.append(FeasibleRun(plant_name, law, traces))
+        )
+        cascade = StackedCascade(
+            [FEASIBLE_LAWS[law](robot.params, limits, function, timestep) for law in laws], [len(initial)] * len(laws)
+        )
+        traces = simulate(
+            plant,
+            cascade,
+            reference,
+            np.tile(initial, (len(laws), 1)),
+            gaussian + rho,
+            torque_limit=limits.motor_torque,
+            measure_contacts=is_mujoco,
+            snapshot_every=snapshot_every if is_mujoco else None,
+            progress=_per_run(progress, len(laws)),
+        )
+        runs += [FeasibleRun(plant_name, law, part) for law, part in zip(laws, split_traces(traces, cascade.sizes))]
+    runs.sort(key=lambda run: (laws.index(run.law), plants.index(run.plant)))  # the report's order: law, then plant
     factor = float(getattr(function, "speed_factor", 1.0))
     return FeasibleResult(
         limits, factor, reference_demand(limits, full), reference, initial, runs, disturbance, disturbance_factor
     )
+
+
+def _per_run(progress: Callable[[int], None] | None, runs: int) -> Callable[[int], None] | None:
+    """``progress`` counting the steps of ``runs`` stacked runs (it counts the steps of each run)."""
+    return None if progress is None else (lambda steps: progress(steps * runs))
 
 
 def feasible_reference(
