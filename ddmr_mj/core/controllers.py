@@ -34,6 +34,7 @@ import math
 
 import numpy as np
 
+from ddmr_mj.core.arrays import stack_last
 from ddmr_mj.core.analytic import CORIOLIS_MODELS, coriolis_torque
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import RobotParams, apply_2x2
@@ -117,7 +118,7 @@ def posture_error(pose: np.ndarray, reference_pose: np.ndarray) -> np.ndarray:
     dx = reference_pose[:, 0] - pose[:, 0]
     dy = reference_pose[:, 1] - pose[:, 1]
     cos, sin = np.cos(pose[:, 2]), np.sin(pose[:, 2])
-    return np.stack([cos * dx + sin * dy, -sin * dx + cos * dy, reference_pose[:, 2] - pose[:, 2]], axis=-1)
+    return stack_last(cos * dx + sin * dy, -sin * dx + cos * dy, reference_pose[:, 2] - pose[:, 2])
 
 
 def finite_reaching_time(initial: float, *, alpha: float, beta: float, p: int, q: int) -> float:
@@ -158,7 +159,7 @@ class PaperKinematicGFTSMC:
         z = x_e - y_e  # Eq. (18)
         omega = omega_d + self.alpha * theta_e + self.beta * sig(theta_e, self.exponent)  # Eq. (15)
         v = y_e * omega_d + v_d + x_e * omega_d + self.alpha * z + self.beta * sig(z, self.exponent)  # Eq. (24)
-        return OuterCommand(np.stack([v, omega], axis=-1), error, np.stack([theta_e, z], axis=-1))
+        return OuterCommand(stack_last(v, omega), error, stack_last(theta_e, z))
 
 
 class CorrectedKinematicGFTSMC(PaperKinematicGFTSMC):
@@ -191,7 +192,7 @@ class CorrectedKinematicGFTSMC(PaperKinematicGFTSMC):
         sin_e = np.sin(theta_e)
         v = v_d * np.cos(theta_e) + self.alpha * x_e + self.beta * sig(x_e, self.exponent)
         omega = omega_d + self.lateral_gain * v_d * y_e + self.alpha * sin_e + self.beta * sig(sin_e, self.exponent)
-        return OuterCommand(np.stack([v, omega], axis=-1), error, np.stack([theta_e, x_e], axis=-1))
+        return OuterCommand(stack_last(v, omega), error, stack_last(theta_e, x_e))
 
 
 class _ModelInversion:

@@ -74,12 +74,14 @@ import math
 
 import numpy as np
 
+from ddmr_mj.core.arrays import stack_last
 from ddmr_mj.core.analytic import coriolis_torque
 from ddmr_mj.core.controllers import OuterCommand, posture_error, sig
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.metrics import wrap_angle
 from ddmr_mj.core.params import RobotParams, apply_2x2
 from ddmr_mj.core.registry import Registry
+from ddmr_mj.core.stacked import StackedCascade
 
 
 def bounded_sliding(s: np.ndarray, alpha: float, beta: float, exponent: float) -> np.ndarray:
@@ -303,7 +305,7 @@ class BoundedKinematicGFTSMC:
             + self.lateral_gain * v_d * self.lateral_shape(x_e, y_e, rho)
             + self.turn_gain * bounded_sliding(sin_e, self.alpha, self.beta, self.exponent)
         )
-        return OuterCommand(np.stack([v, omega], axis=-1), error, np.stack([theta_e, x_e], axis=-1))
+        return OuterCommand(stack_last(v, omega), error, stack_last(theta_e, x_e))
 
 
 class ReferenceFunction:
@@ -336,11 +338,13 @@ class ReferenceFunction:
         The acceleration is the central difference of the velocity over 0.1 ms.
         """
         sigma = np.asarray(sigma, dtype=float)
-        ref = self._sample(self.name, sigma, speed=self.speed, turn_rate=self.turn_rate, start=self.start)
-        h = 1e-4
-        up = self._sample(self.name, sigma + h, speed=self.speed, turn_rate=self.turn_rate, start=self.start)
-        down = self._sample(self.name, sigma - h, speed=self.speed, turn_rate=self.turn_rate, start=self.start)
-        return ref.pose, ref.velocity, (up.velocity - down.velocity) / (2 * h)
+        h, n = 1e-4, len(sigma)
+        # one call for the three sample sets (a reference is sampled element by element)
+        both = self._sample(
+            self.name, np.concatenate([sigma, sigma + h, sigma - h]), speed=self.speed, turn_rate=self.turn_rate, start=self.start
+        )
+        velocity = both.velocity
+        return both.pose[:n], velocity[:n], (velocity[n : 2 * n] - velocity[2 * n :]) / (2 * h)
 
     def scaled(self, limits: TractionLimits, share: float, lateral_share: float) -> ReferenceFunction:
         """This reference at the largest speed factor <= 1 that fits ``share`` of the limits
@@ -626,9 +630,7 @@ class FeasibleGovernor:
         new_velocity = self.velocity + h * acceleration
         mid = 0.5 * (self.velocity + new_velocity)
         theta_mid = self.pose[:, 2] + 0.5 * h * mid[:, 1]
-        self.pose = self.pose + h * np.stack(
-            [mid[:, 0] * np.cos(theta_mid), mid[:, 0] * np.sin(theta_mid), mid[:, 1]], -1
-        )
+        self.pose = self.pose + h * stack_last(mid[:, 0] * np.cos(theta_mid), mid[:, 0] * np.sin(theta_mid), mid[:, 1])
         self.velocity = new_velocity
         return out
 
@@ -687,7 +689,8 @@ class FeasibleCascade:
         params, limits: the robot and its :class:`TractionLimits`.
         reference: :class:`ReferenceFunction` of the paper's reference (the one passed to simulate).
         period: control period [s].
-        inner: "gftsmc" or "smc".
+        inner: "gftsmc" or "smc", or several of them: one per equal block of the batch's rows. The
+            laws then share one governor, whose motion depends on nothing but the start.
         governor: keyword arguments of :class:`FeasibleGovernor`.
         tracking_time: time scale of the outer correction about the governor [s] (default 20 x the
             filter time); filter_time: T_f [s] (default 20 periods).
@@ -724,8 +727,9 @@ class FeasibleCascade:
             lateral_gain=length * (2.0 / t_track) ** 2 / (4 * max(reference.max_speed, 1e-6) ** 2),
             lateral_exponent=self.governor.law.lateral_exponent if lateral_exponent is None else lateral_exponent,
         )
-        cls = BoundedWheelSpeedGFTSMC if inner == "gftsmc" else BoundedWheelSpeedSMC
-        self.inner = cls(params, limits.motor_torque, period)
+        names = (inner,) if isinstance(inner, str) else tuple(inner)
+        self.inner_laws = [BOUNDED_INNER_LAWS[name](params, limits.motor_torque, period) for name in names]
+        self.inner = self.inner_laws[0]
         self.reset()
 
     def reset(self):
@@ -746,10 +750,26 @@ class FeasibleCascade:
         self._correction = self._correction + self.period * rate
         wheel_reference = apply_2x2(self.params.inverse_kinematics, velocity)
         wheel_acceleration = apply_2x2(self.params.inverse_kinematics, acceleration)
-        torque = self.inner(wheel_speeds, wheel_reference, wheel_acceleration)
+        torque = self._inner_torque(wheel_speeds, wheel_reference, wheel_acceleration)
         error = posture_error(pose, reference_pose)
         error[:, 2] = wrap_angle(error[:, 2])
         return torque, OuterCommand(velocity, error, command.surface), wheel_reference
+
+
+    def _inner_torque(self, wheel_speeds, wheel_reference, wheel_acceleration):
+        """Each inner law on its block of rows."""
+        if len(self.inner_laws) == 1:
+            return self.inner(wheel_speeds, wheel_reference, wheel_acceleration)
+        rows = len(wheel_speeds) // len(self.inner_laws)
+        if rows * len(self.inner_laws) != len(wheel_speeds):
+            raise DdmrError(f"{len(self.inner_laws)} inner laws need equal blocks of rows, got {len(wheel_speeds)} rows")
+        blocks = [slice(i * rows, (i + 1) * rows) for i in range(len(self.inner_laws))]
+        return np.concatenate(
+            [
+                law(wheel_speeds[block], wheel_reference[block], wheel_acceleration[block])
+                for law, block in zip(self.inner_laws, blocks)
+            ]
+        )
 
 
 class KanayamaComputedTorque:
@@ -779,7 +799,7 @@ class KanayamaComputedTorque:
         v_d, w_d = reference_velocity.T
         v = v_d * np.cos(th) + self.k_x * x_e
         w = w_d + v_d * (self.k_y * y_e + self.k_theta * np.sin(th))
-        velocity = np.stack([v, w], -1)
+        velocity = stack_last(v, w)
         wheel_reference = apply_2x2(self.params.inverse_kinematics, velocity)
         acc = (
             np.zeros_like(wheel_reference)
@@ -791,10 +811,13 @@ class KanayamaComputedTorque:
         tau = tau + coriolis_torque(self.params, wheel_speeds)
         return (
             np.clip(tau, -self.limits.motor_torque, self.limits.motor_torque),
-            OuterCommand(velocity, error, np.stack([th, x_e], -1)),
+            OuterCommand(velocity, error, stack_last(th, x_e)),
             wheel_reference,
         )
 
+
+# The bounded inner laws of FeasibleCascade by name.
+BOUNDED_INNER_LAWS = Registry("bounded inner law", {"gftsmc": BoundedWheelSpeedGFTSMC, "smc": BoundedWheelSpeedSMC})
 
 # The feasible cascades by name, as the configuration chooses them (ddmr_mj.core.config.FeasibleConfig).
 FEASIBLE_LAWS = Registry(
@@ -809,3 +832,17 @@ FEASIBLE_LAWS = Registry(
         "kanayama": KanayamaComputedTorque,
     },
 )
+
+
+def stacked_feasible(laws, params, limits, reference, period, rows: int) -> tuple[StackedCascade, list[str]]:
+    """The feasible cascades ``laws`` as one batch of ``rows`` robots each: (the cascade, the law of each
+    block of ``rows`` in order). The bounded inner laws come first and share one governor (their
+    cascades differ only after it), the others follow, one cascade each."""
+    shared = [law for law in laws if law in BOUNDED_INNER_LAWS]
+    others = [law for law in laws if law not in BOUNDED_INNER_LAWS]
+    cascades = [FEASIBLE_LAWS[law](params, limits, reference, period) for law in others]
+    sizes = [rows] * len(others)
+    if shared:
+        cascades.insert(0, FeasibleCascade(params, limits, reference, period, inner=tuple(shared)))
+        sizes.insert(0, rows * len(shared))
+    return StackedCascade(cascades, sizes), shared + others

@@ -21,6 +21,8 @@ import math
 
 import numpy as np
 
+from ddmr_mj.core.arrays import apply_2x2  # noqa: F401  (re-exported: the laws import it from here)
+
 from ddmr_mj.core.errors import DdmrError
 
 
@@ -135,18 +137,6 @@ class RobotParams:
     def inverse_wheel_space_inertia(self) -> np.ndarray:
         """M^-1, shape (2, 2) [1/(kg m^2)]."""
         return _read_only(np.linalg.inv(self.wheel_space_inertia))
-
-
-def apply_2x2(matrix: np.ndarray, vectors: np.ndarray) -> np.ndarray:
-    """``vectors @ matrix.T`` for a 2x2 matrix and vectors of shape (..., 2), written out.
-
-    Element-wise arithmetic gives bit-identical rows whatever the batch size, which BLAS
-    matrix products do not promise; batched and single runs then agree exactly.
-    """
-    out = np.empty(np.shape(vectors))
-    out[..., 0] = matrix[0, 0] * vectors[..., 0] + matrix[0, 1] * vectors[..., 1]
-    out[..., 1] = matrix[1, 0] * vectors[..., 0] + matrix[1, 1] * vectors[..., 1]
-    return out
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ import dataclasses
 
 import numpy as np
 
+from ddmr_mj.core.arrays import stack_last
 from ddmr_mj.core.budget import check_samples, sample_count
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.registry import Registry
@@ -95,16 +96,16 @@ def _circle(config: ReferenceConfig, time: np.ndarray, omega: float) -> Referenc
     theta = theta0 + omega * time
     x = x0 + radius * (np.sin(theta) - np.sin(theta0))
     y = y0 - radius * (np.cos(theta) - np.cos(theta0))
-    velocity = np.stack([np.full_like(time, config.speed), np.full_like(time, omega)], axis=-1)
-    return ReferenceSamples(time, np.stack([x, y, theta], axis=-1), velocity)
+    velocity = stack_last(np.full_like(time, config.speed), np.full_like(time, omega))
+    return ReferenceSamples(time, stack_last(x, y, theta), velocity)
 
 
 def _line(config: ReferenceConfig, time: np.ndarray) -> ReferenceSamples:
     x0, y0, theta0 = config.start
     x = x0 + config.speed * time * np.cos(theta0)
     y = y0 + config.speed * time * np.sin(theta0)
-    pose = np.stack([x, y, np.full_like(time, theta0)], axis=-1)
-    return ReferenceSamples(time, pose, np.stack([np.full_like(time, config.speed), np.zeros_like(time)], axis=-1))
+    pose = stack_last(x, y, np.full_like(time, theta0))
+    return ReferenceSamples(time, pose, stack_last(np.full_like(time, config.speed), np.zeros_like(time)))
 
 
 def _figure_eight(config: ReferenceConfig, time: np.ndarray) -> ReferenceSamples:
@@ -114,16 +115,16 @@ def _figure_eight(config: ReferenceConfig, time: np.ndarray) -> ReferenceSamples
     amplitude = 1.5
     rate = config.speed / (amplitude * np.sqrt(2.0))
     phase = rate * time
-    local = np.stack([amplitude * np.sin(phase), 0.5 * amplitude * np.sin(2 * phase)], axis=-1)
-    d1 = np.stack([amplitude * rate * np.cos(phase), amplitude * rate * np.cos(2 * phase)], axis=-1)
-    d2 = np.stack([-amplitude * rate**2 * np.sin(phase), -2 * amplitude * rate**2 * np.sin(2 * phase)], axis=-1)
+    local = stack_last(amplitude * np.sin(phase), 0.5 * amplitude * np.sin(2 * phase))
+    d1 = stack_last(amplitude * rate * np.cos(phase), amplitude * rate * np.cos(2 * phase))
+    d2 = stack_last(-amplitude * rate**2 * np.sin(phase), -2 * amplitude * rate**2 * np.sin(2 * phase))
     turn = theta0 - np.pi / 4
     rotation = np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]])
     xy = np.array([x0, y0]) + local @ rotation.T
     heading = _continuous_heading(np.arctan2(d1[:, 1], d1[:, 0]), time, rate) + turn
     v = np.hypot(d1[:, 0], d1[:, 1])
     omega = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / v**2
-    return ReferenceSamples(time, np.column_stack([xy, heading]), np.stack([v, omega], axis=-1))
+    return ReferenceSamples(time, np.column_stack([xy, heading]), stack_last(v, omega))
 
 
 def _continuous_heading(direction: np.ndarray, time: np.ndarray, rate: float) -> np.ndarray:

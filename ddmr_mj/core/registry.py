@@ -28,6 +28,9 @@ class Registry(Mapping, Generic[T]):
         except (KeyError, TypeError):
             raise DdmrError(f"unknown {self.kind} {name!r}; choose one of {', '.join(self._entries)}") from None
 
+    def __contains__(self, name) -> bool:
+        return name in self._entries
+
     def __iter__(self) -> Iterator[str]:
         return iter(self._entries)
 

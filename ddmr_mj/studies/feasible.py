@@ -19,10 +19,10 @@ from ddmr_mj.core.budget import sample_count
 from ddmr_mj.core.closed_loop import simulate
 from ddmr_mj.core.config import PLANTS, ExperimentConfig
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
-from ddmr_mj.core.feasible import FEASIBLE_LAWS, ReferenceFunction, TractionLimits
+from ddmr_mj.core.feasible import ReferenceFunction, TractionLimits, stacked_feasible
 from ddmr_mj.core.metrics import convergence_time, indices, path_length, position_gap
 from ddmr_mj.core.references import ReferenceConfig, ReferenceSamples, sample_reference
-from ddmr_mj.core.stacked import StackedCascade, split_traces
+from ddmr_mj.core.stacked import split_traces
 from ddmr_mj.core.traces import divergence, robot_warnings
 from ddmr_mj.mj.analysis import extended_terms
 from ddmr_mj.mj.plant import MujocoPlant
@@ -108,9 +108,7 @@ def run_feasible(
                 castors=castors,
             )
         )
-        cascade = StackedCascade(
-            [FEASIBLE_LAWS[law](robot.params, limits, function, timestep) for law in laws], [len(initial)] * len(laws)
-        )
+        cascade, order = stacked_feasible(laws, robot.params, limits, function, timestep, len(initial))
         traces = simulate(
             plant,
             cascade,
@@ -122,7 +120,8 @@ def run_feasible(
             snapshot_every=snapshot_every if is_mujoco else None,
             progress=_per_run(progress, len(laws)),
         )
-        runs += [FeasibleRun(plant_name, law, part) for law, part in zip(laws, split_traces(traces, cascade.sizes))]
+        parts = split_traces(traces, [len(initial)] * len(order))
+        runs += [FeasibleRun(plant_name, law, part) for law, part in zip(order, parts)]
     runs.sort(key=lambda run: (laws.index(run.law), plants.index(run.plant)))  # the report's order: law, then plant
     factor = float(getattr(function, "speed_factor", 1.0))
     return FeasibleResult(
