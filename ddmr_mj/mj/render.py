@@ -25,6 +25,9 @@ _LINE = mujoco.mjtGeom.mjGEOM_LINE
 _FLOOR_OFFSET = 0.003  # [m] lines sit just above the floor
 _PIN = (0.15, 0.45)  # [m] height of the colour pin above each solid robot
 GHOST_ALPHA = 0.3
+# Line segments of the reference and of each trail (software GL pays per geom: ~10 us each here).
+REFERENCE_SEGMENTS = 400
+TRAIL_SEGMENTS = 300
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,7 +107,7 @@ def render_frames(
     renderer = make_renderer(model, width, height)
     datas = [mujoco.MjData(model) for _ in actors]
     camera = _FollowCamera(reference_xy)
-    reference_points = _floor(reference_xy[:: max(1, len(reference_xy) // 400)])
+    reference_points = _floor(reference_xy[:: max(1, len(reference_xy) // REFERENCE_SEGMENTS)])
     trails = [[] for _ in actors]
     images = []
     try:
@@ -146,7 +149,7 @@ def _draw(scene: mujoco.MjvScene, model, base: int, shown, first_index: int) -> 
                     geom.rgba[:3] = 0.5 * np.asarray(geom.rgba[:3]) + 0.5 * np.asarray(actor.rgba[:3])
                     geom.rgba[3] = GHOST_ALPHA
         rgba = (*actor.rgba[:3], 0.45 if actor.ghost else 0.9)
-        _add_polyline(scene, _floor(np.array(trail[:: max(1, len(trail) // 300)] + [trail[-1]])), rgba, 2.0)
+        _add_polyline(scene, _floor(np.array(trail[:: max(1, len(trail) // TRAIL_SEGMENTS)] + [trail[-1]])), rgba, 2.0)
         if not actor.ghost:
             xy = data.xpos[base][:2]
             _add_polyline(scene, np.array([[*xy, _PIN[0]], [*xy, _PIN[1]]]), actor.rgba, 6.0)
@@ -156,12 +159,16 @@ def _floor(xy: np.ndarray) -> np.ndarray:
     return np.column_stack([xy, np.full(len(xy), _FLOOR_OFFSET)])
 
 
+_ZERO3, _IDENTITY = np.zeros(3), np.eye(3).ravel()
+
+
 def _add_polyline(scene: mujoco.MjvScene, points: np.ndarray, rgba, width: float) -> None:
+    colour = np.asarray(rgba, np.float32)
     for start, end in zip(points[:-1], points[1:]):
         if scene.ngeom >= scene.maxgeom:
             return
         geom = scene.geoms[scene.ngeom]
-        mujoco.mjv_initGeom(geom, _LINE, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.asarray(rgba, np.float32))
+        mujoco.mjv_initGeom(geom, _LINE, _ZERO3, _ZERO3, _IDENTITY, colour)
         mujoco.mjv_connector(geom, _LINE, width, start, end)
         geom.category = mujoco.mjtCatBit.mjCAT_DECOR
         scene.ngeom += 1

@@ -24,7 +24,6 @@ from ddmr_mj.reports import circle, grid, references, smc_step, validation
 from ddmr_mj.reports.format import pose
 from ddmr_mj.reports.plots import LAW_NAMES
 from ddmr_mj.reports.rundir import new_run_dir, write_config
-from ddmr_mj.reports.video import label_frames, write_video
 from ddmr_mj.studies.circle import CircleResult, robot_settings, run_circle, torque_limits, total_steps
 from ddmr_mj.studies.feasible import traction_limits
 from ddmr_mj.studies.grid import grid_steps, run_grid
@@ -76,17 +75,76 @@ def run_circle_experiment(
     check_robot_steps(total_steps(config, robot.timestep), "the circle experiment")
     check_stands_and_limits(config, robot)
     stride = _video_stride(robot, fps, size, renderer)
-    with new_run_dir(out, config.reference.name) as run, _quiet_mujoco_warnings() as warnings:
+    with (
+        new_run_dir(out, config.reference.name) as run,
+        _quiet_mujoco_warnings() as warnings,
+        _VideoJob(config, run.work / f"{config.reference.name}.mp4", stride, fps, size) as video,
+    ):
         write_config(run.work, "circle", config)
         with _progress(total_steps(config, robot.timestep), progress) as update:
-            result = run_circle(config, progress=update, snapshot_every=stride)
-        video = None
-        if stride is not None:
-            video = _write_circle_video(run.work, result, video_setting, stride, fps, size).name
-        circle.write_report(run.work, result, video=video, command=command)
+            # the feasible runs come first: their video renders in a second process while the rest runs
+            result = run_circle(
+                config, progress=update, snapshot_every=stride, after_feasible=video.start_feasible if stride else None
+            )
+        if stride is not None and result.feasible is None:
+            video.start(result.reference, *_paper_actors(result, video_setting, stride))
+        circle.write_report(run.work, result, video=video.path.name if stride else None, command=command)
+        video.wait()
     if warnings:
         print(f"MuJoCo warned {len(warnings)} times; report.md lists each warning with its run")
     return run.final
+
+
+class _VideoJob:
+    """The circle video, rendered and written by one spawned worker process while this one goes on.
+
+    The worker gets plain arrays (the actors' qpos, the reference, the legend) and loads the robot
+    again from its file (a GL context does not cross processes); MuJoCo's backend is the one the
+    command line chose (``MUJOCO_GL`` is inherited). Stopped or failed, the worker is terminated.
+    """
+
+    def __init__(self, config: ExperimentConfig, path: pathlib.Path, stride: int | None, fps: float, size):
+        self.config, self.path, self.stride, self.fps, self.size = config, path, stride, fps, size
+        self.future = None
+
+    def __enter__(self):
+        from ddmr_mj.workers import executor
+
+        self._pool_context = executor("process", workers=1) if self.stride else None
+        self.pool = self._pool_context.__enter__() if self._pool_context else None
+        return self
+
+    def __exit__(self, *exc):
+        if self._pool_context is not None:
+            return self._pool_context.__exit__(*exc)
+        return False
+
+    def start_feasible(self, feasible, robot, start_rows) -> None:
+        """Start the video of the feasible runs (``run_circle``'s ``after_feasible``)."""
+        actors, legend = _feasible_actors(feasible, robot, start_rows, self.config.feasible.laws, self.stride)
+        self.start(feasible.reference, actors, legend)
+
+    def start(self, reference, actors, legend) -> None:
+        from ddmr_mj.reports.video import VideoRequest, render_video
+
+        timestep = reference.time[1] - reference.time[0]
+        request = VideoRequest(
+            self.config.robot.model,
+            self.config.robot.wheels,
+            robot_settings(self.config),
+            actors,
+            legend,
+            np.arange(len(actors[0].qpos)) * self.stride * timestep,
+            reference.pose[:, :2],
+            self.size,
+            1.0 / (self.stride * timestep),
+            self.path,
+        )
+        self.future = self.pool.submit(render_video, request)
+
+    def wait(self) -> None:
+        if self.future is not None:
+            self.future.result()
 
 
 def check_stands_and_limits(config, robot) -> None:
@@ -117,46 +175,30 @@ def _video_stride(robot, fps: float, size: tuple[int, int], renderer: str) -> in
     return max(1, int(1.0 / (fps * robot.timestep)))
 
 
-def _write_circle_video(folder, result: CircleResult, setting: str, stride: int, fps: float, size) -> pathlib.Path:
-    """The feasible cascades' MuJoCo robots with the analytic robot as a ghost over each; without
-    feasible runs, the paper cascade's MuJoCo robots under torque ``setting``."""
-    from ddmr_mj.mj.render import render_frames
-
-    config = result.config
-    if result.feasible is not None:
-        reference, actors, legend = result.feasible.reference, *_feasible_actors(result, stride)
-    else:
-        reference, actors, legend = result.reference, *_paper_actors(result, setting, stride)
-    times = np.arange(len(actors[0].qpos)) * stride * result.timestep
-    frames = render_frames(result.robot, actors, reference_xy=reference.pose[:, :2], width=size[0], height=size[1])
-    frames = label_frames(frames, times, legend)
-    return write_video(folder / f"{config.reference.name}.mp4", frames, fps=1.0 / (stride * result.timestep))
-
-
 def _colour(index: int) -> tuple[float, float, float, float]:
     return VIDEO_COLOURS[index % len(VIDEO_COLOURS)]
 
 
-def _feasible_actors(result: CircleResult, stride: int):
+def _feasible_actors(feasible, robot, start_rows, laws, stride: int):
     """The first feasible cascade from every start, the others from the first start: MuJoCo solid, analytic ghost."""
     from ddmr_mj.mj.render import Actor, qpos_from_poses
 
     actors, ghosts, legend = [], [], []
-    laws = result.config.feasible.laws
+    timestep = robot.timestep
     for law in laws:
-        solid = result.feasible.run(plant="mujoco", law=law).traces
-        ghost = result.feasible.run(plant="analytic", law=law).traces
-        angles = np.cumsum(np.nan_to_num(ghost.wheel_speeds), axis=0)[::stride] * result.timestep
+        solid = feasible.run(plant="mujoco", law=law).traces
+        ghost = feasible.run(plant="analytic", law=law).traces
+        angles = np.cumsum(np.nan_to_num(ghost.wheel_speeds), axis=0)[::stride] * timestep
         frames = len(solid.snapshots)
-        frame_times = np.arange(frames) * stride * result.timestep
-        for i, start in enumerate(result.start_rows):
+        frame_times = np.arange(frames) * stride * timestep
+        for i, start in enumerate(start_rows):
             if law != laws[0] and i > 0:
                 continue
             colour = _colour(len(actors))
             actors.append(
                 Actor(solid.snapshots[:, i], colour, frame_times < np.nan_to_num(solid.diverged_at[i], nan=np.inf))
             )
-            qpos = qpos_from_poses(result.robot, ghost.pose[::stride, i][:frames], angles[:frames, i])
+            qpos = qpos_from_poses(robot, ghost.pose[::stride, i][:frames], angles[:frames, i])
             ghosts.append(Actor(qpos, colour, np.isfinite(ghost.pose[::stride, i, 0][:frames]), ghost=True))
             legend.append((f"{LAW_NAMES[law]}, start {pose(start)}", colour))
     legend.append(("translucent: the analytic plant, same law and start", (0.8, 0.8, 0.8, 1.0)))

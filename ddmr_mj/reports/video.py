@@ -6,7 +6,9 @@ needed. The text is drawn with Pillow (a dependency of matplotlib) in its built-
 
 from __future__ import annotations
 
+import dataclasses
 import pathlib
+import signal
 
 import numpy as np
 
@@ -42,3 +44,31 @@ def write_video(path: pathlib.Path, frames: list[np.ndarray], *, fps: float) -> 
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
     mediapy.write_video(str(path), frames, fps=fps)
     return path
+
+
+@dataclasses.dataclass(frozen=True)
+class VideoRequest:
+    """Everything a worker process needs to render and write a video: plain data, no MuJoCo objects."""
+
+    model: str  # the robot's MJCF file or shipped name, as the configuration gives it
+    wheels: tuple[str, str]
+    settings: object  # ddmr_mj.mj.settings.ModelSettings
+    actors: list  # ddmr_mj.mj.render.Actor, each with its qpos per frame
+    legend: list[tuple[str, tuple[float, ...]]]
+    times: np.ndarray  # (frames,) simulated time of each frame [s]
+    reference_xy: np.ndarray  # (N, 2) the reference path [m]
+    size: tuple[int, int]  # width, height [px]
+    fps: float
+    path: pathlib.Path
+
+
+def render_video(request: VideoRequest) -> pathlib.Path:
+    """Render, label and write ``request``'s video (in a worker process: its parent handles Ctrl-C)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops this process when it is stopped
+    from ddmr_mj.mj.loading import load_robot
+    from ddmr_mj.mj.render import render_frames
+
+    robot = load_robot(request.model, wheels=request.wheels, settings=request.settings)
+    width, height = request.size
+    frames = render_frames(robot, request.actors, reference_xy=request.reference_xy, width=width, height=height)
+    return write_video(request.path, label_frames(frames, request.times, request.legend), fps=request.fps)

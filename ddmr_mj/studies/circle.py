@@ -92,7 +92,12 @@ class CircleResult:
     @property
     def start_rows(self) -> list[list[float]]:
         """The starts as the report lists them: 3 numbers at rest, 5 when moving."""
-        return [[float(v) for v in (s if s[3:].any() else s[:3])] for s in self.starts]
+        return start_rows(self.starts)
+
+
+def start_rows(starts: np.ndarray) -> list[list[float]]:
+    """(n, 5) starts as the report lists them: 3 numbers at rest, 5 when moving."""
+    return [[float(v) for v in (s if s[3:].any() else s[:3])] for s in starts]
 
 
 def experiment_starts(config: ExperimentConfig, reference: ReferenceSamples) -> np.ndarray:
@@ -128,10 +133,18 @@ def total_steps(config: ExperimentConfig, timestep: float) -> int:
 
 
 def run_circle(
-    config: ExperimentConfig, *, progress: Callable[[int], None] | None = None, snapshot_every: int | None = None
+    config: ExperimentConfig,
+    *,
+    progress: Callable[[int], None] | None = None,
+    snapshot_every: int | None = None,
+    after_feasible: Callable[[FeasibleResult, RobotModel, list[list[float]]], None] | None = None,
 ) -> CircleResult:
-    """Every combination of torque setting x outer law x inner law x plant, batched over the starts,
-    then the feasible cascades under the motor limit."""
+    """The feasible cascades under the motor limit, then every combination of torque setting x outer
+    law x inner law x plant, batched over the starts.
+
+    ``after_feasible(feasible, robot, start_rows)`` is called as soon as the feasible runs are done
+    (the circle experiment starts rendering their video then, while the paper's runs go on).
+    """
     settings = robot_settings(config)
     robot = load_robot(config.robot.model, wheels=config.robot.wheels, settings=settings)
     limits = torque_limits(config, robot)
@@ -146,6 +159,19 @@ def run_circle(
     disturbance, disturbance_factor = for_robot(config.disturbance, robot.params)
     gaussian, uncertainty = disturbance_samples(disturbance, reference.time, np.random.default_rng(config.seed))
     starts = experiment_starts(config, reference)
+    grip, friction = grip_torque(robot), tyre_friction(robot)
+    feasible = None
+    if config.feasible.laws:
+        feasible = run_feasible(
+            config,
+            robots["motor"],
+            traction_limits(robot, limits["motor"], grip, friction),
+            lambda samples: experiment_starts(config, samples),
+            progress=progress,
+            snapshot_every=snapshot_every,
+        )
+        if after_feasible is not None:
+            after_feasible(feasible, robot, start_rows(starts))
     runs = [
         Run(plant, setting, limits[setting], outer, inner, traces)
         for (plant, setting, outer, inner), traces in _paper_runs(
@@ -159,17 +185,6 @@ def run_circle(
         plant = AnalyticPlant(params, timestep=timestep, batch_size=len(starts), coriolis=config.analytic_coriolis)
         nominal = simulate(
             plant, make_cascade(config, params, "paper", "gftsmc", timestep), reference, starts, progress=progress
-        )
-    grip, friction = grip_torque(robot), tyre_friction(robot)
-    feasible = None
-    if config.feasible.laws:
-        feasible = run_feasible(
-            config,
-            robots["motor"],
-            traction_limits(robot, limits["motor"], grip, friction),
-            lambda samples: experiment_starts(config, samples),
-            progress=progress,
-            snapshot_every=snapshot_every,
         )
     return CircleResult(
         config,
