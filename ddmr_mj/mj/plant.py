@@ -84,7 +84,8 @@ class MujocoPlant:
         self._midpoint, self._heading = robot.axle_midpoint.tolist(), robot.heading.tolist()
         self._yaw = np.zeros(batch_size)
         self._single_yaw, self._single_pose = 0.0, None  # robot 0 in floats (single_state, single_step)
-        self._velocity = np.zeros(6)
+        self._velocity, self._wrench = np.zeros(6), np.zeros(6)
+        self._geom_to_wheel = {g: j for j, w in enumerate(robot.wheels) for g in w.collision_geoms}
         self.diverged_at = np.full(batch_size, np.nan)  # [s] first sample that is not a result (Plant)
         self.diverged_reason: list[str | None] = [None] * batch_size
         self._warning_log: dict[tuple[int, int], dict] = {}  # (robot, warning) -> its record
@@ -273,8 +274,7 @@ class MujocoPlant:
     def wheel_normal_force(self) -> np.ndarray:
         """Floor normal force on each wheel [N], shape (batch, 2)."""
         force = np.zeros((self.batch_size, 2))
-        wrench = np.zeros(6)
-        geom_to_wheel = {g: j for j, w in enumerate(self.robot.wheels) for g in w.collision_geoms}
+        wrench, geom_to_wheel = self._wrench, self._geom_to_wheel
         for i, data in enumerate(self.datas):
             for c in range(data.ncon):
                 contact = data.contact[c]
