@@ -729,7 +729,6 @@ class FeasibleCascade:
         )
         names = (inner,) if isinstance(inner, str) else tuple(inner)
         self.inner_laws = [BOUNDED_INNER_LAWS[name](params, limits.motor_torque, period) for name in names]
-        self.inner = self.inner_laws[0]
         self.reset()
 
     def reset(self):
@@ -759,7 +758,7 @@ class FeasibleCascade:
     def _inner_torque(self, wheel_speeds, wheel_reference, wheel_acceleration):
         """Each inner law on its block of rows."""
         if len(self.inner_laws) == 1:
-            return self.inner(wheel_speeds, wheel_reference, wheel_acceleration)
+            return self.inner_laws[0](wheel_speeds, wheel_reference, wheel_acceleration)
         rows = len(wheel_speeds) // len(self.inner_laws)
         if rows * len(self.inner_laws) != len(wheel_speeds):
             raise DdmrError(f"{len(self.inner_laws)} inner laws need equal blocks of rows, got {len(wheel_speeds)} rows")

@@ -78,56 +78,45 @@ def run_circle_experiment(
     with (
         new_run_dir(out, config.reference.name) as run,
         _quiet_mujoco_warnings() as warnings,
-        _VideoJob(config, run.work / f"{config.reference.name}.mp4", stride, fps, size) as video,
+        _video_job(config, run.work / f"{config.reference.name}.mp4", stride, size) as video,
     ):
         write_config(run.work, "circle", config)
         with _progress(total_steps(config, robot.timestep), progress) as update:
             # the feasible runs come first: their video renders in a second process while the rest runs
             result = run_circle(
-                config, progress=update, snapshot_every=stride, after_feasible=video.start_feasible if stride else None
+                config, progress=update, snapshot_every=stride, after_feasible=video and video.start_feasible
             )
-        if stride is not None and result.feasible is None:
-            video.start(result.reference, *_paper_actors(result, video_setting, stride))
-        circle.write_report(run.work, result, video=video.path.name if stride else None, command=command)
-        video.wait()
+        if video is not None and result.feasible is None:
+            video.start(result.reference, result.timestep, *_paper_actors(result, video_setting, stride))
+        circle.write_report(run.work, result, video=video and video.path.name, command=command)
+        if video is not None:
+            video.wait()
     if warnings:
         print(f"MuJoCo warned {len(warnings)} times; report.md lists each warning with its run")
     return run.final
 
 
 class _VideoJob:
-    """The circle video, rendered and written by one spawned worker process while this one goes on.
+    """The circle video, rendered and written by a worker process while this one goes on.
 
     The worker gets plain arrays (the actors' qpos, the reference, the legend) and loads the robot
     again from its file (a GL context does not cross processes); MuJoCo's backend is the one the
-    command line chose (``MUJOCO_GL`` is inherited). Stopped or failed, the worker is terminated.
+    command line chose (``MUJOCO_GL`` is inherited).
     """
 
-    def __init__(self, config: ExperimentConfig, path: pathlib.Path, stride: int | None, fps: float, size):
-        self.config, self.path, self.stride, self.fps, self.size = config, path, stride, fps, size
+    def __init__(self, pool, config: ExperimentConfig, path: pathlib.Path, stride: int, size):
+        self.pool, self.config, self.path, self.stride, self.size = pool, config, path, stride, size
         self.future = None
-
-    def __enter__(self):
-        from ddmr_mj.workers import executor
-
-        self._pool_context = executor("process", workers=1) if self.stride else None
-        self.pool = self._pool_context.__enter__() if self._pool_context else None
-        return self
-
-    def __exit__(self, *exc):
-        if self._pool_context is not None:
-            return self._pool_context.__exit__(*exc)
-        return False
 
     def start_feasible(self, feasible, robot, start_rows) -> None:
         """Start the video of the feasible runs (``run_circle``'s ``after_feasible``)."""
         actors, legend = _feasible_actors(feasible, robot, start_rows, self.config.feasible.laws, self.stride)
-        self.start(feasible.reference, actors, legend)
+        self.start(feasible.reference, robot.timestep, actors, legend)
 
-    def start(self, reference, actors, legend) -> None:
+    def start(self, reference, timestep: float, actors, legend) -> None:
+        """Start rendering ``actors`` over ``reference`` (samples every ``timestep`` [s])."""
         from ddmr_mj.reports.video import VideoRequest, render_video
 
-        timestep = reference.time[1] - reference.time[0]
         request = VideoRequest(
             self.config.robot.model,
             self.config.robot.wheels,
@@ -145,6 +134,19 @@ class _VideoJob:
     def wait(self) -> None:
         if self.future is not None:
             self.future.result()
+
+
+@contextlib.contextmanager
+def _video_job(config: ExperimentConfig, path: pathlib.Path, stride: int | None, size):
+    """A :class:`_VideoJob` on one spawned worker (none without a renderer); stopped or failed, the
+    worker is terminated (:func:`ddmr_mj.workers.executor`)."""
+    if stride is None:
+        yield None
+        return
+    from ddmr_mj.workers import executor
+
+    with executor("process", workers=1) as pool:
+        yield _VideoJob(pool, config, path, stride, size)
 
 
 def check_stands_and_limits(config, robot) -> None:
