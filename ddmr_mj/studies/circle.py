@@ -29,7 +29,7 @@ from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.robot import RobotModel
 from ddmr_mj.mj.settings import ModelSettings
-from ddmr_mj.studies.feasible import FeasibleResult, feasible_steps, run_feasible, traction_limits
+from ddmr_mj.studies.feasible import FeasibleResult, feasible_steps, per_run_progress, run_feasible, traction_limits
 
 # Table 2 and Table 3 of the paper (its "GFTSMC-GTFSMC" and "GFTSMC-SMC" columns): ITSE, IAE, ITAE.
 PAPER_TABLE2 = {
@@ -245,7 +245,7 @@ def _paper_runs(config, robots, limits, reference, starts, disturbance, progress
                 torque_limit=limit,
                 measure_contacts=is_mujoco,
                 snapshot_every=snapshot_every if is_mujoco else None,
-                progress=None if progress is None else (lambda steps: progress(steps * len(pairs))),
+                progress=per_run_progress(progress, len(pairs)),
             )
             for (outer, inner), part in zip(pairs, split_traces(traces, cascade.sizes)):
                 done[plant_name, setting, outer, inner] = part

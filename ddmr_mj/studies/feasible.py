@@ -118,7 +118,7 @@ def run_feasible(
             torque_limit=limits.motor_torque,
             measure_contacts=is_mujoco,
             snapshot_every=snapshot_every if is_mujoco else None,
-            progress=_per_run(progress, len(laws)),
+            progress=per_run_progress(progress, len(laws)),
         )
         parts = split_traces(traces, [len(initial)] * len(order))
         runs += [FeasibleRun(plant_name, law, part) for law, part in zip(order, parts)]
@@ -129,7 +129,7 @@ def run_feasible(
     )
 
 
-def _per_run(progress: Callable[[int], None] | None, runs: int) -> Callable[[int], None] | None:
+def per_run_progress(progress: Callable[[int], None] | None, runs: int) -> Callable[[int], None] | None:
     """``progress`` counting the steps of ``runs`` stacked runs (it counts the steps of each run)."""
     return None if progress is None else (lambda steps: progress(steps * runs))
 
