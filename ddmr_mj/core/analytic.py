@@ -28,12 +28,16 @@ the paper's ideal one.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from ddmr_mj.core import kernels
 from ddmr_mj.core.castor import CastorDrag
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.friction import DryFriction, stuck_target
 from ddmr_mj.core.joint_terms import WheelJointTerms
+from ddmr_mj.core.kernels import kernel
 from ddmr_mj.core.params import RobotParams, apply_2x2
 from ddmr_mj.core.plant import BAD_TORQUE, MAX_VALUE, as_batch, check_timestep, mark_diverged, torque_input
 from ddmr_mj.core.registry import Registry
@@ -103,6 +107,38 @@ def state_derivative(
     return derivative
 
 
+@kernel
+def _derivative_row(state, torque_r, torque_l, kinematics, inverse_inertia, coefficient, eq33, damping_r, damping_l):
+    """d/dt of one robot's state (x, y, theta, w_r, w_l): :func:`state_derivative`'s arithmetic."""
+    theta, right, left = state[2], state[3], state[4]
+    k00, k01, k10, k11 = kinematics
+    linear = k00 * right + k01 * left
+    coriolis_r, coriolis_l = kernels.coriolis(right, left, coefficient, eq33)
+    net_r, net_l = torque_r - coriolis_r, torque_l - coriolis_l
+    if damping_r == damping_r:  # NaN: no damping term (the ideal model)
+        net_r, net_l = net_r - damping_r * right, net_l - damping_l * left
+    i00, i01, i10, i11 = inverse_inertia
+    acceleration_r, acceleration_l = kernels.apply_2x2(i00, i01, i10, i11, net_r, net_l)
+    return np.array(
+        (linear * math.cos(theta), linear * math.sin(theta), k10 * right + k11 * left, acceleration_r, acceleration_l)
+    )
+
+
+@kernel
+def _rk4_rows(states, torque, h, kinematics, inverse_inertia, coefficient, eq33, damping_r, damping_l):
+    """One RK4 step of every robot under its torque held over the step (``torque`` (batch, 2))."""
+    out = np.empty_like(states)
+    terms = (kinematics, inverse_inertia, coefficient, eq33, damping_r, damping_l)
+    for i in range(len(states)):
+        state, tau_r, tau_l = states[i], torque[i, 0], torque[i, 1]
+        k1 = _derivative_row(state, tau_r, tau_l, *terms)
+        k2 = _derivative_row(state + 0.5 * h * k1, tau_r, tau_l, *terms)
+        k3 = _derivative_row(state + 0.5 * h * k2, tau_r, tau_l, *terms)
+        k4 = _derivative_row(state + h * k3, tau_r, tau_l, *terms)
+        out[i] = state + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+    return out
+
+
 _BLOWN_UP = "the analytic state was not finite (NaN, infinite or beyond 1e10)"
 
 
@@ -169,6 +205,12 @@ class AnalyticPlant:
         self._dry_friction = (
             DryFriction(params.inverse_wheel_space_inertia, self._friction_rows, self._disks) if rows else None
         )
+        params_terms = kernels.matrix_entries(params.forward_kinematics), kernels.matrix_entries(
+            params.inverse_wheel_space_inertia
+        )
+        coefficient = params.coriolis_coefficient if self.coriolis == "derived" else params.paper_coriolis_coefficient
+        damping = (math.nan, math.nan) if self._damping is None else tuple(float(d) for d in self._damping)
+        self._rk4_terms = params_terms + (float(coefficient), self.coriolis == "eq33") + damping
         self._state = np.zeros((batch_size, 5))
         self._time = 0.0
         self.diverged_at = np.full(batch_size, np.nan)  # [s], NaN while the state stays finite
@@ -236,10 +278,6 @@ class AnalyticPlant:
         return self._dry_friction.impulse(free_speeds, self._friction_limits, target) @ rows
 
     def _rk4(self, state: np.ndarray, torque: np.ndarray) -> np.ndarray:
-        h = self.timestep
-        f = lambda s: state_derivative(self.params, s, torque, self.coriolis, self._damping)  # noqa: E731
-        k1 = f(state)
-        k2 = f(state + 0.5 * h * k1)
-        k3 = f(state + 0.5 * h * k2)
-        k4 = f(state + h * k3)
-        return state + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        """One RK4 step of :func:`state_derivative` (compiled: :func:`_rk4_rows`)."""
+        torque = np.ascontiguousarray(np.broadcast_to(torque, (len(state), 2)), dtype=float)
+        return _rk4_rows(state, torque, self.timestep, *self._rk4_terms)

@@ -175,10 +175,15 @@ def run_closed_loop(
     plant.reset(starts[:, :3], apply_2x2(plant.params.inverse_kinematics, starts[:, 3:]))
     cascade.reset()
     after_step = getattr(plant, "measures_after_step", False)
+    # every robot's reference and disturbance at each sample, as read-only views (no copies)
+    batch = plant.batch_size
+    reference_poses = np.broadcast_to(reference.pose[:, None, :], (steps, batch, 3))
+    reference_velocities = np.broadcast_to(reference.velocity[:, None, :], (steps, batch, 2))
+    if disturbance.ndim == 2:
+        disturbance = np.broadcast_to(disturbance[:, None, :], (steps, batch, 2))
     for k in range(steps):
         pose, speeds = plant.pose, plant.wheel_speeds
-        reference_pose = np.broadcast_to(reference.pose[k], pose.shape)
-        reference_velocity = np.broadcast_to(reference.velocity[k], speeds.shape)
+        reference_pose, reference_velocity = reference_poses[k], reference_velocities[k]
         torque_command, command, wheel_reference = cascade(pose, speeds, reference_pose, reference_velocity)
         torque = np.clip(torque_command, -torque_limit, torque_limit)
         record(k, pose, speeds, command, wheel_reference, torque_command, torque)

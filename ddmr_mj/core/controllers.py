@@ -34,9 +34,10 @@ import math
 
 import numpy as np
 
-from ddmr_mj.core.arrays import stack_last
-from ddmr_mj.core.analytic import CORIOLIS_MODELS, coriolis_torque
+from ddmr_mj.core import kernels
+from ddmr_mj.core.analytic import CORIOLIS_MODELS
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.kernels import kernel
 from ddmr_mj.core.params import RobotParams, apply_2x2
 from ddmr_mj.core.registry import Registry
 from ddmr_mj.core.schema import setting
@@ -115,10 +116,17 @@ class InnerLawConfig:
 
 def posture_error(pose: np.ndarray, reference_pose: np.ndarray) -> np.ndarray:
     """Eq. (12): (x_e, y_e, theta_e), the reference pose seen from the robot; shapes (batch, 3)."""
-    dx = reference_pose[:, 0] - pose[:, 0]
-    dy = reference_pose[:, 1] - pose[:, 1]
-    cos, sin = np.cos(pose[:, 2]), np.sin(pose[:, 2])
-    return stack_last(cos * dx + sin * dy, -sin * dx + cos * dy, reference_pose[:, 2] - pose[:, 2])
+    return _posture_error_rows(kernels.rows_of(pose), kernels.rows_of(reference_pose))
+
+
+@kernel
+def _posture_error_rows(pose, reference_pose):
+    out = np.empty((len(pose), 3))
+    for i in range(len(pose)):
+        out[i, 0], out[i, 1], out[i, 2] = kernels.posture_error(
+            pose[i, 0], pose[i, 1], pose[i, 2], reference_pose[i, 0], reference_pose[i, 1], reference_pose[i, 2]
+        )
+    return out
 
 
 def finite_reaching_time(initial: float, *, alpha: float, beta: float, p: int, q: int) -> float:
@@ -136,6 +144,62 @@ class OuterCommand:
     error: np.ndarray  # (batch, 3): x_e [m], y_e [m], theta_e [rad], Eq. (12)
     surface: np.ndarray  # (batch, 2): the sliding variables theta_e [rad] and z or its analogue [m]
 
+    @classmethod
+    def from_rows(cls, rows: np.ndarray) -> OuterCommand:
+        """From the (batch, 7) rows of an outer law's batch kernel: v, omega, x_e, y_e, theta_e, s_1, s_2."""
+        return cls(rows[:, 0:2], rows[:, 2:5], rows[:, 5:7])
+
+
+# Outer laws: a row kernel (one robot's pose, reference pose and reference velocity, then the law's
+# gains, in floats) returns (v, omega, x_e, y_e, theta_e, surface_1, surface_2); the batch kernel runs
+# it on every row.
+
+
+@kernel
+def paper_outer_row(x, y, theta, x_d, y_d, theta_d, v_d, omega_d, alpha, beta, exponent):
+    """Eqs. (12)-(24) for one robot."""
+    x_e, y_e, theta_e = kernels.posture_error(x, y, theta, x_d, y_d, theta_d)
+    z = x_e - y_e  # Eq. (18)
+    omega = omega_d + alpha * theta_e + beta * kernels.sig(theta_e, exponent)  # Eq. (15)
+    v = y_e * omega_d + v_d + x_e * omega_d + alpha * z + beta * kernels.sig(z, exponent)  # Eq. (24)
+    return v, omega, x_e, y_e, theta_e, theta_e, z
+
+
+@kernel
+def _paper_outer_rows(pose, reference_pose, reference_velocity, alpha, beta, exponent):
+    out = np.empty((len(pose), 7))
+    for i in range(len(pose)):
+        row = paper_outer_row(
+            pose[i, 0], pose[i, 1], pose[i, 2], reference_pose[i, 0], reference_pose[i, 1], reference_pose[i, 2],
+            reference_velocity[i, 0], reference_velocity[i, 1], alpha, beta, exponent,
+        )  # fmt: skip
+        for j in range(7):
+            out[i, j] = row[j]
+    return out
+
+
+@kernel
+def corrected_outer_row(x, y, theta, x_d, y_d, theta_d, v_d, omega_d, alpha, beta, exponent, lateral_gain):
+    """The corrected outer law (docs/corrected-outer-law.md) for one robot."""
+    x_e, y_e, theta_e = kernels.posture_error(x, y, theta, x_d, y_d, theta_d)
+    sin_e = math.sin(theta_e)
+    v = v_d * math.cos(theta_e) + alpha * x_e + beta * kernels.sig(x_e, exponent)
+    omega = omega_d + lateral_gain * v_d * y_e + alpha * sin_e + beta * kernels.sig(sin_e, exponent)
+    return v, omega, x_e, y_e, theta_e, theta_e, x_e
+
+
+@kernel
+def _corrected_outer_rows(pose, reference_pose, reference_velocity, alpha, beta, exponent, lateral_gain):
+    out = np.empty((len(pose), 7))
+    for i in range(len(pose)):
+        row = corrected_outer_row(
+            pose[i, 0], pose[i, 1], pose[i, 2], reference_pose[i, 0], reference_pose[i, 1], reference_pose[i, 2],
+            reference_velocity[i, 0], reference_velocity[i, 1], alpha, beta, exponent, lateral_gain,
+        )  # fmt: skip
+        for j in range(7):
+            out[i, j] = row[j]
+    return out
+
 
 class PaperKinematicGFTSMC:
     """The paper's outer kinematic GFTSMC, Eqs. (12)-(24), with the exponent q/p < 1.
@@ -143,23 +207,26 @@ class PaperKinematicGFTSMC:
     Args:
         config: alpha, beta [1/s and units^(1-q/p)/s] and p, q of Eqs. (13) and (19)
             (paper-notes 8: (19)-(24) print the exponent p/q).
+
+    ``row_kernel(x, y, theta, x_d, y_d, theta_d, v_d, omega_d, *gains)`` is the law for one robot in
+    floats; a single-robot loop calls it directly (:mod:`ddmr_mj.core.single`).
     """
 
     name = "paper"
+    row_kernel = staticmethod(paper_outer_row)
+    _rows = staticmethod(_paper_outer_rows)
 
     def __init__(self, config: OuterLawConfig = OuterLawConfig()):
         self.config = config
         self.alpha, self.beta, self.exponent = config.alpha, config.beta, config.exponent
+        self.gains = (float(self.alpha), float(self.beta), float(self.exponent))
 
     def __call__(self, pose: np.ndarray, reference_pose: np.ndarray, reference_velocity: np.ndarray) -> OuterCommand:
         """(v, omega) for poses (batch, 3), reference poses (batch, 3), reference (v_d, omega_d) (batch, 2)."""
-        error = posture_error(pose, reference_pose)
-        x_e, y_e, theta_e = error[:, 0], error[:, 1], error[:, 2]
-        v_d, omega_d = reference_velocity[:, 0], reference_velocity[:, 1]
-        z = x_e - y_e  # Eq. (18)
-        omega = omega_d + self.alpha * theta_e + self.beta * sig(theta_e, self.exponent)  # Eq. (15)
-        v = y_e * omega_d + v_d + x_e * omega_d + self.alpha * z + self.beta * sig(z, self.exponent)  # Eq. (24)
-        return OuterCommand(stack_last(v, omega), error, stack_last(theta_e, z))
+        rows = self._rows(
+            kernels.rows_of(pose), kernels.rows_of(reference_pose), kernels.rows_of(reference_velocity), *self.gains
+        )
+        return OuterCommand.from_rows(rows)
 
 
 class CorrectedKinematicGFTSMC(PaperKinematicGFTSMC):
@@ -180,33 +247,88 @@ class CorrectedKinematicGFTSMC(PaperKinematicGFTSMC):
     """
 
     name = "corrected"
+    row_kernel = staticmethod(corrected_outer_row)
+    _rows = staticmethod(_corrected_outer_rows)
 
     def __init__(self, config: OuterLawConfig = OuterLawConfig()):
         super().__init__(config)
         self.lateral_gain = config.lateral_gain
+        self.gains += (float(self.lateral_gain),)
 
-    def __call__(self, pose: np.ndarray, reference_pose: np.ndarray, reference_velocity: np.ndarray) -> OuterCommand:
-        error = posture_error(pose, reference_pose)
-        x_e, y_e, theta_e = error[:, 0], error[:, 1], error[:, 2]
-        v_d, omega_d = reference_velocity[:, 0], reference_velocity[:, 1]
-        sin_e = np.sin(theta_e)
-        v = v_d * np.cos(theta_e) + self.alpha * x_e + self.beta * sig(x_e, self.exponent)
-        omega = omega_d + self.lateral_gain * v_d * y_e + self.alpha * sin_e + self.beta * sig(sin_e, self.exponent)
-        return OuterCommand(stack_last(v, omega), error, stack_last(theta_e, x_e))
+
+# Inner laws: a row kernel (one robot's wheel speeds, wheel-speed references and their
+# accelerations, then the model's M and C and the law's gains) returns (tau_r, tau_l).
+
+
+@kernel
+def _model_inversion(right, left, acceleration_r, acceleration_l, m00, m01, m10, m11, coefficient, eq33):
+    """tau = M dw_cmd + C(w) for one robot [N m]."""
+    inertial_r, inertial_l = kernels.apply_2x2(m00, m01, m10, m11, acceleration_r, acceleration_l)
+    coriolis_r, coriolis_l = kernels.coriolis(right, left, coefficient, eq33)
+    return inertial_r + coriolis_r, inertial_l + coriolis_l
+
+
+@kernel
+def gftsmc_inner_row(right, left, reference_r, reference_l, acceleration_r, acceleration_l, m00, m01, m10, m11, coefficient, eq33, alpha, beta, exponent):  # fmt: skip
+    """Eqs. (29)-(34) for one robot: dw_cmd = dw_ref - e', e' = -alpha e - beta sig(e)^(q/p)."""
+    error_r, error_l = reference_r - right, reference_l - left
+    rate_r = -alpha * error_r - beta * kernels.sig(error_r, exponent)
+    rate_l = -alpha * error_l - beta * kernels.sig(error_l, exponent)
+    return _model_inversion(right, left, acceleration_r - rate_r, acceleration_l - rate_l, m00, m01, m10, m11, coefficient, eq33)  # fmt: skip
+
+
+@kernel
+def smc_inner_row(right, left, reference_r, reference_l, acceleration_r, acceleration_l, m00, m01, m10, m11, coefficient, eq33, eta):  # fmt: skip
+    """Eqs. (36)-(40) for one robot: dw_cmd = dw_ref + eta sign(e)."""
+    error_r, error_l = reference_r - right, reference_l - left
+    command_r = acceleration_r + eta * kernels.sign(error_r)
+    command_l = acceleration_l + eta * kernels.sign(error_l)
+    return _model_inversion(right, left, command_r, command_l, m00, m01, m10, m11, coefficient, eq33)
+
+
+@kernel
+def _gftsmc_inner_rows(speeds, references, accelerations, m00, m01, m10, m11, coefficient, eq33, alpha, beta, exponent):  # fmt: skip
+    out = np.empty((len(speeds), 2))
+    for i in range(len(speeds)):
+        out[i, 0], out[i, 1] = gftsmc_inner_row(
+            speeds[i, 0], speeds[i, 1], references[i, 0], references[i, 1], accelerations[i, 0], accelerations[i, 1],
+            m00, m01, m10, m11, coefficient, eq33, alpha, beta, exponent,
+        )  # fmt: skip
+    return out
+
+
+@kernel
+def _smc_inner_rows(speeds, references, accelerations, m00, m01, m10, m11, coefficient, eq33, eta):
+    out = np.empty((len(speeds), 2))
+    for i in range(len(speeds)):
+        out[i, 0], out[i, 1] = smc_inner_row(
+            speeds[i, 0], speeds[i, 1], references[i, 0], references[i, 1], accelerations[i, 0], accelerations[i, 1],
+            m00, m01, m10, m11, coefficient, eq33, eta,
+        )  # fmt: skip
+    return out
 
 
 class _ModelInversion:
-    """tau = M dw_cmd + C(w): the Lagrange model (10)-(11) solved for the torque."""
+    """tau = M dw_cmd + C(w): the Lagrange model (10)-(11) solved for the torque.
+
+    ``row_kernel(right, left, reference_r, reference_l, acceleration_r, acceleration_l, *gains)``
+    is the law for one robot in floats; ``gains`` holds M, C's coefficient and the law's own gains.
+    """
 
     def __init__(self, params: RobotParams, config: InnerLawConfig):
         self.params = params
         self.config = config
         self.coriolis = config.coriolis
-
-    def torque(self, wheel_speeds: np.ndarray, commanded_acceleration: np.ndarray) -> np.ndarray:
-        return apply_2x2(self.params.wheel_space_inertia, commanded_acceleration) + coriolis_torque(
-            self.params, wheel_speeds, self.coriolis
+        coefficient = params.coriolis_coefficient if self.coriolis == "derived" else params.paper_coriolis_coefficient
+        self.model_terms = kernels.matrix_entries(params.wheel_space_inertia) + (
+            float(coefficient),
+            self.coriolis == "eq33",
         )
+
+    def __call__(self, wheel_speeds, reference_speeds, reference_accelerations) -> np.ndarray:
+        """Wheel torques [N m], (batch, 2), from speeds, reference speeds [rad/s] and accelerations [rad/s^2]."""
+        rows = kernels.rows_of
+        return self._rows(rows(wheel_speeds), rows(reference_speeds), rows(reference_accelerations), *self.gains)
 
 
 class WheelSpeedGFTSMC(_ModelInversion):
@@ -223,19 +345,17 @@ class WheelSpeedGFTSMC(_ModelInversion):
     """
 
     name = "gftsmc"
+    row_kernel = staticmethod(gftsmc_inner_row)
+    _rows = staticmethod(_gftsmc_inner_rows)
 
     def __init__(self, params: RobotParams, config: InnerLawConfig = InnerLawConfig()):
         super().__init__(params, config)
         self.alpha, self.beta, self.exponent = config.alpha, config.beta, config.exponent
+        self.gains = self.model_terms + (float(self.alpha), float(self.beta), float(self.exponent))
 
     def error_rate(self, error: np.ndarray) -> np.ndarray:
         """The error dynamics the law imposes, e' [rad/s^2]."""
         return -self.alpha * error - self.beta * sig(error, self.exponent)
-
-    def __call__(self, wheel_speeds, reference_speeds, reference_accelerations) -> np.ndarray:
-        """Wheel torques [N m], (batch, 2), from speeds, reference speeds [rad/s] and accelerations [rad/s^2]."""
-        error = reference_speeds - wheel_speeds
-        return self.torque(wheel_speeds, reference_accelerations - self.error_rate(error))
 
     def surface(self, error: np.ndarray, error_rate: np.ndarray) -> np.ndarray:
         """s of Eq. (31) from measured e and e' [rad/s^2]."""
@@ -251,14 +371,13 @@ class WheelSpeedSMC(_ModelInversion):
     """
 
     name = "smc"
+    row_kernel = staticmethod(smc_inner_row)
+    _rows = staticmethod(_smc_inner_rows)
 
     def __init__(self, params: RobotParams, config: InnerLawConfig = InnerLawConfig()):
         super().__init__(params, config)
         self.eta = config.eta
-
-    def __call__(self, wheel_speeds, reference_speeds, reference_accelerations) -> np.ndarray:
-        error = reference_speeds - wheel_speeds
-        return self.torque(wheel_speeds, reference_accelerations + self.eta * np.sign(error))
+        self.gains = self.model_terms + (float(self.eta),)
 
     def surface(self, error: np.ndarray, error_rate: np.ndarray) -> np.ndarray:
         return error

@@ -74,24 +74,26 @@ import math
 
 import numpy as np
 
-from ddmr_mj.core.arrays import stack_last
+from ddmr_mj.core import kernels
 from ddmr_mj.core.analytic import coriolis_torque
-from ddmr_mj.core.controllers import OuterCommand, posture_error, sig
+from ddmr_mj.core.controllers import OuterCommand, posture_error
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.kernels import kernel
 from ddmr_mj.core.metrics import wrap_angle
 from ddmr_mj.core.params import RobotParams, apply_2x2
 from ddmr_mj.core.registry import Registry
 from ddmr_mj.core.stacked import StackedCascade
 
 
-def bounded_sliding(s: np.ndarray, alpha: float, beta: float, exponent: float) -> np.ndarray:
+@kernel
+def bounded_sliding(s: float, alpha: float, beta: float, exponent: float) -> float:
     """g(s) = (alpha s + beta sig(s)^exponent)/(alpha + beta) for s clipped to [-1, 1]; |g| <= 1.
 
     Odd, increasing, s g(s) > 0 for s != 0: the GFTSMC reaching law, normalised so that its
     bound is known. Near zero the fractional power dominates (finite-time character).
     """
-    s = np.clip(s, -1.0, 1.0)
-    return (alpha * s + beta * sig(s, exponent)) / (alpha + beta)
+    s = kernels.clip(s, -1.0, 1.0)
+    return (alpha * s + beta * kernels.sig(s, exponent)) / (alpha + beta)
 
 
 def _positive(name: str, value: float) -> float:
@@ -234,16 +236,55 @@ class TractionLimits:
         return float(min(factors))
 
 
-def _largest_step(base: np.ndarray, step: np.ndarray, budget: float) -> np.ndarray:
-    """Largest lambda in [0, 1], (batch,), with |base_i + lambda step_i| <= budget for both wheels.
+@kernel
+def _largest_step_1(base: float, step: float, budget: float) -> float:
+    """Largest lambda >= 0 with |base + lambda step| <= budget for one wheel (inf for no step)."""
+    if step > 0:
+        upper = (budget - base) / step
+    elif step < 0:
+        upper = (-budget - base) / step
+    else:
+        upper = kernels.INF
+    return kernels.maximum(upper, 0.0)
+
+
+@kernel
+def largest_step(base_r, base_l, step_r, step_l, budget):
+    """Largest lambda in [0, 1] with |base_i + lambda step_i| <= budget for both wheels.
 
     Where |base_i| already exceeds the budget the step is allowed only if it reduces |base_i|.
     """
-    lam = np.ones(base.shape[:-1])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        upper = np.where(step > 0, (budget - base) / step, np.where(step < 0, (-budget - base) / step, np.inf))
-    upper = np.clip(upper, 0.0, None)
-    return np.minimum(lam, np.min(upper, axis=-1))
+    upper = kernels.minimum(_largest_step_1(base_r, step_r, budget), _largest_step_1(base_l, step_l, budget))
+    return kernels.minimum(1.0, upper)
+
+
+@kernel
+def _largest_steps(base, step, budget):
+    out = np.empty(len(base))
+    for i in range(len(base)):
+        out[i] = largest_step(base[i, 0], base[i, 1], step[i, 0], step[i, 1], budget)
+    return out
+
+
+def _largest_step(base: np.ndarray, step: np.ndarray, budget: float) -> np.ndarray:
+    """:func:`largest_step` of every row, (batch,), of (batch, 2) arrays."""
+    return _largest_steps(kernels.rows_of(base), kernels.rows_of(step), float(budget))
+
+
+@kernel
+def acceleration_scale_row(v, omega, dv, domega, budget, kinematics, inertia, coefficient):
+    """:meth:`TractionLimits.acceleration_scale` for one robot: the largest factor in [0, 1] of the
+    body acceleration (dv, domega) whose wheel torque at body velocity (v, omega) fits ``budget``."""
+    k00, k01, k10, k11 = kinematics
+    m00, m01, m10, m11 = inertia
+    speed_r, speed_l = kernels.apply_2x2(k00, k01, k10, k11, v, omega)
+    coriolis_r, coriolis_l = kernels.coriolis(speed_r, speed_l, coefficient, False)
+    # required_torque at zero velocity, term for term (C(0) adds signed zeros)
+    acc_r, acc_l = kernels.apply_2x2(k00, k01, k10, k11, dv, domega)
+    zero_r, zero_l = kernels.apply_2x2(k00, k01, k10, k11, 0.0, 0.0)
+    c0_r, c0_l = kernels.coriolis(zero_r, zero_l, coefficient, False)
+    inertial_r, inertial_l = kernels.apply_2x2(m00, m01, m10, m11, acc_r, acc_l)
+    return largest_step(coriolis_r, coriolis_l, inertial_r + c0_r, inertial_l + c0_l, budget)
 
 
 class BoundedKinematicGFTSMC:
@@ -274,16 +315,16 @@ class BoundedKinematicGFTSMC:
         if not 0 < lateral_exponent <= 1:
             raise DdmrError(f"lateral exponent must be in (0, 1], got {lateral_exponent!r}")
         self.lateral_exponent = float(lateral_exponent)
-
-    def lateral_shape(self, x_e, y_e, rho):
-        """(y_e/r) (r/rho)^a, r = |(x_e, y_e)|: = y_e/rho for a = 1; ~ sig(y_e/l)^a near zero; |.| <= 1."""
-        a = self.lateral_exponent
-        if a == 1.0:
-            return y_e / rho
-        r = np.hypot(x_e, y_e)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            shape = y_e * r ** (a - 1) / rho**a
-        return np.where(r > 0, shape, 0.0)
+        self.gains = (
+            self.speed_gain,
+            self.turn_gain,
+            self.lateral_gain,
+            self.length,
+            self.alpha,
+            self.beta,
+            float(self.exponent),
+            self.lateral_exponent,
+        )
 
     def bounds(self, reference_speed: float, reference_turn_rate: float) -> tuple[float, float]:
         """(max |v| [m/s], max |omega| [rad/s]) the law can command."""
@@ -293,19 +334,52 @@ class BoundedKinematicGFTSMC:
         )
 
     def __call__(self, pose, reference_pose, reference_velocity) -> OuterCommand:
-        error = posture_error(pose, reference_pose)
-        error[:, 2] = wrap_angle(error[:, 2])
-        x_e, y_e, theta_e = error[:, 0], error[:, 1], error[:, 2]
-        v_d, omega_d = reference_velocity[:, 0], reference_velocity[:, 1]
-        rho = np.sqrt(self.length**2 + x_e**2 + y_e**2)
-        sin_e = np.sin(theta_e)
-        v = v_d * np.cos(theta_e) + self.speed_gain * bounded_sliding(x_e / rho, self.alpha, self.beta, self.exponent)
-        omega = (
-            omega_d
-            + self.lateral_gain * v_d * self.lateral_shape(x_e, y_e, rho)
-            + self.turn_gain * bounded_sliding(sin_e, self.alpha, self.beta, self.exponent)
+        rows = _bounded_outer_rows(
+            kernels.rows_of(pose), kernels.rows_of(reference_pose), kernels.rows_of(reference_velocity), self.gains
         )
-        return OuterCommand(stack_last(v, omega), error, stack_last(theta_e, x_e))
+        return OuterCommand.from_rows(rows)
+
+
+@kernel
+def lateral_shape(x_e, y_e, rho, a):
+    """(y_e/r) (r/rho)^a, r = |(x_e, y_e)|, of :class:`BoundedKinematicGFTSMC`: y_e/rho for a = 1;
+    ~ sig(y_e/l)^a near zero; |.| <= 1; 0 at r = 0."""
+    if a == 1.0:
+        return y_e / rho
+    r = math.hypot(x_e, y_e)
+    if not r > 0:
+        return 0.0
+    return y_e * r ** (a - 1) / rho**a
+
+
+@kernel
+def bounded_outer_row(x, y, theta, x_d, y_d, theta_d, v_d, omega_d, gains):
+    """:class:`BoundedKinematicGFTSMC` for one robot: (v, omega, x_e, y_e, theta_e wrapped, theta_e, x_e)."""
+    speed_gain, turn_gain, lateral_gain, length, alpha, beta, exponent, lateral_exponent = gains
+    x_e, y_e, theta_e = kernels.posture_error(x, y, theta, x_d, y_d, theta_d)
+    theta_e = kernels.wrap_angle(theta_e)
+    rho = math.sqrt(length**2 + x_e**2 + y_e**2)
+    sin_e = math.sin(theta_e)
+    v = v_d * math.cos(theta_e) + speed_gain * bounded_sliding(x_e / rho, alpha, beta, exponent)
+    omega = (
+        omega_d
+        + lateral_gain * v_d * lateral_shape(x_e, y_e, rho, lateral_exponent)
+        + turn_gain * bounded_sliding(sin_e, alpha, beta, exponent)
+    )
+    return v, omega, x_e, y_e, theta_e, theta_e, x_e
+
+
+@kernel
+def _bounded_outer_rows(pose, reference_pose, reference_velocity, gains):
+    out = np.empty((len(pose), 7))
+    for i in range(len(pose)):
+        row = bounded_outer_row(
+            pose[i, 0], pose[i, 1], pose[i, 2], reference_pose[i, 0], reference_pose[i, 1], reference_pose[i, 2],
+            reference_velocity[i, 0], reference_velocity[i, 1], gains,
+        )  # fmt: skip
+        for j in range(7):
+            out[i, j] = row[j]
+    return out
 
 
 class ReferenceFunction:
@@ -345,6 +419,12 @@ class ReferenceFunction:
         )
         velocity = both.velocity
         return both.pose[:n], velocity[:n], (velocity[n : 2 * n] - velocity[2 * n :]) / (2 * h)
+
+    def pose_velocity(self, sigma: np.ndarray):
+        """(pose (B,3), velocity (B,2)) at reference times sigma (B,) [s]: :meth:`samples` without the
+        acceleration, in one evaluation instead of three."""
+        samples = self._sample(self.name, sigma, speed=self.speed, turn_rate=self.turn_rate, start=self.start)
+        return samples.pose, samples.velocity
 
     def scaled(self, limits: TractionLimits, share: float, lateral_share: float) -> ReferenceFunction:
         """This reference at the largest speed factor <= 1 that fits ``share`` of the limits
@@ -515,7 +595,7 @@ class FeasibleGovernor:
         batch = len(pose)
         self.pose = np.array(pose, dtype=float)
         self.velocity = np.array(velocity, dtype=float)
-        self._previous_command = None
+        self._previous_command, self._has_previous = np.zeros((batch, 2)), False
         self.time = 0.0
         ref = self.reference
         # Join the reference where it is nearest (position, plus heading through l(1 - cos)).
@@ -564,75 +644,162 @@ class FeasibleGovernor:
         sigma0 = (self.sigma[:, None] + offsets).ravel()
         trial = FeasibleGovernor(self.limits, ref, plan_period, **self._kwargs)
         trial.start(np.repeat(self.pose, count, axis=0), np.repeat(self.velocity, count, axis=0))
-        trial.sigma = sigma0
+        trial.sigma = sigma0.copy()  # the trial advances its clock in place
         steps = int(round(horizon / plan_period))
         last_bad = np.zeros(batch * count)
         for k in range(steps):
             t = k * plan_period
             pose, _, _ = trial.step()
-            paper_pose, _, _ = ref.samples(np.full(1, t))
+            paper_pose, _ = ref.pose_velocity(np.full(1, t))
             e = posture_error(pose, np.repeat(paper_pose, len(pose), axis=0))
             bad = (np.hypot(e[:, 0], e[:, 1]) > 2e-3) | (np.abs(wrap_angle(e[:, 2])) > 2e-3)
             last_bad[bad] = t
         best = np.argmin(last_bad.reshape(batch, count), axis=1)
         return sigma0.reshape(batch, count)[np.arange(batch), best]
 
-    def _phase_target(self, error_size):
-        ref, s_min, s_max = self.reference, self.min_speed_factor, self.max_speed_factor
-        lag = self.time - self.sigma  # [s], > 0: the governor is behind the paper's clock
-        target = np.zeros_like(lag)
-        if math.isfinite(ref.period):
-            # The nearest multiple of the period reachable by falling back (s < 1) or catching up
-            # (s > 1), whichever is sooner; re-evaluated every step, with a tolerance so that a
-            # small overshoot is corrected rather than answered by another lap.
-            tolerance = 0.05 * ref.period
-            back = np.ceil((lag - tolerance) / ref.period) * ref.period
-            forward = back - ref.period
-            t_back = np.maximum(back - lag, 0.0) / (1 - s_min)
-            t_forward = (lag - forward) / max(s_max - 1, 1e-9)
-            target = np.where(t_back <= t_forward, back, forward)
-        # Braking curve of the lag: its rate 1 - s may change by at most dsdot_max, so the rate that
-        # still stops at the target is sqrt(2 dsdot_max |D|); half of it (margin), linear near 0.
-        distance = target - lag
-        rate = np.sign(distance) * np.minimum(
-            np.sqrt(self.factor_rate * np.abs(distance)), np.abs(distance) / self.factor_time
-        )
-        phase = np.clip(1.0 - rate, s_min, s_max)
-        return s_min + (phase - s_min) * np.exp(-error_size / self.slow_error)
-
     def step(self, *_):
         """Advance one period; returns (pose (B,3), velocity (B,2), acceleration (B,2)) before the step."""
-        h = self.period
-        pose_r, vel_r, acc_r = self.reference.samples(self.sigma)
-        s, ds = self.factor, self.factor_rate_now
-        v_ref = s[:, None] * vel_r
-        command_out = self.law(self.pose, pose_r, v_ref)
-        command = command_out.velocity
-        limit = self.lateral_share * self.limits.max_yaw_rate(self.velocity[:, 0])
-        command[:, 1] = np.clip(command[:, 1], -limit, limit)
-        rate = np.zeros_like(command) if self._previous_command is None else (command - self._previous_command) / h
-        self._previous_command = command
-        acceleration = rate + (command - self.velocity) / self.velocity_time
-        scale = self.limits.acceleration_scale(self.velocity, acceleration, self.share * self.limits.motor_torque)
-        acceleration = acceleration * scale[:, None]
-        out = (self.pose.copy(), self.velocity.copy(), acceleration.copy())
+        reference_pose, reference_velocity = self.reference.pose_velocity(self.sigma)
+        rows = _governor_rows(
+            self.pose,
+            self.velocity,
+            self.sigma,
+            self.factor,
+            self._previous_command,
+            self._has_previous,
+            self.time,
+            self.period,
+            reference_pose,
+            reference_velocity,
+            self.law.gains,
+            self._terms,
+        )
+        self._has_previous = True
+        self.time += self.period
+        return rows[:, 0:3], rows[:, 3:5], rows[:, 5:7]
+
+    @property
+    def _terms(self) -> tuple:
+        """The governor's constants in the order :func:`_governor_rows` reads them."""
+        limits, ref = self.limits, self.reference
+        return (
+            float(self.lateral_share),
+            float(limits.lateral_acceleration),
+            float(limits.max_turn_rate),
+            float(self.velocity_time),
+            float(self.share * limits.motor_torque),
+            kernels.matrix_entries(limits.params.inverse_kinematics),
+            kernels.matrix_entries(limits.params.wheel_space_inertia),
+            float(limits.params.coriolis_coefficient),
+            float(self.slow_lateral),
+            float(self.slow_error),
+            float(ref.period),
+            float(self.min_speed_factor),
+            float(self.max_speed_factor),
+            float(self.factor_rate),
+            float(self.factor_time),
+        )
+
+
+@kernel
+def _phase_target(lag, size, period, s_min, s_max, factor_rate, factor_time, slow_error):
+    """The governor's target speed factor s* for phase lag ``lag`` = t - sigma [s] and error size E."""
+    target = 0.0
+    if math.isfinite(period):
+        # The nearest multiple of the period reachable by falling back (s < 1) or catching up
+        # (s > 1), whichever is sooner; re-evaluated every step, with a tolerance so that a
+        # small overshoot is corrected rather than answered by another lap.
+        tolerance = 0.05 * period
+        back = np.ceil((lag - tolerance) / period) * period
+        forward = back - period
+        t_back = kernels.maximum(back - lag, 0.0) / (1 - s_min)
+        t_forward = (lag - forward) / max(s_max - 1, 1e-9)
+        target = back if t_back <= t_forward else forward
+    # Braking curve of the lag: its rate 1 - s may change by at most dsdot_max, so the rate that
+    # still stops at the target is sqrt(2 dsdot_max |D|); half of it (margin), linear near 0.
+    distance = target - lag
+    rate = kernels.sign(distance) * kernels.minimum(math.sqrt(factor_rate * abs(distance)), abs(distance) / factor_time)
+    phase = kernels.clip(1.0 - rate, s_min, s_max)
+    return s_min + (phase - s_min) * math.exp(-size / slow_error)
+
+
+@kernel
+def _governor_rows(pose, velocity, sigma, factor, previous_command, has_previous, time, h, reference_pose, reference_velocity, law_gains, terms):  # fmt: skip
+    """One step of every virtual robot (:meth:`FeasibleGovernor.step`): updates ``pose``, ``velocity``,
+    ``sigma``, ``factor`` and ``previous_command`` in place and returns (pose, velocity, acceleration)
+    before the step, (B, 7)."""
+    (
+        lateral_share, lateral_acceleration, max_turn_rate, velocity_time, torque_budget, kinematics, inertia,
+        coefficient, slow_lateral, slow_error, period, s_min, s_max, factor_rate, factor_time,
+    ) = terms  # fmt: skip
+    out = np.empty((len(pose), 7))
+    for i in range(len(pose)):
+        s = factor[i]
+        v, omega, x_e, y_e, theta_e, _, _ = bounded_outer_row(
+            pose[i, 0], pose[i, 1], pose[i, 2], reference_pose[i, 0], reference_pose[i, 1], reference_pose[i, 2],
+            s * reference_velocity[i, 0], s * reference_velocity[i, 1], law_gains,
+        )  # fmt: skip
+        # the lateral budget: |v_g omega_c| <= lateral_share a_lat (TractionLimits.max_yaw_rate)
+        max_yaw_rate = kernels.minimum(lateral_acceleration / kernels.maximum(abs(velocity[i, 0]), 1e-9), max_turn_rate)
+        limit = lateral_share * max_yaw_rate
+        omega = kernels.clip(omega, -limit, limit)
+        rate_v, rate_omega = 0.0, 0.0
+        if has_previous:
+            rate_v, rate_omega = (v - previous_command[i, 0]) / h, (omega - previous_command[i, 1]) / h
+        previous_command[i, 0], previous_command[i, 1] = v, omega
+        dv = rate_v + (v - velocity[i, 0]) / velocity_time
+        domega = rate_omega + (omega - velocity[i, 1]) / velocity_time
+        scale = acceleration_scale_row(velocity[i, 0], velocity[i, 1], dv, domega, torque_budget, kinematics, inertia, coefficient)  # fmt: skip
+        dv, domega = dv * scale, domega * scale
+        out[i, 0], out[i, 1], out[i, 2] = pose[i, 0], pose[i, 1], pose[i, 2]
+        out[i, 3], out[i, 4], out[i, 5], out[i, 6] = velocity[i, 0], velocity[i, 1], dv, domega
         # speed factor and governor clock
-        e = command_out.error
-        size = np.hypot(e[:, 0], self.slow_lateral * e[:, 1]) + self.slow_error * (1 - np.cos(e[:, 2]))
-        self.error_size = size
-        target = self._phase_target(size)
-        ds = np.clip((target - s) / self.factor_time, -self.factor_rate, self.factor_rate)
-        self.factor_rate_now = ds
-        self.factor = s + h * ds
-        self.sigma = self.sigma + h * (s + 0.5 * h * ds)
-        self.time += h
+        size = math.hypot(x_e, slow_lateral * y_e) + slow_error * (1 - math.cos(theta_e))
+        target = _phase_target(time - sigma[i], size, period, s_min, s_max, factor_rate, factor_time, slow_error)
+        ds = kernels.clip((target - s) / factor_time, -factor_rate, factor_rate)
+        factor[i] = s + h * ds
+        sigma[i] = sigma[i] + h * (s + 0.5 * h * ds)
         # virtual robot: held acceleration, midpoint pose
-        new_velocity = self.velocity + h * acceleration
-        mid = 0.5 * (self.velocity + new_velocity)
-        theta_mid = self.pose[:, 2] + 0.5 * h * mid[:, 1]
-        self.pose = self.pose + h * stack_last(mid[:, 0] * np.cos(theta_mid), mid[:, 0] * np.sin(theta_mid), mid[:, 1])
-        self.velocity = new_velocity
-        return out
+        new_v, new_omega = velocity[i, 0] + h * dv, velocity[i, 1] + h * domega
+        mid_v, mid_omega = 0.5 * (velocity[i, 0] + new_v), 0.5 * (velocity[i, 1] + new_omega)
+        theta_mid = pose[i, 2] + 0.5 * h * mid_omega
+        pose[i, 0] = pose[i, 0] + h * (mid_v * math.cos(theta_mid))
+        pose[i, 1] = pose[i, 1] + h * (mid_v * math.sin(theta_mid))
+        pose[i, 2] = pose[i, 2] + h * mid_omega
+        velocity[i, 0], velocity[i, 1] = new_v, new_omega
+    return out
+
+
+@kernel
+def bounded_inner_row(right, left, reference_r, reference_l, acceleration_r, acceleration_l, inertia, coefficient, limit, law, alpha, beta, exponent, eta):  # fmt: skip
+    """:class:`BoundedWheelSpeedGFTSMC` (``law`` 0) or :class:`BoundedWheelSpeedSMC` (``law`` 1) for one robot."""
+    m00, m01, m10, m11 = inertia
+    error_r, error_l = reference_r - right, reference_l - left
+    inertial_r, inertial_l = kernels.apply_2x2(m00, m01, m10, m11, acceleration_r, acceleration_l)
+    coriolis_r, coriolis_l = kernels.coriolis(right, left, coefficient, False)
+    ff_r = kernels.clip(inertial_r + coriolis_r, -limit, limit)
+    ff_l = kernels.clip(inertial_l + coriolis_l, -limit, limit)
+    if law == 0:
+        u_r = alpha * error_r + beta * kernels.sig(error_r, exponent)
+        u_l = alpha * error_l + beta * kernels.sig(error_l, exponent)
+    else:
+        u_r, u_l = eta * kernels.sign(error_r), eta * kernels.sign(error_l)
+    fb_r, fb_l = kernels.apply_2x2(m00, m01, m10, m11, u_r, u_l)
+    lam = largest_step(ff_r, ff_l, fb_r, fb_l, limit)
+    return kernels.clip(ff_r + lam * fb_r, -limit, limit), kernels.clip(ff_l + lam * fb_l, -limit, limit)
+
+
+@kernel
+def _bounded_inner_rows(speeds, references, accelerations, inertia, coefficient, limit, laws, gains):
+    """Each row's bounded inner law ``laws[i]`` (0 GFTSMC, 1 SMC) with its ``gains[i]`` (alpha, beta, exponent, eta)."""
+    out = np.empty((len(speeds), 2))
+    for i in range(len(speeds)):
+        alpha, beta, exponent, eta = gains[i, 0], gains[i, 1], gains[i, 2], gains[i, 3]
+        out[i, 0], out[i, 1] = bounded_inner_row(
+            speeds[i, 0], speeds[i, 1], references[i, 0], references[i, 1], accelerations[i, 0], accelerations[i, 1],
+            inertia, coefficient, limit, laws[i], alpha, beta, exponent, eta,
+        )  # fmt: skip
+    return out
 
 
 class BoundedWheelSpeedGFTSMC:
@@ -649,24 +816,18 @@ class BoundedWheelSpeedGFTSMC:
     """
 
     name = "gftsmc"
+    law_index = 0  # bounded_inner_row's switch
 
     def __init__(self, params: RobotParams, limit: float, period: float, *, alpha=None, beta=2.0, p=5, q=3):
         self.params, self.limit = params, _positive("torque limit", limit)
         self.alpha = 1.0 / (20 * period) if alpha is None else _positive("alpha", alpha)
         self.beta, self.exponent = _positive("beta", beta), q / p
-
-    def feedback(self, error):
-        return self.alpha * error + self.beta * sig(error, self.exponent)
+        self.eta = self.limit / np.max(np.abs(params.wheel_space_inertia).sum(axis=1))
+        self.gains = (float(self.alpha), float(self.beta), float(self.exponent), float(self.eta))
+        self.model_terms = (kernels.matrix_entries(params.wheel_space_inertia), float(params.coriolis_coefficient))
 
     def __call__(self, wheel_speeds, reference_speeds, reference_accelerations):
-        error = reference_speeds - wheel_speeds
-        ff = apply_2x2(self.params.wheel_space_inertia, reference_accelerations) + coriolis_torque(
-            self.params, wheel_speeds
-        )
-        ff = np.clip(ff, -self.limit, self.limit)
-        fb = apply_2x2(self.params.wheel_space_inertia, self.feedback(error))
-        lam = _largest_step(ff, fb, self.limit)
-        return np.clip(ff + lam[:, None] * fb, -self.limit, self.limit)
+        return bounded_inner_torque([self], wheel_speeds, reference_speeds, reference_accelerations)
 
 
 class BoundedWheelSpeedSMC(BoundedWheelSpeedGFTSMC):
@@ -674,10 +835,21 @@ class BoundedWheelSpeedSMC(BoundedWheelSpeedGFTSMC):
     tau_ff (eta = the budget's acceleration, so the switching term is saturated by design)."""
 
     name = "smc"
+    law_index = 1
 
-    def feedback(self, error):
-        eta = self.limit / np.max(np.abs(self.params.wheel_space_inertia).sum(axis=1))
-        return eta * np.sign(error)
+
+def bounded_inner_torque(laws, wheel_speeds, reference_speeds, reference_accelerations) -> np.ndarray:
+    """Wheel torques [N m], (batch, 2), of bounded inner ``laws`` of one robot and limit, each on
+    its equal block of the rows, in one compiled call."""
+    law = laws[0]
+    return _bounded_inner_rows(
+        kernels.rows_of(wheel_speeds),
+        kernels.rows_of(reference_speeds),
+        kernels.rows_of(reference_accelerations),
+        *law.model_terms,
+        law.limit,
+        *_inner_law_rows(laws, len(wheel_speeds)),
+    )
 
 
 class FeasibleCascade:
@@ -739,36 +911,66 @@ class FeasibleCascade:
         if self.governor.pose is None:
             self.governor.start(pose, apply_2x2(self.params.forward_kinematics, wheel_speeds))
             self._correction = np.zeros((len(pose), 2))
+            self._inner_rows = _inner_law_rows(self.inner_laws, len(pose))
         g_pose, g_vel, g_acc = self.governor.step()
-        command = self.outer(pose, g_pose, g_vel)
-        correction = command.velocity - g_vel
-        # First-order filter: its derivative is known exactly and bounded by 2 max|correction| / T_f.
-        rate = (correction - self._correction) / self.filter_time
-        velocity = g_vel + self._correction
-        acceleration = g_acc + rate
-        self._correction = self._correction + self.period * rate
-        wheel_reference = apply_2x2(self.params.inverse_kinematics, velocity)
-        wheel_acceleration = apply_2x2(self.params.inverse_kinematics, acceleration)
-        torque = self._inner_torque(wheel_speeds, wheel_reference, wheel_acceleration)
-        error = posture_error(pose, reference_pose)
-        error[:, 2] = wrap_angle(error[:, 2])
-        return torque, OuterCommand(velocity, error, command.surface), wheel_reference
-
-
-    def _inner_torque(self, wheel_speeds, wheel_reference, wheel_acceleration):
-        """Each inner law on its block of rows."""
-        if len(self.inner_laws) == 1:
-            return self.inner_laws[0](wheel_speeds, wheel_reference, wheel_acceleration)
-        rows = len(wheel_speeds) // len(self.inner_laws)
-        if rows * len(self.inner_laws) != len(wheel_speeds):
-            raise DdmrError(f"{len(self.inner_laws)} inner laws need equal blocks of rows, got {len(wheel_speeds)} rows")
-        blocks = [slice(i * rows, (i + 1) * rows) for i in range(len(self.inner_laws))]
-        return np.concatenate(
-            [
-                law(wheel_speeds[block], wheel_reference[block], wheel_acceleration[block])
-                for law, block in zip(self.inner_laws, blocks)
-            ]
+        rows = _track_rows(
+            kernels.rows_of(pose),
+            g_pose,
+            g_vel,
+            g_acc,
+            self._correction,
+            kernels.rows_of(reference_pose),
+            self.outer.gains,
+            kernels.matrix_entries(self.params.inverse_kinematics),
+            float(self.filter_time),
+            float(self.period),
         )
+        velocity, wheel_reference, wheel_acceleration = rows[:, 0:2], rows[:, 2:4], rows[:, 4:6]
+        law = self.inner_laws[0]
+        torque = _bounded_inner_rows(
+            kernels.rows_of(wheel_speeds), wheel_reference, wheel_acceleration, *law.model_terms, law.limit, *self._inner_rows
+        )  # bounded_inner_torque, with the rows' laws worked out once
+        return torque, OuterCommand(velocity, rows[:, 6:9], rows[:, 9:11]), wheel_reference
+
+
+def _inner_law_rows(laws, batch: int) -> tuple[np.ndarray, np.ndarray]:
+    """(law index (batch,), gains (batch, 4)) of bounded inner ``laws``, each on its equal block of rows."""
+    rows = batch // len(laws)
+    if rows * len(laws) != batch:
+        raise DdmrError(f"{len(laws)} inner laws need equal blocks of rows, got {batch} rows")
+    indices = np.repeat(np.array([law.law_index for law in laws], dtype=np.int64), rows)
+    return indices, np.repeat(np.array([law.gains for law in laws]), rows, axis=0)
+
+
+@kernel
+def _track_rows(pose, g_pose, g_vel, g_acc, correction, reference_pose, outer_gains, inverse_kinematics, filter_time, period):  # fmt: skip
+    """The cascade about the governor, for every robot: the bounded outer law's correction about the
+    governor's motion, filtered (``correction`` updated in place), the wheel-speed reference and its
+    exact derivative, and the error against the paper's reference. Returns (B, 11): velocity (2),
+    wheel reference (2), wheel acceleration (2), error (3, heading wrapped), surface (2)."""
+    k00, k01, k10, k11 = inverse_kinematics
+    out = np.empty((len(pose), 11))
+    for i in range(len(pose)):
+        v, omega, _, _, _, surface_1, surface_2 = bounded_outer_row(
+            pose[i, 0], pose[i, 1], pose[i, 2], g_pose[i, 0], g_pose[i, 1], g_pose[i, 2], g_vel[i, 0], g_vel[i, 1],
+            outer_gains,
+        )  # fmt: skip
+        # First-order filter: its derivative is known exactly and bounded by 2 max|correction| / T_f.
+        rate_v = (v - g_vel[i, 0] - correction[i, 0]) / filter_time
+        rate_omega = (omega - g_vel[i, 1] - correction[i, 1]) / filter_time
+        velocity_v, velocity_omega = g_vel[i, 0] + correction[i, 0], g_vel[i, 1] + correction[i, 1]
+        acceleration_v, acceleration_omega = g_acc[i, 0] + rate_v, g_acc[i, 1] + rate_omega
+        correction[i, 0] = correction[i, 0] + period * rate_v
+        correction[i, 1] = correction[i, 1] + period * rate_omega
+        out[i, 0], out[i, 1] = velocity_v, velocity_omega
+        out[i, 2], out[i, 3] = kernels.apply_2x2(k00, k01, k10, k11, velocity_v, velocity_omega)
+        out[i, 4], out[i, 5] = kernels.apply_2x2(k00, k01, k10, k11, acceleration_v, acceleration_omega)
+        x_e, y_e, theta_e = kernels.posture_error(
+            pose[i, 0], pose[i, 1], pose[i, 2], reference_pose[i, 0], reference_pose[i, 1], reference_pose[i, 2]
+        )
+        out[i, 6], out[i, 7], out[i, 8] = x_e, y_e, kernels.wrap_angle(theta_e)
+        out[i, 9], out[i, 10] = surface_1, surface_2
+    return out
 
 
 class KanayamaComputedTorque:
@@ -786,33 +988,63 @@ class KanayamaComputedTorque:
         v_n = max(reference.max_speed, 1e-6)
         self.k_x, self.k_theta, self.k_y = 1 / t_scale, 2 / (t_scale * v_n), 1 / (t_scale * v_n) ** 2
         self.k_w = 1.0 / (20 * period)
+        self.gains = (float(self.k_x), float(self.k_theta), float(self.k_y), float(self.k_w), float(period))
         self.reset()
 
     def reset(self):
-        self._previous = None
+        self._previous, self._has_previous = None, False
 
     def __call__(self, pose, wheel_speeds, reference_pose, reference_velocity):
-        error = posture_error(pose, reference_pose)
-        error[:, 2] = wrap_angle(error[:, 2])
-        x_e, y_e, th = error.T
-        v_d, w_d = reference_velocity.T
-        v = v_d * np.cos(th) + self.k_x * x_e
-        w = w_d + v_d * (self.k_y * y_e + self.k_theta * np.sin(th))
-        velocity = stack_last(v, w)
-        wheel_reference = apply_2x2(self.params.inverse_kinematics, velocity)
-        acc = (
-            np.zeros_like(wheel_reference)
-            if self._previous is None
-            else (wheel_reference - self._previous) / self.period
+        if self._previous is None:
+            self._previous = np.zeros((len(pose), 2))
+        rows = _kanayama_rows(
+            kernels.rows_of(pose),
+            kernels.rows_of(wheel_speeds),
+            kernels.rows_of(reference_pose),
+            kernels.rows_of(reference_velocity),
+            self._previous,
+            self._has_previous,
+            self.gains,
+            kernels.matrix_entries(self.params.inverse_kinematics),
+            kernels.matrix_entries(self.params.wheel_space_inertia),
+            float(self.params.coriolis_coefficient),
+            float(self.limits.motor_torque),
         )
-        self._previous = wheel_reference
-        tau = apply_2x2(self.params.wheel_space_inertia, acc + self.k_w * (wheel_reference - wheel_speeds))
-        tau = tau + coriolis_torque(self.params, wheel_speeds)
-        return (
-            np.clip(tau, -self.limits.motor_torque, self.limits.motor_torque),
-            OuterCommand(velocity, error, stack_last(th, x_e)),
-            wheel_reference,
+        self._has_previous = True
+        return rows[:, 0:2], OuterCommand(rows[:, 2:4], rows[:, 6:9], rows[:, 9:11]), rows[:, 4:6]
+
+
+@kernel
+def _kanayama_rows(pose, speeds, reference_pose, reference_velocity, previous, has_previous, gains, inverse_kinematics, inertia, coefficient, limit):  # fmt: skip
+    """:class:`KanayamaComputedTorque` for every robot (``previous`` wheel reference updated in place).
+    Returns (B, 11): torque (2), velocity (2), wheel reference (2), error (3), surface (2)."""
+    k_x, k_theta, k_y, k_w, period = gains
+    k00, k01, k10, k11 = inverse_kinematics
+    m00, m01, m10, m11 = inertia
+    out = np.empty((len(pose), 11))
+    for i in range(len(pose)):
+        x_e, y_e, theta_e = kernels.posture_error(
+            pose[i, 0], pose[i, 1], pose[i, 2], reference_pose[i, 0], reference_pose[i, 1], reference_pose[i, 2]
         )
+        theta_e = kernels.wrap_angle(theta_e)
+        v_d, omega_d = reference_velocity[i, 0], reference_velocity[i, 1]
+        v = v_d * math.cos(theta_e) + k_x * x_e
+        omega = omega_d + v_d * (k_y * y_e + k_theta * math.sin(theta_e))
+        reference_r, reference_l = kernels.apply_2x2(k00, k01, k10, k11, v, omega)
+        acceleration_r, acceleration_l = 0.0, 0.0
+        if has_previous:
+            acceleration_r = (reference_r - previous[i, 0]) / period
+            acceleration_l = (reference_l - previous[i, 1]) / period
+        previous[i, 0], previous[i, 1] = reference_r, reference_l
+        command_r = acceleration_r + k_w * (reference_r - speeds[i, 0])
+        command_l = acceleration_l + k_w * (reference_l - speeds[i, 1])
+        inertial_r, inertial_l = kernels.apply_2x2(m00, m01, m10, m11, command_r, command_l)
+        coriolis_r, coriolis_l = kernels.coriolis(speeds[i, 0], speeds[i, 1], coefficient, False)
+        out[i, 0] = kernels.clip(inertial_r + coriolis_r, -limit, limit)
+        out[i, 1] = kernels.clip(inertial_l + coriolis_l, -limit, limit)
+        out[i, 2], out[i, 3], out[i, 4], out[i, 5] = v, omega, reference_r, reference_l
+        out[i, 6], out[i, 7], out[i, 8], out[i, 9], out[i, 10] = x_e, y_e, theta_e, theta_e, x_e
+    return out
 
 
 # The bounded inner laws of FeasibleCascade by name.

@@ -56,6 +56,8 @@ def as_batch(array, batch_size: int, width: int, name: str, *, finite: bool = Tr
         raise DdmrError(f"{name} must have shape ({batch_size}, {width}) or ({width},), got {np.shape(array)}")
     if finite and not np.all(np.isfinite(value)):
         raise DdmrError(f"{name} must be finite, got {value.tolist()}")
+    if value.shape[0] == batch_size:
+        return value.copy()
     return np.broadcast_to(value, (batch_size, width)).copy()
 
 

@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.kernels import kernel
 from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.plant import BAD_TORQUE, MAX_VALUE, as_batch, mark_diverged, torque_input
 from ddmr_mj.mj.robot import RobotModel
@@ -81,7 +82,9 @@ class MujocoPlant:
         # the same as floats, for single_state / single_step
         self._sign_list, self._gear_list = self._signs.tolist(), self._gears.tolist()
         self._actuator_list, self._dof_list = self._actuators.tolist(), self._dofs.tolist()
-        self._midpoint, self._heading = robot.axle_midpoint.tolist(), robot.heading.tolist()
+        self._frame = _frame(robot)
+        self._ctrl = [data.ctrl for data in self.datas]  # live views, read once
+        self._applied = [data.qfrc_applied for data in self.datas]
         self._yaw = np.zeros(batch_size)
         self._single_yaw, self._single_pose = 0.0, None  # robot 0 in floats (single_state, single_step)
         self._velocity, self._wrench = np.zeros(6), np.zeros(6)
@@ -91,6 +94,7 @@ class MujocoPlant:
         self._warning_log: dict[tuple[int, int], dict] = {}  # (robot, warning) -> its record
         self._warning_bytes = [_NO_WARNINGS] * batch_size  # the counters as last seen, to compare cheaply
         self._time = 0.0
+        self._positions = axle_position(robot, self._qpos())  # (x, y) of P as of the last reset or step
 
     @property
     def time(self) -> float:
@@ -104,7 +108,7 @@ class MujocoPlant:
     def pose(self) -> np.ndarray:
         """(x [m], y [m], theta [rad], unwrapped) of P, shape (batch, 3)."""
         pose = np.empty((self.batch_size, 3))
-        pose[:, :2] = axle_position(self.robot, self._qpos())
+        pose[:, :2] = self._positions
         pose[:, 2] = self._yaw
         pose[~np.isnan(self.diverged_at)] = np.nan
         return pose
@@ -127,6 +131,7 @@ class MujocoPlant:
         for i, data in enumerate(self.datas):
             place_robot(self.robot, self.model, data, poses[i], speeds[i], velocities[i])
             self._yaw[i] = poses[i, 2]
+        self._positions = axle_position(self.robot, self._qpos())
         self._single_yaw, self._single_pose = float(self._yaw[0]), None
         self.diverged_at[:] = np.nan
         self.diverged_reason = [None] * self.batch_size
@@ -178,11 +183,18 @@ class MujocoPlant:
         disturbance = None
         if disturbance_torque is not None:
             disturbance = as_batch(disturbance_torque, self.batch_size, 2, "disturbance_torque")
+        ctrl_values = (torque * self._signs / self._gears).tolist()
+        forces = None if disturbance is None else (disturbance * self._signs).tolist()
+        (actuator_r, actuator_l), (dof_r, dof_l) = self._actuator_list, self._dof_list
         for i, data in enumerate(self.datas):
             if not live[i]:
                 continue
-            data.ctrl[self._actuators] = torque[i] * self._signs / self._gears
-            data.qfrc_applied[self._dofs] = 0.0 if disturbance is None else disturbance[i] * self._signs
+            ctrl, applied = self._ctrl[i], self._applied[i]
+            ctrl[actuator_r], ctrl[actuator_l] = ctrl_values[i]
+            if forces is None:
+                applied[dof_r] = applied[dof_l] = 0.0
+            else:
+                applied[dof_r], applied[dof_l] = forces[i]
             try:
                 mujoco.mj_step(self.model, data)
             except mujoco.FatalError as error:
@@ -190,9 +202,15 @@ class MujocoPlant:
             if self._warnings[i].tobytes() != self._warning_bytes[i]:
                 self._check_warnings(i)
         self._time += self.timestep
-        live = np.isnan(self.diverged_at)
-        self._yaw[live] = unwrap_yaw(self._yaw[live], heading_angle(self.robot, self._qpos()[live]))
+        self._update_poses()
         self._single_yaw, self._single_pose = float(self._yaw[0]), None
+
+    def _update_poses(self) -> None:
+        """(x, y) of P and the unwrapped yaw of every robot from the state just reached (live robots' yaw only)."""
+        poses = _poses_of_qpos(self._qpos(), self.robot.base_qpos_address, *self._frame)
+        live = np.isnan(self.diverged_at)
+        self._yaw[live] = unwrap_yaw(self._yaw[live], poses[live, 2])
+        self._positions = poses[:, :2]
 
     def single_state(self) -> tuple[float, float, float, float, float]:
         """(x [m], y [m], theta [rad], right, left [rad/s]) of a batch of one, as floats: the numbers
@@ -207,12 +225,8 @@ class MujocoPlant:
 
     def _pose_of_one(self) -> tuple[tuple[float, float], float]:
         """((x, y) of P, heading angle) of robot 0 from its qpos, in floats: :func:`position_and_heading`'s arithmetic."""
-        q = self.robot.base_qpos_address
-        x0, y0, _, w, qx, qy, qz = self._views[0][q : q + 7].tolist()
-        rows = _rotation_rows((w, qx, qy, qz))
-        px, py = _apply_rows(rows, self._midpoint)
-        fx, fy = _apply_rows(rows, self._heading)
-        return (x0 + px, y0 + py), float(_arctan2(fy, fx))
+        x, y, heading = _pose_of_qpos(self._views[0], self.robot.base_qpos_address, *self._frame)
+        return (x, y), heading
 
     def single_step(self, right: float, left: float, disturbance_right: float, disturbance_left: float) -> None:
         """:meth:`step` for a batch of one, from floats."""
@@ -259,28 +273,29 @@ class MujocoPlant:
         skid, its lateral part side slip.
         """
         slip = np.empty((self.batch_size, 2))
+        model, velocity, body = self.model, self._velocity, mujoco.mjtObj.mjOBJ_XBODY
+        wheels = [(wheel.body_id, wheel.radius) for wheel in self.robot.wheels]
         for i, data in enumerate(self.datas):
-            mujoco.mj_kinematics(self.model, data)  # bring xpos and cvel up to the stepped state
-            mujoco.mj_comPos(self.model, data)
-            mujoco.mj_comVel(self.model, data)
-            for j, wheel in enumerate(self.robot.wheels):
-                mujoco.mj_objectVelocity(self.model, data, mujoco.mjtObj.mjOBJ_XBODY, wheel.body_id, self._velocity, 0)
+            mujoco.mj_kinematics(model, data)  # bring xpos and cvel up to the stepped state
+            mujoco.mj_comPos(model, data)
+            mujoco.mj_comVel(model, data)
+            for j, (body_id, radius) in enumerate(wheels):
+                mujoco.mj_objectVelocity(model, data, body, body_id, velocity, 0)
                 # material point straight below the axle: v + w x (0, 0, -R), horizontal part
-                wx, wy, _, vx, vy, _ = self._velocity
-                slip[i, j] = math.hypot(vx - wheel.radius * wy, vy + wheel.radius * wx)
+                wx, wy, _, vx, vy, _ = velocity.tolist()
+                slip[i, j] = math.hypot(vx - radius * wy, vy + radius * wx)
         slip[~np.isnan(self.diverged_at)] = np.nan
         return slip
 
     def wheel_normal_force(self) -> np.ndarray:
         """Floor normal force on each wheel [N], shape (batch, 2)."""
         force = np.zeros((self.batch_size, 2))
-        wrench, geom_to_wheel = self._wrench, self._geom_to_wheel
+        model, wrench, geom_to_wheel = self.model, self._wrench, self._geom_to_wheel
         for i, data in enumerate(self.datas):
-            for c in range(data.ncon):
-                contact = data.contact[c]
-                for geom in (contact.geom1, contact.geom2):
+            for c, pair in enumerate(data.contact.geom.tolist()):
+                for geom in pair:
                     if geom in geom_to_wheel:
-                        mujoco.mj_contactForce(self.model, data, c, wrench)
+                        mujoco.mj_contactForce(model, data, c, wrench)
                         force[i, geom_to_wheel[geom]] += wrench[0]
         force[~np.isnan(self.diverged_at)] = np.nan
         return force
@@ -319,54 +334,49 @@ def place_robot(robot: RobotModel, model: mujoco.MjModel, data: mujoco.MjData, p
     mujoco.mj_forward(model, data)
 
 
-def _rotation_rows(quat) -> tuple:
-    """The first two rows of the rotation matrix of the unit quaternion ``quat`` = (w, x, y, z),
-    whose parts are arrays (B,) or floats: written out element by element, so that arrays of any
-    length and plain floats give the same bits (the single-robot path in :mod:`ddmr_mj.core.single`)."""
-    w, x, y, z = quat
-    return (
-        1 - 2 * (y * y + z * z),
-        2 * (x * y - w * z),
-        2 * (x * z + w * y),
-        2 * (x * y + w * z),
-        1 - 2 * (x * x + z * z),
-        2 * (y * z - w * x),
-    )
+@kernel
+def _pose_of_qpos(qpos, q, midpoint, heading):
+    """(x [m], y [m] of P, heading of f in (-pi, pi] [rad]) of one robot from its qpos: the base
+    free joint at ``q``, the axle midpoint and forward axis in the base frame. Every plant and
+    report reads the pose through this one formula, so that they agree to the bit."""
+    x0, y0, w, qx, qy, qz = qpos[q], qpos[q + 1], qpos[q + 3], qpos[q + 4], qpos[q + 5], qpos[q + 6]
+    # the first two rows of the rotation matrix of the unit quaternion (w, x, y, z)
+    xx, xy, xz = 1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - w * qz), 2 * (qx * qz + w * qy)
+    yx, yy, yz = 2 * (qx * qy + w * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - w * qx)
+    px = xx * midpoint[0] + xy * midpoint[1] + xz * midpoint[2]
+    py = yx * midpoint[0] + yy * midpoint[1] + yz * midpoint[2]
+    fx = xx * heading[0] + xy * heading[1] + xz * heading[2]
+    fy = yx * heading[0] + yy * heading[1] + yz * heading[2]
+    return x0 + px, y0 + py, math.atan2(fy, fx)
 
 
-def _apply_rows(rows, vector) -> tuple:
-    """(x, y) of the rotated ``vector`` (3 floats), from :func:`_rotation_rows`."""
-    xx, xy, xz, yx, yy, yz = rows
-    vx, vy, vz = vector
-    return xx * vx + xy * vy + xz * vz, yx * vx + yy * vy + yz * vz
-
-
-def _rotate_xy(quat, vector) -> tuple:
-    return _apply_rows(_rotation_rows(quat), vector)
+@kernel
+def _poses_of_qpos(qpos, q, midpoint, heading):
+    out = np.empty((len(qpos), 3))
+    for i in range(len(qpos)):
+        out[i, 0], out[i, 1], out[i, 2] = _pose_of_qpos(qpos[i], q, midpoint, heading)
+    return out
 
 
 def position_and_heading(robot: RobotModel, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """((x, y) of P [m] (B, 2), heading of f in (-pi, pi] [rad] (B,)) from qpos (B, nq): the plants'
-    one formula, so that they agree to the bit."""
-    q = robot.base_qpos_address
-    rows = _rotation_rows(qpos[:, q + 3 : q + 7].T)
-    px, py = _apply_rows(rows, robot.axle_midpoint.tolist())
-    fx, fy = _apply_rows(rows, robot.heading.tolist())
-    return np.stack([qpos[:, q] + px, qpos[:, q + 1] + py], axis=-1), np.arctan2(fy, fx)
+    """((x, y) of P [m] (B, 2), heading of f in (-pi, pi] [rad] (B,)) from qpos (B, nq)."""
+    poses = _poses_of_qpos(np.asarray(qpos, dtype=float), robot.base_qpos_address, *_frame(robot))
+    return poses[:, :2], poses[:, 2]
 
 
 def axle_position(robot: RobotModel, qpos: np.ndarray) -> np.ndarray:
     """(x, y) of P [m], (B, 2), from qpos (B, nq)."""
-    q = robot.base_qpos_address
-    px, py = _rotate_xy(qpos[:, q + 3 : q + 7].T, robot.axle_midpoint.tolist())
-    return np.stack([qpos[:, q] + px, qpos[:, q + 1] + py], axis=-1)
+    return position_and_heading(robot, qpos)[0]
 
 
 def heading_angle(robot: RobotModel, qpos: np.ndarray) -> np.ndarray:
     """Heading of the robot's forward axis f in (-pi, pi] [rad], (B,), from qpos (B, nq)."""
-    q = robot.base_qpos_address
-    fx, fy = _rotate_xy(qpos[:, q + 3 : q + 7].T, robot.heading.tolist())
-    return np.arctan2(fy, fx)
+    return position_and_heading(robot, qpos)[1]
+
+
+def _frame(robot: RobotModel) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(axle midpoint [m], forward axis) in the base frame, as floats for :func:`_pose_of_qpos`."""
+    return tuple(robot.axle_midpoint.tolist()), tuple(robot.heading.tolist())
 
 
 def unwrap_yaw(previous: np.ndarray, heading: np.ndarray) -> np.ndarray:

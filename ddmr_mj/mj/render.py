@@ -25,9 +25,13 @@ _LINE = mujoco.mjtGeom.mjGEOM_LINE
 _FLOOR_OFFSET = 0.003  # [m] lines sit just above the floor
 _PIN = (0.15, 0.45)  # [m] height of the colour pin above each solid robot
 GHOST_ALPHA = 0.3
-# Line segments of the reference and of each trail (software GL pays per geom: ~10 us each here).
-REFERENCE_SEGMENTS = 400
-TRAIL_SEGMENTS = 300
+# Line segments of the reference and of each trail. Software GL (Mesa) pays per geom, about 17 us
+# each here: 10 trails of 300 segments and a reference of 400 cost half of each frame.
+REFERENCE_SEGMENTS = 200
+TRAIL_SEGMENTS = 150
+# Multisampling of the offscreen buffer: Mesa's 4x resolve cost a third of each frame; the lines
+# are a little more jagged without it.
+MULTISAMPLES = 0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,6 +45,9 @@ class Actor:
 
 
 def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
+    """An offscreen renderer of ``width`` x ``height`` px with :data:`MULTISAMPLES` (``model`` is left as it was)."""
+    samples = model.vis.quality.offsamples
+    model.vis.quality.offsamples = MULTISAMPLES  # read once, when the context is made
     try:
         return mujoco.Renderer(model, height=height, width=width)
     except Exception as error:  # the GL backend's own exception types vary
@@ -49,6 +56,8 @@ def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Rend
             f"renderer {backend!r} is not available here ({' '.join(str(error).split())}); "
             "try --renderer egl, --renderer osmesa, or --renderer none to skip the video"
         ) from None
+    finally:
+        model.vis.quality.offsamples = samples
 
 
 def qpos_from_poses(robot: RobotModel, pose: np.ndarray, wheel_angles: np.ndarray) -> np.ndarray:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import math
 import pathlib
+import signal
 
 import mujoco
 import numpy as np
@@ -52,11 +53,23 @@ def _progress(total: int, enabled: bool):
 def _quiet_mujoco_warnings():
     """Collect MuJoCo's warnings instead of printing them over the progress bar; runs flag instability themselves."""
     warnings: list[str] = []
-    mujoco.set_mju_user_warning(warnings.append)
+    _set_warning_handler(warnings.append)
     try:
         yield warnings
     finally:
-        mujoco.set_mju_user_warning(None)
+        _set_warning_handler(None)
+
+
+def _set_warning_handler(handler) -> None:
+    """``mujoco.set_mju_user_warning(handler)`` with Ctrl-C and SIGTERM held until it returns: a
+    KeyboardInterrupt raised inside the binding's call surfaces as MuJoCo's ``UnexpectedError``
+    (seen when the interruption tests' SIGINT met it), instead of the clean stop."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        mujoco.set_mju_user_warning(handler)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def run_circle_experiment(

@@ -1,0 +1,178 @@
+"""The compiled row kernels: the arithmetic NumPy does, and a robot alone equals the same robot in a batch."""
+
+import math
+
+import numpy as np
+import pytest
+
+import ddmr_mj as dd
+from ddmr_mj.core import kernels
+from ddmr_mj.core.controllers import INNER_LAWS, OUTER_LAWS, InnerLawConfig, OuterLawConfig, posture_error
+from ddmr_mj.core.feasible import (
+    BOUNDED_INNER_LAWS,
+    FEASIBLE_LAWS,
+    FeasibleGovernor,
+    ReferenceFunction,
+    TractionLimits,
+)
+from ddmr_mj.core.metrics import wrap_angle
+from ddmr_mj.core.single import scalar_cascade
+
+RNG = np.random.default_rng(7)
+# ordinary values, tiny ones (the fractional powers near zero), large ones, and the special cases
+VALUES = np.concatenate(
+    [RNG.normal(0, 3, 4000), RNG.normal(0, 1e-4, 1000), RNG.uniform(-50, 50, 1000), [0.0, -0.0, np.nan, np.inf, -np.inf]]
+)
+
+
+@kernels.kernel
+def _elementwise(x, y):
+    out = np.empty((9, len(x)))
+    for i in range(len(x)):
+        out[0, i] = math.sin(x[i])
+        out[1, i] = math.cos(x[i])
+        out[2, i] = math.exp(-abs(x[i]))
+        out[3, i] = math.atan2(x[i], y[i])
+        out[4, i] = math.hypot(x[i], y[i])
+        out[5, i] = kernels.sig(x[i], 3 / 5)
+        out[6, i] = kernels.minimum(x[i], y[i])
+        out[7, i] = kernels.clip(x[i], -1.0, 1.0)
+        out[8, i] = kernels.wrap_angle(x[i])
+    return out
+
+
+def test_the_kernels_functions_give_numpys_bits_on_this_machine():
+    """The bit-identity of the batch code with what it replaced rests on this: if a NumPy build's
+    float64 kernels differ from the C library's, this test names the function."""
+    y = RNG.permutation(VALUES)
+    out = _elementwise(VALUES, y)
+    with np.errstate(invalid="ignore", over="ignore"):
+        expected = {
+            "sin": np.sin(VALUES),
+            "cos": np.cos(VALUES),
+            "exp": np.exp(-np.abs(VALUES)),
+            "arctan2": np.arctan2(VALUES, y),
+            "hypot": np.hypot(VALUES, y),
+            "sig": np.sign(VALUES) * np.abs(VALUES) ** (3 / 5),
+            "minimum": np.minimum(VALUES, y),
+            "clip": np.clip(VALUES, -1.0, 1.0),
+            "wrap_angle": wrap_angle(VALUES),
+        }
+    for row, (name, value) in zip(out, expected.items()):
+        # np.array_equal with equal_nan treats 0.0 == -0.0: compare the bits of the numbers
+        same = (row.view(np.int64) == value.view(np.int64)) | (np.isnan(row) & np.isnan(value))
+        assert same.all(), f"{name} differs at {VALUES[~same][:3]}"
+
+
+def _bits(value: float) -> int:
+    return np.array(value).view(np.int64).item()
+
+
+def test_minimum_maximum_and_clip_decide_ties_and_nan_as_numpy_does_on_arrays():
+    """Ties between 0.0 and -0.0 and NaN bounds, where NumPy's loops make their own choices."""
+    cases = [(0.0, -0.0), (-0.0, 0.0), (1.0, np.nan), (np.nan, 1.0)]
+    for a, b in cases:
+        assert _bits(kernels.minimum(a, b)) == _bits(np.minimum(np.full(8, a), b)[0]) or np.isnan(a) or np.isnan(b)
+        assert _bits(kernels.maximum(a, b)) == _bits(np.maximum(np.full(8, a), b)[0]) or np.isnan(a) or np.isnan(b)
+        assert np.isnan(kernels.minimum(a, b)) == np.isnan(np.minimum(a, b))
+    for x, low, high in [(-0.0, 0.0, 1.0), (0.0, -0.0, 1.0), (-0.0, -1.0, 0.0), (0.0, -1.0, -0.0), (0.5, np.nan, 1.0),
+                         (0.5, 0.0, np.nan), (np.nan, 0.0, 1.0), (2.0, -1.0, 1.0), (-2.0, -1.0, 1.0)]:  # fmt: skip
+        expected = np.clip(np.full(8, x), low, high)[0]
+        value = kernels.clip(x, low, high)
+        assert (np.isnan(value) and np.isnan(expected)) or _bits(value) == _bits(expected), (x, low, high)
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return dd.load_robot()
+
+
+def _alone_and_batched(law, *arrays):
+    """``law`` on the whole batch, and on each row alone, stacked."""
+    batch = law(*arrays)
+    alone = [law(*(a[i : i + 1] for a in arrays)) for i in range(len(arrays[0]))]
+    return batch, alone
+
+
+def _rows(count, width, scale=1.0):
+    rows = RNG.normal(0, scale, (count, width))
+    rows[2] = np.nan  # a diverged robot's row
+    return rows
+
+
+def test_every_outer_law_gives_a_row_the_same_bits_alone_and_in_a_batch():
+    pose, reference_pose, reference_velocity = _rows(6, 3), _rows(6, 3), _rows(6, 2)
+    governor_law = _limits_and_reference(dd.load_robot())[2].law
+    for law in [OUTER_LAWS[name](OuterLawConfig()) for name in OUTER_LAWS] + [governor_law]:
+        batch, alone = _alone_and_batched(law, pose, reference_pose, reference_velocity)
+        for field in ("velocity", "error", "surface"):
+            together = getattr(batch, field)
+            assert np.array_equal(together, np.concatenate([getattr(a, field) for a in alone]), equal_nan=True)
+
+
+def test_every_inner_law_gives_a_row_the_same_bits_alone_and_in_a_batch(robot):
+    speeds, references, accelerations = _rows(6, 2, 5.0), _rows(6, 2, 5.0), _rows(6, 2, 50.0)
+    laws = [INNER_LAWS[name](robot.params, InnerLawConfig(coriolis=c)) for name in INNER_LAWS for c in ("derived", "eq33")]
+    laws += [BOUNDED_INNER_LAWS[name](robot.params, 1.0, robot.timestep) for name in BOUNDED_INNER_LAWS]
+    for law in laws:
+        batch, alone = _alone_and_batched(law, speeds, references, accelerations)
+        assert np.array_equal(batch, np.concatenate(alone), equal_nan=True), law.name
+
+
+def test_posture_error_of_a_batch_is_each_rows():
+    pose, reference_pose = _rows(5, 3), _rows(5, 3)
+    batch, alone = _alone_and_batched(posture_error, pose, reference_pose)
+    assert np.array_equal(batch, np.concatenate(alone), equal_nan=True)
+
+
+def _limits_and_reference(robot):
+    limits = TractionLimits.from_robot(robot.params, 1.0, np.array([1.3, 1.3]), 1.0, 9.81)
+    function = ReferenceFunction(dd.sample_reference, "circle", speed=1.0, turn_rate=1.0, start=(2.0, 1.0, 0.5))
+    return limits, function, FeasibleGovernor(limits, function, robot.timestep, plan_candidates=0)
+
+
+def test_the_governor_moves_each_robot_alone_as_in_a_batch(robot):
+    """The governor, its planned join included, for four starts at once and for each alone."""
+    limits, function, _ = _limits_and_reference(robot)
+    pose, velocity = RNG.normal(0, 1, (4, 3)), RNG.normal(0, 0.2, (4, 2))
+    runs = []
+    for rows in ([slice(0, 4)], [slice(i, i + 1) for i in range(4)]):
+        steps = []
+        for block in rows:
+            governor = FeasibleGovernor(limits, function, robot.timestep)
+            governor.start(pose[block], velocity[block])
+            steps.append([np.concatenate(governor.step(), axis=1) for _ in range(300)])
+        runs.append(np.concatenate([np.array(s) for s in steps], axis=1))
+    assert np.array_equal(runs[0], runs[1])
+
+
+def test_every_feasible_cascade_runs_a_robot_alone_as_in_a_batch(robot):
+    limits, function, _ = _limits_and_reference(robot)
+    reference = dd.sample_reference("circle", duration=0.5, timestep=robot.timestep, start=(2.0, 1.0, 0.5))
+    starts = np.array([[1.0, 1.0, 0.0, 0.0, 0.0], [2.5, 0.5, 1.0, 0.1, 0.0], [2.0, 1.0, 0.5, 0.0, 0.0]])
+    for name in FEASIBLE_LAWS:
+        def run(rows):
+            cascade = FEASIBLE_LAWS[name](robot.params, limits, function, robot.timestep)
+            plant = dd.AnalyticPlant(robot.params, timestep=robot.timestep, batch_size=len(starts[rows]))
+            return dd.simulate(plant, cascade, reference, starts[rows], torque_limit=limits.motor_torque)
+
+        batch = run(slice(0, 3))
+        for i in range(3):
+            alone = run(slice(i, i + 1))
+            for field in ("pose", "torque_command", "error", "command", "wheel_reference"):
+                assert np.array_equal(getattr(batch, field)[:, i], getattr(alone, field)[:, 0]), (name, field)
+
+
+class _OwnCall(OUTER_LAWS["paper"]):
+    """A user's outer law that changes the call but not the row kernel it inherits."""
+
+    def __call__(self, pose, reference_pose, reference_velocity):
+        command = super().__call__(pose, reference_pose, reference_velocity)
+        return type(command)(command.velocity * 0.5, command.error, command.surface)
+
+
+def test_a_law_that_overrides_its_call_is_not_run_through_the_inherited_row_kernel(robot):
+    inner = INNER_LAWS["gftsmc"](robot.params)
+    own = dd.Cascade(robot.params, _OwnCall(), inner, period=robot.timestep)
+    shipped = dd.Cascade(robot.params, OUTER_LAWS["paper"](), inner, period=robot.timestep)
+    assert scalar_cascade(own) is None and scalar_cascade(shipped) is not None
