@@ -6,7 +6,7 @@ The GL backend is fixed by ``MUJOCO_GL`` when ``mujoco`` is first imported (the 
 Every robot drawn is an :class:`Actor`: one recorded ``qpos`` per frame, a colour, and whether it
 is solid (a MuJoCo run) or a translucent ghost (the analytic plant's robot at the same time,
 placed from its pose by :func:`qpos_from_poses`). The first actor's ``MjData`` opens the scene,
-the others are added with ``mjv_addGeoms``; each leaves a trail of its path on the floor. The
+the others are added with ``mjv_addGeoms``; each leaves a trail of its last seconds on the floor. The
 frames are returned as arrays; :mod:`ddmr_mj.reports.video` labels them and writes the file.
 """
 
@@ -25,10 +25,13 @@ _LINE = mujoco.mjtGeom.mjGEOM_LINE
 _FLOOR_OFFSET = 0.003  # [m] lines sit just above the floor
 _PIN = (0.15, 0.45)  # [m] height of the colour pin above each solid robot
 GHOST_ALPHA = 0.3
-# Line segments of the reference and of each trail. Software GL (Mesa) pays per geom, about 17 us
-# each here: 10 trails of 300 segments and a reference of 400 cost half of each frame.
-REFERENCE_SEGMENTS = 200
-TRAIL_SEGMENTS = 150
+# Software GL (Mesa) pays ~20 us for each line geom: 10 whole-run trails of 300 segments and a
+# reference of 400 cost 60 % of a frame. So the reference has 120 segments, and each trail shows the
+# robot's last TRAIL_FRAMES frames (6 s at 25 fps), a segment every TRAIL_STRIDE frames (anchored
+# at the run's first frame, so that its points do not shift from frame to frame).
+REFERENCE_SEGMENTS = 120
+TRAIL_FRAMES = 150
+TRAIL_STRIDE = 3
 # Multisampling of the offscreen buffer: Mesa's 4x resolve cost a third of each frame; the lines
 # are a little more jagged without it.
 MULTISAMPLES = 0
@@ -158,10 +161,17 @@ def _draw(scene: mujoco.MjvScene, model, base: int, shown, first_index: int) -> 
                     geom.rgba[:3] = 0.5 * np.asarray(geom.rgba[:3]) + 0.5 * np.asarray(actor.rgba[:3])
                     geom.rgba[3] = GHOST_ALPHA
         rgba = (*actor.rgba[:3], 0.45 if actor.ghost else 0.9)
-        _add_polyline(scene, _floor(np.array(trail[:: max(1, len(trail) // TRAIL_SEGMENTS)] + [trail[-1]])), rgba, 2.0)
+        _add_polyline(scene, _floor(np.array(_recent(trail))), rgba, 2.0)
         if not actor.ghost:
             xy = data.xpos[base][:2]
             _add_polyline(scene, np.array([[*xy, _PIN[0]], [*xy, _PIN[1]]]), actor.rgba, 6.0)
+
+
+def _recent(trail: list) -> list:
+    """The points of ``trail`` drawn: its last :data:`TRAIL_FRAMES`, every :data:`TRAIL_STRIDE`-th, and the newest."""
+    start = max(0, len(trail) - TRAIL_FRAMES)
+    start += -start % TRAIL_STRIDE
+    return trail[start::TRAIL_STRIDE] + [trail[-1]]
 
 
 def _floor(xy: np.ndarray) -> np.ndarray:

@@ -16,22 +16,30 @@ import numpy as np
 def label_frames(
     frames: list[np.ndarray], times: np.ndarray, legend: list[tuple[str, tuple[float, ...]]]
 ) -> list[np.ndarray]:
-    """Each frame with ``t = ... s`` at the top left and ``legend`` (text, rgba) below it."""
+    """Each frame with ``t = ... s`` at the top left and ``legend`` (text, rgba) below it.
+
+    The legend box is drawn once and pasted onto every frame; only the time is drawn per frame.
+    """
     from PIL import Image, ImageDraw
 
+    if not frames:
+        return []
+    first = Image.fromarray(frames[0])
+    measure = ImageDraw.Draw(first)
+    lines = [(f"t = {max(times, default=0.0):5.2f} s", (1.0, 1.0, 1.0, 1.0))] + list(legend)
+    width = int(max(measure.textlength(text) for text, _ in lines) + 30)
+    box = Image.new("RGB", (width + 1, 5 + 14 * len(lines)), (0, 0, 0))
+    draw = ImageDraw.Draw(box)
+    for row, (text, rgba) in enumerate(lines[1:], start=1):
+        colour = tuple(int(255 * c) for c in rgba[:3])
+        y = 3 + 14 * row
+        draw.rectangle([5, y + 2, 15, y + 10], fill=colour)
+        draw.text((20, y), text, fill=colour)
     labelled = []
     for frame, time in zip(frames, times):
         image = Image.fromarray(frame)
-        draw = ImageDraw.Draw(image)
-        lines = [(f"t = {time:5.2f} s", (1.0, 1.0, 1.0, 1.0))] + list(legend)
-        width = max(draw.textlength(text) for text, _ in lines) + 30
-        draw.rectangle([4, 4, 4 + width, 8 + 14 * len(lines)], fill=(0, 0, 0))
-        for row, (text, rgba) in enumerate(lines):
-            colour = tuple(int(255 * c) for c in rgba[:3])
-            y = 7 + 14 * row
-            if row:
-                draw.rectangle([9, y + 2, 19, y + 10], fill=colour)
-            draw.text((24 if row else 9, y), text, fill=colour if not row else (255, 255, 255))
+        image.paste(box, (4, 4))
+        ImageDraw.Draw(image).text((9, 7), f"t = {time:5.2f} s", fill=(255, 255, 255))
         labelled.append(np.asarray(image))
     return labelled
 
@@ -42,7 +50,9 @@ def write_video(path: pathlib.Path, frames: list[np.ndarray], *, fps: float) -> 
     import mediapy
 
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
-    mediapy.write_video(str(path), frames, fps=fps)
+    # qp 20 is mediapy's own default at this size; x264's "veryfast" preset encodes in under half
+    # the time of its default at about the same file size (measured on a circle video: 2.4 s, 5.3 s)
+    mediapy.write_video(str(path), frames, fps=fps, qp=20, ffmpeg_args=["-preset", "veryfast"])
     return path
 
 
