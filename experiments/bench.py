@@ -5,9 +5,9 @@
 Prints, and writes to bench.json in its run folder, one JSON object on its last line:
 raw_step_us (a plain mj_step loop), rollout_step_us (open-loop mujoco.rollout, all cores, per
 robot-step), closed_loop_step_us (one closed-loop MuJoCo run with the cascade and full traces, per
-step), batch_step_us (the closed-loop MuJoCo batch of 256 on mujoco.rollout, all cores, per
+step), feasible_step_us (the same with the feasible GFTSMC cascade under the motor limit), batch_step_us (the closed-loop MuJoCo batch of 256 on mujoco.rollout, all cores, per
 robot-step), analytic_step_us (the analytic plant, batch of 1024, per robot-step), the ratios
-closed_loop_over_raw and batch_over_rollout, and sweep_runs_per_s (a 200-run sweep of 10 s runs,
+closed_loop_over_raw, feasible_over_raw and batch_over_rollout, and sweep_runs_per_s (a 200-run sweep of 10 s runs,
 end to end). Not a test: the figures depend on the machine; the ratios less so.
 """
 

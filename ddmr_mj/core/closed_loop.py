@@ -108,8 +108,8 @@ def _simulate_one(
     plant, scalar, reference, starts, disturbance, torque_limit, measure_contacts, snapshot_every, progress
 ):
     """:func:`simulate` for one robot of a plant with ``single_state``/``single_step`` and a cascade
-    of the paper's laws, in Python floats (:mod:`ddmr_mj.core.single`): the same numbers, one log
-    row a step, no arrays in the loop."""
+    whose laws have row kernels, in Python floats (:mod:`ddmr_mj.core.single`): the same numbers,
+    one log row a step, no arrays in the loop."""
     time = reference.time
     steps = len(time)
     plant.reset(starts[:, :3], apply_2x2(plant.params.inverse_kinematics, starts[:, 3:]))

@@ -70,6 +70,7 @@ See ``docs/feasible-cascade.md`` for the argument and the assumptions.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -678,9 +679,9 @@ class FeasibleGovernor:
         self.time += self.period
         return rows[:, 0:3], rows[:, 3:5], rows[:, 5:7]
 
-    @property
+    @functools.cached_property
     def _terms(self) -> tuple:
-        """The governor's constants in the order :func:`_governor_rows` reads them."""
+        """The governor's constants in the order :func:`_governor_rows` reads them (set in __init__, never changed)."""
         limits, ref = self.limits, self.reference
         return (
             float(self.lateral_share),
@@ -899,6 +900,7 @@ class FeasibleCascade:
             lateral_gain=length * (2.0 / t_track) ** 2 / (4 * max(reference.max_speed, 1e-6) ** 2),
             lateral_exponent=self.governor.law.lateral_exponent if lateral_exponent is None else lateral_exponent,
         )
+        self._inverse_kinematics = kernels.matrix_entries(params.inverse_kinematics)
         names = (inner,) if isinstance(inner, str) else tuple(inner)
         self.inner_laws = [BOUNDED_INNER_LAWS[name](params, limits.motor_torque, period) for name in names]
         self.reset()
@@ -921,7 +923,7 @@ class FeasibleCascade:
             self._correction,
             kernels.rows_of(reference_pose),
             self.outer.gains,
-            kernels.matrix_entries(self.params.inverse_kinematics),
+            self._inverse_kinematics,
             float(self.filter_time),
             float(self.period),
         )
@@ -989,6 +991,12 @@ class KanayamaComputedTorque:
         self.k_x, self.k_theta, self.k_y = 1 / t_scale, 2 / (t_scale * v_n), 1 / (t_scale * v_n) ** 2
         self.k_w = 1.0 / (20 * period)
         self.gains = (float(self.k_x), float(self.k_theta), float(self.k_y), float(self.k_w), float(period))
+        self._model_terms = (
+            kernels.matrix_entries(params.inverse_kinematics),
+            kernels.matrix_entries(params.wheel_space_inertia),
+            float(params.coriolis_coefficient),
+            float(limits.motor_torque),
+        )
         self.reset()
 
     def reset(self):
@@ -1005,10 +1013,7 @@ class KanayamaComputedTorque:
             self._previous,
             self._has_previous,
             self.gains,
-            kernels.matrix_entries(self.params.inverse_kinematics),
-            kernels.matrix_entries(self.params.wheel_space_inertia),
-            float(self.params.coriolis_coefficient),
-            float(self.limits.motor_torque),
+            *self._model_terms,
         )
         self._has_previous = True
         return rows[:, 0:2], OuterCommand(rows[:, 2:4], rows[:, 6:9], rows[:, 9:11]), rows[:, 4:6]

@@ -19,15 +19,19 @@ from mujoco import rollout
 
 from ddmr_mj.core.analytic import AnalyticPlant
 from ddmr_mj.core.closed_loop import simulate
-from ddmr_mj.core.config import PAPER_STARTS, SweepConfig
+from ddmr_mj.core.config import PAPER_STARTS, ExperimentConfig, SweepConfig
 from ddmr_mj.core.controllers import Cascade
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples
+from ddmr_mj.core.feasible import FEASIBLE_LAWS
 from ddmr_mj.core.references import sample_reference
 from ddmr_mj.core.summary import summarize
+from ddmr_mj.mj.analysis import grip_torque, tyre_friction
 from ddmr_mj.mj.batch import RolloutPlant
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.settings import ModelSettings
+from ddmr_mj.studies.circle import robot_settings, torque_limits
+from ddmr_mj.studies.feasible import feasible_reference, traction_limits
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,6 +46,7 @@ class BenchConfig:
 
 RATIOS = {
     "closed_loop_over_raw": ("closed_loop_step_us", "raw_step_us"),
+    "feasible_over_raw": ("feasible_step_us", "raw_step_us"),
     "batch_over_rollout": ("batch_step_us", "rollout_step_us"),
 }
 
@@ -98,6 +103,29 @@ def _closed_loop(plant, params, steps: int, *, full_traces: bool) -> float:
     return (time.perf_counter() - begin) / (steps * plant.batch_size) * 1e6
 
 
+def feasible_robot() -> tuple:
+    """(the robot with its motors limited as the circle experiment's ``motor`` setting, its
+    :class:`~ddmr_mj.core.feasible.TractionLimits`)."""
+    config = ExperimentConfig()
+    robot = load_robot()
+    grip = grip_torque(robot)
+    limit = torque_limits(config, robot, grip)["motor"]
+    limited = load_robot(settings=dataclasses.replace(robot_settings(config), torque_limit=limit))
+    return limited, traction_limits(limited, limit, grip, tyre_friction(robot))
+
+
+def feasible_step_us(robot, limits, steps: int) -> float:
+    """One closed-loop MuJoCo run of the feasible GFTSMC cascade on the default circle from the
+    paper's first start, full traces (the governor's planned join included), per step."""
+    config = ExperimentConfig()
+    _, function, reference = feasible_reference(config.reference, limits, (steps - 1) * robot.timestep, robot.timestep)
+    cascade = FEASIBLE_LAWS["gftsmc"](robot.params, limits, function, robot.timestep)
+    disturbance = _disturbance(steps, 1, robot.timestep)
+    begin = time.perf_counter()
+    simulate(MujocoPlant(robot), cascade, reference, _starts(1), disturbance, torque_limit=limits.motor_torque)
+    return (time.perf_counter() - begin) / steps * 1e6
+
+
 def bench(config: BenchConfig = BenchConfig()) -> dict:
     """Every figure of ``python -m experiments.bench`` (see its docstring)."""
     threads = os.cpu_count() or 1
@@ -110,13 +138,16 @@ def bench(config: BenchConfig = BenchConfig()) -> dict:
     batch = RolloutPlant(cold, batch_size=config.batch, nthread=threads)
     _closed_loop(batch, params, 50, full_traces=False)
     analytic = AnalyticPlant(params, timestep=warm.timestep, batch_size=config.analytic_batch)
+    limited, limits = feasible_robot()
+    feasible_step_us(limited, limits, 200)
     # The machine's speed drifts (a shared host, by up to 50 % over minutes): each round takes every
-    # figure once, the two of a ratio back to back; a ratio is the median of its rounds' ratios.
+    # figure once, the two of a ratio close together; a ratio is the median of its rounds' ratios.
     figures: dict[str, list[float]] = {}
     for _ in range(config.rounds):
         for name, measure in (
             ("raw_step_us", lambda: raw_step_us(warm, 5 * steps)),
             ("closed_loop_step_us", lambda: _closed_loop(MujocoPlant(warm), params, steps, full_traces=True)),
+            ("feasible_step_us", lambda: feasible_step_us(limited, limits, steps)),
             ("rollout_step_us", lambda: rollout_step_us(cold, config.batch, steps, threads)),
             ("batch_step_us", lambda: _closed_loop(batch, params, steps, full_traces=False)),
             ("analytic_step_us", lambda: _closed_loop(analytic, params, steps // 4, full_traces=False)),
