@@ -58,7 +58,7 @@ def test_kill_9_leaves_only_a_hidden_folder_marked_incomplete(tmp_path):
 # configuration is being written and the computation starts) and a second later (mid-computation).
 EXPERIMENTS = {
     "validate": ["--study", "false", "--duration", "10"],  # its own tests above, at both moments
-    "circle": ["--duration", "3", "--feasible.duration", "3", "--no-progress"],
+    "circle": ["--duration", "10", "--feasible.duration", "10", "--no-progress"],  # runs ~6 s: still running a second later
     "references": ["--experiment.duration", "2", "--no-progress"],
     "grid": ["--references", "circle", "--distances", "1", "--bearings", "2", "--heading-errors", "0",
              "--feasible.duration", "6", "--converge-by", "6", "--no-progress"],

@@ -127,7 +127,14 @@ def test_posture_error_of_a_batch_is_each_rows():
 
 def _limits_and_reference(robot):
     limits = TractionLimits.from_robot(robot.params, 1.0, np.array([1.3, 1.3]), 1.0, 9.81)
-    function = ReferenceFunction(dd.sample_reference, "circle", speed=1.0, turn_rate=1.0, start=(2.0, 1.0, 0.5))
+    function = ReferenceFunction(
+        dd.sample_reference,
+        "circle",
+        speed=1.0,
+        turn_rate=1.0,
+        start=(2.0, 1.0, 0.5),
+        period=dd.REFERENCES["circle"].period,
+    )
     return limits, function, FeasibleGovernor(limits, function, robot.timestep, plan_candidates=0)
 
 

@@ -66,7 +66,14 @@ def test_stacked_paper_cascades_equal_separate_runs(robot, plant_name):
 @pytest.mark.parametrize("plant_name", ["analytic", "mujoco"])
 def test_feasible_laws_sharing_a_governor_equal_separate_runs(robot, plant_name):
     limits = TractionLimits.from_robot(robot.params, 1.0, grip_torque(robot), tyre_friction(robot))
-    function = ReferenceFunction(sample_reference, "circle", speed=0.5, turn_rate=0.5, start=(2.0, 1.0, np.pi / 6))
+    function = ReferenceFunction(
+        sample_reference,
+        "circle",
+        speed=0.5,
+        turn_rate=0.5,
+        start=(2.0, 1.0, np.pi / 6),
+        period=dd.REFERENCES["circle"].period,
+    )
     reference = sample_reference("circle", duration=0.4, timestep=robot.timestep, speed=0.5, turn_rate=0.5)
     laws = ("kanayama", "gftsmc", "smc")
     stacked, order = stacked_feasible(laws, robot.params, limits, function, robot.timestep, len(STARTS))

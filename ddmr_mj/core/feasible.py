@@ -389,20 +389,21 @@ class ReferenceFunction:
     Args:
         sampler: :func:`ddmr_mj.core.references.sample_reference` (or a function with its signature).
         name, speed [m/s], turn_rate [rad/s], start (x [m], y [m], theta [rad]): as its arguments.
+        period: (speed, turn_rate) -> the reference's period [s], ``math.inf`` if it never repeats:
+            the reference's own (:attr:`ddmr_mj.core.references.Reference.period`), not guessed
+            from its name.
     """
 
-    def __init__(self, sampler, name: str, *, speed: float, turn_rate: float, start):
-        # sampler: ddmr_mj.core.references.sample_reference or any function with its signature (passed in,
-        # so that this module depends on nothing but params/analytic/controllers/errors).
-        self._sample = sampler
+    def __init__(self, sampler, name: str, *, speed: float, turn_rate: float, start, period):
+        # sampler: ddmr_mj.core.references.sample_reference or any function with its signature, and
+        # period: the reference's own (ddmr_mj.core.references.Reference.period), both passed in so
+        # that this module depends on nothing but params/analytic/controllers/errors.
+        self._sample, self._period = sampler, period
         self.name, self.speed, self.turn_rate = name, float(speed), float(turn_rate)
         self.start = tuple(start)
-        if name.startswith("circle"):
-            self.period = 2 * math.pi / turn_rate
-        elif name == "figure8":
-            self.period = 2 * math.pi * 1.5 * math.sqrt(2.0) / speed
-        else:
-            self.period = math.inf
+        self.period = float(period(self.speed, self.turn_rate))
+        if not self.period > 0:
+            raise DdmrError(f"the period of reference {name!r} must be positive (inf if it never repeats), got {self.period}")
         probe = self.samples(np.linspace(0.0, self.period if math.isfinite(self.period) else 10.0, 4001))
         self.max_speed = float(np.max(np.abs(probe[1][:, 0])))
         self.max_turn_rate = float(np.max(np.abs(probe[1][:, 1])))
@@ -434,7 +435,12 @@ class ReferenceFunction:
         _, velocity, acceleration = self.samples(t)
         factor = limits.reference_speed_factor(velocity, acceleration, share, lateral_share)
         out = ReferenceFunction(
-            self._sample, self.name, speed=self.speed * factor, turn_rate=self.turn_rate * factor, start=self.start
+            self._sample,
+            self.name,
+            speed=self.speed * factor,
+            turn_rate=self.turn_rate * factor,
+            start=self.start,
+            period=self._period,
         )
         out.speed_factor = factor
         return out

@@ -9,6 +9,8 @@ that gives the paper's initial errors (1, 2, pi/6) and (2, 1, pi/6) (paper-notes
 from __future__ import annotations
 
 import dataclasses
+import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -71,7 +73,12 @@ def sample_reference(
         if isinstance(name, ReferenceConfig)
         else ReferenceConfig(name, speed, turn_rate, tuple(float(v) for v in start))
     )
-    return REFERENCES[config.name](config, sample_times(time, duration, timestep))
+    return REFERENCES[config.name].sample(config, sample_times(time, duration, timestep))
+
+
+def reference_period(name: str, speed: float, turn_rate: float) -> float:
+    """The period [s] of reference ``name`` at ``speed`` [m/s] and ``turn_rate`` [rad/s]; inf if it does not repeat."""
+    return REFERENCES[name].period(speed, turn_rate)
 
 
 def sample_times(time, duration, timestep) -> np.ndarray:
@@ -112,7 +119,7 @@ def _figure_eight(config: ReferenceConfig, time: np.ndarray) -> ReferenceSamples
     x0, y0, theta0 = config.start
     # Figure-eight (lemniscate of Gerono) in a frame turned so that it starts heading theta0:
     # (a sin(w t), (a/2) sin(2 w t)); it starts at pi/4 in its own frame, with speed a w sqrt(2).
-    amplitude = 1.5
+    amplitude = FIGURE_EIGHT_AMPLITUDE
     rate = config.speed / (amplitude * np.sqrt(2.0))
     phase = rate * time
     local = stack_last(amplitude * np.sin(phase), 0.5 * amplitude * np.sin(2 * phase))
@@ -145,12 +152,41 @@ def _continuous_heading(direction: np.ndarray, time: np.ndarray, rate: float) ->
     return direction + 2 * np.pi * np.round((approx - direction) / (2 * np.pi))
 
 
+@dataclasses.dataclass(frozen=True)
+class Reference:
+    """A reference trajectory: how to sample it, and how long it takes to repeat.
+
+    Attributes:
+        sample: (configuration, times (T,) [s]) -> :class:`ReferenceSamples`.
+        period: (speed [m/s], turn rate [rad/s]) -> period [s], ``math.inf`` for one that never
+            repeats; the feasible governor joins a periodic reference wherever it is nearest.
+    """
+
+    sample: Callable[[ReferenceConfig, np.ndarray], ReferenceSamples]
+    period: Callable[[float, float], float]
+
+
+FIGURE_EIGHT_AMPLITUDE = 1.5  # [m] half the figure-eight's width
+
+
+def _circle_period(speed: float, turn_rate: float) -> float:
+    return 2 * math.pi / turn_rate
+
+
+def _figure_eight_period(speed: float, turn_rate: float) -> float:
+    return 2 * math.pi * FIGURE_EIGHT_AMPLITUDE * math.sqrt(2.0) / speed
+
+
+def _never(speed: float, turn_rate: float) -> float:
+    return math.inf
+
+
 REFERENCES = Registry(
     "reference",
     {
-        "circle": lambda config, time: _circle(config, time, config.turn_rate),
-        "circle-cw": lambda config, time: _circle(config, time, -config.turn_rate),
-        "line": _line,
-        "figure8": _figure_eight,
+        "circle": Reference(lambda config, time: _circle(config, time, config.turn_rate), _circle_period),
+        "circle-cw": Reference(lambda config, time: _circle(config, time, -config.turn_rate), _circle_period),
+        "line": Reference(_line, _never),
+        "figure8": Reference(_figure_eight, _figure_eight_period),
     },
 )

@@ -21,7 +21,7 @@ from ddmr_mj.core.config import PLANTS, ExperimentConfig
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
 from ddmr_mj.core.feasible import ReferenceFunction, TractionLimits, stacked_feasible
 from ddmr_mj.core.metrics import convergence_time, indices, path_length, position_gap
-from ddmr_mj.core.references import ReferenceConfig, ReferenceSamples, sample_reference
+from ddmr_mj.core.references import REFERENCES, ReferenceConfig, ReferenceSamples, sample_reference
 from ddmr_mj.core.stacked import split_traces
 from ddmr_mj.core.traces import divergence, robot_warnings
 from ddmr_mj.mj.analysis import extended_terms
@@ -139,7 +139,12 @@ def feasible_reference(
 ) -> tuple[ReferenceFunction, ReferenceFunction, ReferenceSamples]:
     """(the configured reference as a function, the same slowed to fit the limits, its samples over ``duration`` [s])."""
     full = ReferenceFunction(
-        sample_reference, paper.name, speed=paper.speed, turn_rate=paper.turn_rate, start=paper.start
+        sample_reference,
+        paper.name,
+        speed=paper.speed,
+        turn_rate=paper.turn_rate,
+        start=paper.start,
+        period=REFERENCES[paper.name].period,
     )
     function = full.scaled(limits, REFERENCE_TORQUE_SHARE, REFERENCE_LATERAL_SHARE)
     reference = sample_reference(
