@@ -31,7 +31,7 @@ def violations(package: pathlib.Path) -> list[str]:
     """Every import (and, in studies, every file write) that breaks :data:`RULES` under ``package``."""
     broken = []
     for layer, (outside, inside) in RULES.items():
-        for path in sorted((package / layer).glob("*.py")):
+        for path in sorted((package / layer).rglob("*.py")):
             tree = ast.parse(path.read_text())
             for line, module in imports(tree):
                 parts = module.split(".")

@@ -1,0 +1,351 @@
+"""The feasible-trajectory layer: a time-scaled copy of the reference and a virtual robot that tracks it."""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ddmr_mj.core import kernels
+from ddmr_mj.core.controllers import posture_error
+from ddmr_mj.core.feasible.limits import _positive, acceleration_scale_row
+from ddmr_mj.core.feasible.laws import BoundedKinematicGFTSMC, bounded_outer_row
+from ddmr_mj.core.kernels import kernel
+from ddmr_mj.core.metrics import wrap_angle
+
+if TYPE_CHECKING:
+    from ddmr_mj.core.feasible.limits import TractionLimits
+    from ddmr_mj.core.feasible.reference import ReferenceFunction
+
+
+class FeasibleGovernor:
+    r"""Feasible-trajectory layer: a time-scaled copy of the reference and a virtual robot that tracks it.
+
+    *Time scaling.* The governor follows the reference along its own clock sigma with speed factor
+    s = dsigma/dt in [s_min, s_max]: the time-scaled reference has velocity s (v_d, omega_d)(sigma)
+    and acceleration s^2 (dv_d, domega_d)(sigma) + ds/dt (v_d, omega_d)(sigma). s is slowed while the
+    virtual robot is behind it or turned away (factor exp(-E/E_0), E = |x_e| + l (1 - cos theta_e); a
+    lateral offset y_e does not slow it, see ``slow_lateral``) and
+    otherwise drives the phase lag phi = t - sigma to zero (modulo the period P of a periodic
+    reference, in whichever direction s_min <= s <= s_max reaches sooner):
+    s* = sat_[s_min, s_max](1 + (phi - nP)/phi_0) exp(-E/E_0) (blended towards s_min),
+    ds/dt = sat((s* - s)/T_s, dsdot_max).
+    Once phi = 0 and s = 1 the time-scaled reference *is* the paper's reference on its own clock.
+
+    *Virtual robot.* A unicycle with velocity states (v_g, omega_g) [m/s, rad/s], started at the real
+    robot's measured pose and velocity, steered by the bounded outer law
+    (:class:`BoundedKinematicGFTSMC`) onto the time-scaled reference; omega_c is kept within the
+    lateral budget (|v_g omega_c| <= lateral_share a_lat) and the acceleration
+
+        (dv, domega) = d/dt(v_c, omega_c) + ((v_c, omega_c) - (v_g, omega_g))/T_v
+
+    is shortened (direction kept) until the wheel torque M K^-1 (dv, domega) + C(K^-1 (v_g, omega_g))
+    fits ``share`` of the motor limit (d/dt of the command: its change along the governor's own
+    smooth trajectory over one step). So its pose, velocity and acceleration are realisable by
+    construction, and the cascade only has to track it from zero error.
+
+    Args:
+        limits: :class:`TractionLimits`; reference: :class:`ReferenceFunction`; period: control period [s].
+        share: fraction of the motor torque the governor's motion may need [-].
+        lateral_share: fraction of the lateral budget it may use [-].
+        catch_up: the largest speed factor s_max allowed by design [-]; the limits lower it to what
+            ``catch_up_share`` of the torque and ``catch_up_lateral_share`` of the lateral budget allow.
+        min_speed_factor: s_min [-].
+        catch_up_share: torque share the time-scaled reference may need at s_max (0.9; the virtual
+            robot itself stays within ``share``). With ``share`` it gave s_max = 1 on a reference
+            scaled to ``share`` (the figure-eight), so a lag could only be worked off by falling back
+            a whole period.
+        factor_rate: ds/dt bound [1/s]; default 0.5 share tau / (A v_n + B omega_n).
+        plan_candidates, plan_period, plan_horizon: join search: at least this many candidates, at
+            most T/3 apart over one period (at most 48); a line: ``plan_candidates`` over
+            [-T/2, d/v_n + v_n/a_g + T] ahead of the nearest point (d its distance), or ``plan_window``
+            (lo, hi) [s]; coarse step min(10 ms, T/100); horizon [s].
+        lateral_exponent: a of the law's lateral term (default e/(2-e), e = 3/5).
+        approach_angle: far from a line the law approaches it at this angle at v_d = v_n [rad]
+            (sets the lateral gain k = W g(sin angle)/v_n when larger than the critically damped one).
+        slow_lateral: weight of y_e in the slow-down measure E (0: only x_e and heading slow s down;
+            1, the old measure, dead-locks: s -> s_min makes v_d, hence the lateral approach, small).
+    """
+
+    def __init__(
+        self,
+        limits: TractionLimits,
+        reference: ReferenceFunction,
+        period: float,
+        *,
+        share=0.7,
+        lateral_share=0.9,
+        catch_up_lateral_share=0.95,
+        catch_up=1.5,
+        min_speed_factor=0.25,
+        slow_error=None,
+        time_scale=None,
+        plan_candidates=12,
+        plan_period=None,
+        plan_horizon=20.0,
+        lateral_exponent=None,
+        catch_up_share=0.9,
+        factor_rate=None,
+        plan_window=None,
+        approach_angle=math.pi / 3,
+        slow_lateral=0.0,
+    ):
+        """Derive every gain of the governor from the limits, in one place (so no robot is tuned by hand).
+
+        Longer than the project's usual functions for that reason: each line is one derived gain; the
+        keyword arguments exist only to study the design (their defaults are the design).
+        """
+        self.limits, self.reference = limits, reference
+        self.period = _positive("period", period)
+        self.share, self.lateral_share = share, lateral_share
+        a_g = share * limits.max_acceleration
+        alpha_g = share * limits.max_yaw_acceleration
+        # One time scale from the yaw budget: the bang-bang time to turn by pi/2 and stop (why: the
+        # yaw budget is the scarce one; turning is what the large-error transients need).
+        t_scale = 2.0 * math.sqrt((math.pi / 2) / alpha_g) if time_scale is None else time_scale
+        v_n = max(reference.max_speed, 1e-6)
+        self.time_scale = t_scale
+        self.velocity_time = t_scale / 4
+        turn = 2.0 / t_scale
+        speed = min(a_g * t_scale / 2, v_n)
+        length = speed * t_scale / 2
+        lateral = length * turn**2 / (4 * v_n**2)  # critically damped lateral mode on a line at v_n
+        if approach_angle is not None:
+            # far from a line (|y_e| >> l) the heading settles where W g(sin theta_e) = k v_d: the
+            # approach angle at v_d = v_n
+            e0 = 3 / 5
+            sa = math.sin(approach_angle)
+            lateral = max(lateral, turn * (sa + sa**e0) / 2 / v_n)
+        # Lateral exponent a = e/(2 - e) (e = q/p of the heading term): makes the lateral mode near the
+        # reference homogeneous of negative degree (finite-time), instead of the algebraically slow
+        # ydot ~ -y^(1/e) that a linear lateral term under a fractional heading term gives on a line.
+        e = 3 / 5
+        a = e / (2 - e) if lateral_exponent is None else lateral_exponent
+        self.law = BoundedKinematicGFTSMC(
+            speed_gain=speed, turn_gain=turn, lateral_gain=lateral, length=length, lateral_exponent=a
+        )
+        t = np.linspace(0.0, reference.period if math.isfinite(reference.period) else 10.0, 2001)
+        _, vel, acc = reference.samples(t)
+        self.catch_up_share = share if catch_up_share is None else catch_up_share
+        self.max_speed_factor = min(
+            catch_up, limits.reference_speed_factor(vel, acc, self.catch_up_share, catch_up_lateral_share, cap=catch_up)
+        )
+        self.min_speed_factor = min_speed_factor
+        self.phase_scale = t_scale
+        self.factor_time = t_scale / 4
+        # ds/dt bound: the ds/dt (v_d, omega_d) term of the time-scaled reference's acceleration may
+        # take half of the governor's torque share, A v_n dsdt + B omega_n dsdt <= share tau / 2.
+        self.factor_rate = (
+            0.5
+            * share
+            * limits.motor_torque
+            / (limits.torque_per_acceleration * v_n + limits.torque_per_yaw_acceleration * reference.max_turn_rate)
+            if factor_rate is None
+            else factor_rate
+        )
+        self.slow_error = length if slow_error is None else slow_error
+        self.slow_lateral = slow_lateral
+        # planning step: coarse, but at most T/100 (the small robots' T is 0.28-0.5 s)
+        plan_period = min(0.01, t_scale / 100) if plan_period is None else plan_period
+        self.plan = (plan_candidates, plan_period, plan_horizon)
+        self._kwargs = dict(
+            share=share,
+            lateral_share=lateral_share,
+            catch_up_lateral_share=catch_up_lateral_share,
+            catch_up=catch_up,
+            min_speed_factor=min_speed_factor,
+            slow_error=slow_error,
+            time_scale=time_scale,
+            plan_candidates=0,
+            lateral_exponent=lateral_exponent,
+            catch_up_share=catch_up_share,
+            factor_rate=factor_rate,
+            approach_angle=approach_angle,
+            slow_lateral=slow_lateral,
+        )
+        self.plan_window = plan_window
+        self.reset()
+
+    def reset(self) -> None:
+        self.pose = None
+
+    def start(self, pose: np.ndarray, velocity: np.ndarray) -> None:
+        """Start the virtual robot at the real robot's pose (B,3) and body velocity (B,2)."""
+        batch = len(pose)
+        self.pose = np.array(pose, dtype=float)
+        self.velocity = np.array(velocity, dtype=float)
+        self._previous_command, self._has_previous = np.zeros((batch, 2)), False
+        self.time = 0.0
+        ref = self.reference
+        # Join the reference where it is nearest (position, plus heading through l(1 - cos)).
+        if math.isfinite(ref.period):
+            candidates = np.linspace(0.0, ref.period, 721)[:-1]
+        else:
+            candidates = np.linspace(-6.0 / max(ref.max_speed, 1e-6), 6.0 / max(ref.max_speed, 1e-6), 1201)
+        cp, _, _ = ref.samples(candidates)
+        cost = np.hypot(cp[None, :, 0] - self.pose[:, None, 0], cp[None, :, 1] - self.pose[:, None, 1])
+        cost += self.slow_error * (1 - np.cos(cp[None, :, 2] - self.pose[:, None, 2]))
+        self.sigma = candidates[np.argmin(cost, axis=1)]
+        # A robot already moving along the reference keeps its pace: the clock starts at the speed
+        # factor its measured speed gives (s_min for a robot at rest).
+        _, join_velocity, _ = ref.samples(self.sigma)
+        pace = np.abs(self.velocity[:, 0]) / np.maximum(np.abs(join_velocity[:, 0]), 1e-9)
+        self.factor = np.clip(pace, self.min_speed_factor, 1.0)
+        self.factor_rate_now = np.zeros(batch)
+        count, plan_period, horizon = self.plan
+        if count > 0:
+            self.sigma = self._planned_join(count, plan_period, horizon)
+
+    def _planned_join(self, count, plan_period, horizon):
+        """Re-planned approach: the join time sigma_0 whose coarse simulation (period ``plan_period``)
+        of this governor reaches the paper's reference soonest; candidates: the nearest point and
+        other candidates spread over one period (at most T/3 apart), or for a line over
+        [-T/2, d/v_n + v_n/a_g + T] ahead of the nearest point (see the class docstring)."""
+        ref, batch = self.reference, len(self.pose)
+        t_scale, v_n = self.time_scale, max(ref.max_speed, 1e-6)
+        if math.isfinite(ref.period):
+            # one period, candidates at most T/3 apart (at most 48)
+            count = int(min(48, max(count, math.ceil(3 * ref.period / t_scale))))
+            offsets = np.broadcast_to(np.arange(count) / count * ref.period, (batch, count))
+        else:
+            # a line: the lag lost while approaching must be worked off, and catching up (s > 1) is
+            # slower than falling back (s < 1); so join ahead of the nearest point, by up to the time
+            # the approach takes: distance / v_n + the time to reach v_n + T (window [-T/2, that]).
+            if self.plan_window is not None:
+                lo, hi = np.full(batch, self.plan_window[0]), np.full(batch, self.plan_window[1])
+            else:
+                near, _, _ = ref.samples(self.sigma)
+                distance = np.hypot(near[:, 0] - self.pose[:, 0], near[:, 1] - self.pose[:, 1])
+                a_g = self.share * self.limits.max_acceleration
+                lo = np.full(batch, -0.5 * t_scale)
+                hi = distance / v_n + v_n / a_g + t_scale
+            offsets = lo[:, None] + (hi - lo)[:, None] * np.arange(count)[None, :] / max(count - 1, 1)
+        sigma0 = (self.sigma[:, None] + offsets).ravel()
+        trial = FeasibleGovernor(self.limits, ref, plan_period, **self._kwargs)
+        trial.start(np.repeat(self.pose, count, axis=0), np.repeat(self.velocity, count, axis=0))
+        trial.sigma = sigma0.copy()  # the trial advances its clock in place
+        steps = int(round(horizon / plan_period))
+        last_bad = np.zeros(batch * count)
+        for k in range(steps):
+            t = k * plan_period
+            pose, _, _ = trial.step()
+            paper_pose, _ = ref.pose_velocity(np.full(1, t))
+            e = posture_error(pose, np.repeat(paper_pose, len(pose), axis=0))
+            bad = (np.hypot(e[:, 0], e[:, 1]) > 2e-3) | (np.abs(wrap_angle(e[:, 2])) > 2e-3)
+            last_bad[bad] = t
+        best = np.argmin(last_bad.reshape(batch, count), axis=1)
+        return sigma0.reshape(batch, count)[np.arange(batch), best]
+
+    def step(self, *_):
+        """Advance one period; returns (pose (B,3), velocity (B,2), acceleration (B,2)) before the step."""
+        reference_pose, reference_velocity = self.reference.pose_velocity(self.sigma)
+        rows = _governor_rows(
+            self.pose,
+            self.velocity,
+            self.sigma,
+            self.factor,
+            self._previous_command,
+            self._has_previous,
+            self.time,
+            self.period,
+            reference_pose,
+            reference_velocity,
+            self.law.gains,
+            self._terms,
+        )
+        self._has_previous = True
+        self.time += self.period
+        return rows[:, 0:3], rows[:, 3:5], rows[:, 5:7]
+
+    @functools.cached_property
+    def _terms(self) -> tuple:
+        """The governor's constants in the order :func:`_governor_rows` reads them (set in __init__, never changed)."""
+        limits, ref = self.limits, self.reference
+        return (
+            float(self.lateral_share),
+            float(limits.lateral_acceleration),
+            float(limits.max_turn_rate),
+            float(self.velocity_time),
+            float(self.share * limits.motor_torque),
+            kernels.matrix_entries(limits.params.inverse_kinematics),
+            kernels.matrix_entries(limits.params.wheel_space_inertia),
+            float(limits.params.coriolis_coefficient),
+            float(self.slow_lateral),
+            float(self.slow_error),
+            float(ref.period),
+            float(self.min_speed_factor),
+            float(self.max_speed_factor),
+            float(self.factor_rate),
+            float(self.factor_time),
+        )
+
+
+@kernel
+def _phase_target(lag, size, period, s_min, s_max, factor_rate, factor_time, slow_error):
+    """The governor's target speed factor s* for phase lag ``lag`` = t - sigma [s] and error size E."""
+    target = 0.0
+    if math.isfinite(period):
+        # The nearest multiple of the period reachable by falling back (s < 1) or catching up
+        # (s > 1), whichever is sooner; re-evaluated every step, with a tolerance so that a
+        # small overshoot is corrected rather than answered by another lap.
+        tolerance = 0.05 * period
+        back = np.ceil((lag - tolerance) / period) * period
+        forward = back - period
+        t_back = kernels.maximum(back - lag, 0.0) / (1 - s_min)
+        t_forward = (lag - forward) / max(s_max - 1, 1e-9)
+        target = back if t_back <= t_forward else forward
+    # Braking curve of the lag: its rate 1 - s may change by at most dsdot_max, so the rate that
+    # still stops at the target is sqrt(2 dsdot_max |D|); half of it (margin), linear near 0.
+    distance = target - lag
+    rate = kernels.sign(distance) * kernels.minimum(math.sqrt(factor_rate * abs(distance)), abs(distance) / factor_time)
+    phase = kernels.clip(1.0 - rate, s_min, s_max)
+    return s_min + (phase - s_min) * math.exp(-size / slow_error)
+
+
+@kernel
+def _governor_rows(pose, velocity, sigma, factor, previous_command, has_previous, time, h, reference_pose, reference_velocity, law_gains, terms):  # fmt: skip
+    """One step of every virtual robot (:meth:`FeasibleGovernor.step`): updates ``pose``, ``velocity``,
+    ``sigma``, ``factor`` and ``previous_command`` in place and returns (pose, velocity, acceleration)
+    before the step, (B, 7)."""
+    (
+        lateral_share, lateral_acceleration, max_turn_rate, velocity_time, torque_budget, kinematics, inertia,
+        coefficient, slow_lateral, slow_error, period, s_min, s_max, factor_rate, factor_time,
+    ) = terms  # fmt: skip
+    out = np.empty((len(pose), 7))
+    for i in range(len(pose)):
+        s = factor[i]
+        v, omega, x_e, y_e, theta_e, _, _ = bounded_outer_row(
+            pose[i, 0], pose[i, 1], pose[i, 2], reference_pose[i, 0], reference_pose[i, 1], reference_pose[i, 2],
+            s * reference_velocity[i, 0], s * reference_velocity[i, 1], law_gains,
+        )  # fmt: skip
+        # the lateral budget: |v_g omega_c| <= lateral_share a_lat (TractionLimits.max_yaw_rate)
+        max_yaw_rate = kernels.minimum(lateral_acceleration / kernels.maximum(abs(velocity[i, 0]), 1e-9), max_turn_rate)
+        limit = lateral_share * max_yaw_rate
+        omega = kernels.clip(omega, -limit, limit)
+        rate_v, rate_omega = 0.0, 0.0
+        if has_previous:
+            rate_v, rate_omega = (v - previous_command[i, 0]) / h, (omega - previous_command[i, 1]) / h
+        previous_command[i, 0], previous_command[i, 1] = v, omega
+        dv = rate_v + (v - velocity[i, 0]) / velocity_time
+        domega = rate_omega + (omega - velocity[i, 1]) / velocity_time
+        scale = acceleration_scale_row(velocity[i, 0], velocity[i, 1], dv, domega, torque_budget, kinematics, inertia, coefficient)  # fmt: skip
+        dv, domega = dv * scale, domega * scale
+        out[i, 0], out[i, 1], out[i, 2] = pose[i, 0], pose[i, 1], pose[i, 2]
+        out[i, 3], out[i, 4], out[i, 5], out[i, 6] = velocity[i, 0], velocity[i, 1], dv, domega
+        # speed factor and governor clock
+        size = math.hypot(x_e, slow_lateral * y_e) + slow_error * (1 - math.cos(theta_e))
+        target = _phase_target(time - sigma[i], size, period, s_min, s_max, factor_rate, factor_time, slow_error)
+        ds = kernels.clip((target - s) / factor_time, -factor_rate, factor_rate)
+        factor[i] = s + h * ds
+        sigma[i] = sigma[i] + h * (s + 0.5 * h * ds)
+        # virtual robot: held acceleration, midpoint pose
+        new_v, new_omega = velocity[i, 0] + h * dv, velocity[i, 1] + h * domega
+        mid_v, mid_omega = 0.5 * (velocity[i, 0] + new_v), 0.5 * (velocity[i, 1] + new_omega)
+        theta_mid = pose[i, 2] + 0.5 * h * mid_omega
+        pose[i, 0] = pose[i, 0] + h * (mid_v * math.cos(theta_mid))
+        pose[i, 1] = pose[i, 1] + h * (mid_v * math.sin(theta_mid))
+        pose[i, 2] = pose[i, 2] + h * mid_omega
+        velocity[i, 0], velocity[i, 1] = new_v, new_omega
+    return out
