@@ -183,3 +183,13 @@ def test_a_law_that_overrides_its_call_is_not_run_through_the_inherited_row_kern
     own = dd.Cascade(robot.params, _OwnCall(), inner, period=robot.timestep)
     shipped = dd.Cascade(robot.params, OUTER_LAWS["paper"](), inner, period=robot.timestep)
     assert scalar_cascade(own) is None and scalar_cascade(shipped) is not None
+
+
+def test_the_compiled_code_is_cached_by_the_package_sources_and_falls_back_where_it_cannot_be_written(
+    monkeypatch, tmp_path
+):
+    folder = kernels._cache_dir()
+    assert folder.name.startswith("numba-") and folder.parent.name == "__pycache__"
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setattr(kernels, "_writable", lambda root: root != folder.parent and kernels.os.access(tmp_path, 2))
+    assert kernels._cache_dir() == tmp_path / "ddmr_mj" / folder.name  # the same name: the same sources

@@ -16,9 +16,10 @@ contraction into fused multiply-adds, no reassociation.
 Compiled code is cached on disk, so only the first run of a version of the package compiles
 (a few seconds). Numba keys its cache by each defining file alone, and a kernel calls kernels of
 other files: so the cache lives in a folder named after a hash of every source file of the package
-(``ddmr_mj/__pycache__/numba-<hash>``), and any edit compiles afresh instead of running stale
-machine code. ``NUMBA_CACHE_DIR``, where set, is used instead. ``NUMBA_DISABLE_JIT=1`` runs the same
-functions as plain Python (slow; for debugging).
+(``ddmr_mj/__pycache__/numba-<hash>``, or ``~/.cache/ddmr_mj/`` where the package cannot be
+written), and any edit compiles afresh instead of running stale machine code. ``NUMBA_CACHE_DIR``,
+where set, is used instead. ``NUMBA_DISABLE_JIT=1`` runs the same functions as plain Python (slow;
+for debugging).
 """
 
 from __future__ import annotations
@@ -27,15 +28,30 @@ import hashlib
 import math
 import os
 import pathlib
+import tempfile
 
 
 def _cache_dir() -> pathlib.Path:
-    """``ddmr_mj/__pycache__/numba-<hash of the package's sources>``."""
+    """``ddmr_mj/__pycache__/numba-<hash of the package's sources>``, or the same name in the user's
+    cache folder (then the temporary folder) where the package's folder cannot be written."""
     package = pathlib.Path(__file__).resolve().parent.parent
     digest = hashlib.sha256()
     for path in sorted(package.rglob("*.py")):
         digest.update(path.relative_to(package).as_posix().encode() + b"\0" + path.read_bytes())
-    return package / "__pycache__" / f"numba-{digest.hexdigest()[:16]}"
+    name = f"numba-{digest.hexdigest()[:16]}"
+    user_cache = pathlib.Path(os.environ.get("XDG_CACHE_HOME") or pathlib.Path.home() / ".cache") / "ddmr_mj"
+    for root in (package / "__pycache__", user_cache):
+        if _writable(root):
+            return root / name
+    return pathlib.Path(tempfile.gettempdir()) / "ddmr_mj" / name
+
+
+def _writable(folder: pathlib.Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False
+    return os.access(folder, os.W_OK)
 
 
 # Before Numba reads its configuration; inherited by worker processes.
