@@ -158,7 +158,10 @@ def _video_job(config: ExperimentConfig, path: pathlib.Path, stride: int | None,
         return
     from ddmr_mj.workers import executor
 
+    from ddmr_mj.reports.video import prepare_worker
+
     with executor("process", workers=1) as pool:
+        pool.submit(prepare_worker)  # the worker imports while the first runs go on
         yield _VideoJob(pool, config, path, stride, size)
 
 

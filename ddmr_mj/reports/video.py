@@ -72,6 +72,17 @@ class VideoRequest:
     path: pathlib.Path
 
 
+def prepare_worker() -> None:
+    """Import what :func:`render_video` needs (about 2 s), in a worker started before its frames
+    are ready: the parent's first runs leave a core free for it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops this process when it is stopped
+    import imageio_ffmpeg  # noqa: F401
+    import mediapy  # noqa: F401
+    from PIL import Image  # noqa: F401
+
+    from ddmr_mj.mj import loading, render  # noqa: F401
+
+
 def render_video(request: VideoRequest) -> pathlib.Path:
     """Render, label and write ``request``'s video (in a worker process: its parent handles Ctrl-C)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops this process when it is stopped
