@@ -70,46 +70,16 @@ def coriolis_torque(params: RobotParams, wheel_speeds: np.ndarray, model: str = 
     return torque
 
 
-def wheel_accelerations(
-    params: RobotParams,
-    wheel_speeds: np.ndarray,
-    torque: np.ndarray,
-    model: str = "derived",
-    damping: np.ndarray | None = None,
-) -> np.ndarray:
-    """d(omega)/dt [rad/s^2] = M^-1 (tau - C(omega) - B omega); arrays of shape (..., 2).
-
-    ``damping`` is the diagonal of B, (2,) [N m s/rad]; none is the ideal model's B = 0.
-    """
-    net = torque - coriolis_torque(params, wheel_speeds, model)
-    if damping is not None:
-        net = net - damping * wheel_speeds
-    return apply_2x2(params.inverse_wheel_space_inertia, net)
-
-
 def body_velocities(params: RobotParams, wheel_speeds: np.ndarray) -> np.ndarray:
     """(v [m/s], omega [rad/s]) of P from wheel speeds, Eq. (4); shape (..., 2)."""
     return apply_2x2(params.forward_kinematics, wheel_speeds)
 
 
-def state_derivative(
-    params: RobotParams, state: np.ndarray, torque: np.ndarray, model: str = "derived", damping=None
-) -> np.ndarray:
-    """d/dt of state (x, y, theta, w_r, w_l), shape (..., 5), under wheel torque (..., 2) [N m]."""
-    theta, wheel_speeds = state[..., 2], state[..., 3:5]
-    kinematics = params.forward_kinematics
-    linear = kinematics[0, 0] * wheel_speeds[..., 0] + kinematics[0, 1] * wheel_speeds[..., 1]
-    derivative = np.empty(state.shape)
-    derivative[..., 0] = linear * np.cos(theta)
-    derivative[..., 1] = linear * np.sin(theta)
-    derivative[..., 2] = kinematics[1, 0] * wheel_speeds[..., 0] + kinematics[1, 1] * wheel_speeds[..., 1]
-    derivative[..., 3:5] = wheel_accelerations(params, wheel_speeds, torque, model, damping)
-    return derivative
-
-
 @kernel
 def _derivative_row(state, torque_r, torque_l, kinematics, inverse_inertia, coefficient, eq33, damping_r, damping_l):
-    """d/dt of one robot's state (x, y, theta, w_r, w_l): :func:`state_derivative`'s arithmetic."""
+    """d/dt of one robot's state (x, y, theta, w_r, w_l) under wheel torque (tau_r, tau_l) [N m]:
+    the kinematics (3)-(4) and d(omega)/dt = M^-1 (tau - C(omega) - B omega), B the diagonal
+    ``damping`` (NaN: none, the ideal model's B = 0)."""
     theta, right, left = state[2], state[3], state[4]
     k00, k01, k10, k11 = kinematics
     linear = k00 * right + k01 * left
@@ -278,6 +248,6 @@ class AnalyticPlant:
         return self._dry_friction.impulse(free_speeds, self._friction_limits, target) @ rows
 
     def _rk4(self, state: np.ndarray, torque: np.ndarray) -> np.ndarray:
-        """One RK4 step of :func:`state_derivative` (compiled: :func:`_rk4_rows`)."""
+        """One RK4 step of :func:`_derivative_row` for every robot (compiled: :func:`_rk4_rows`)."""
         torque = np.ascontiguousarray(np.broadcast_to(torque, (len(state), 2)), dtype=float)
         return _rk4_rows(state, torque, self.timestep, *self._rk4_terms)

@@ -18,7 +18,6 @@ from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.plant import BAD_TORQUE, MAX_VALUE, as_batch, mark_diverged, torque_input
 from ddmr_mj.mj.robot import RobotModel
 
-_arctan2 = np.arctan2
 _INSTABILITY_WARNINGS = tuple(
     int(w)
     for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
@@ -367,11 +366,6 @@ def position_and_heading(robot: RobotModel, qpos: np.ndarray) -> tuple[np.ndarra
 def axle_position(robot: RobotModel, qpos: np.ndarray) -> np.ndarray:
     """(x, y) of P [m], (B, 2), from qpos (B, nq)."""
     return position_and_heading(robot, qpos)[0]
-
-
-def heading_angle(robot: RobotModel, qpos: np.ndarray) -> np.ndarray:
-    """Heading of the robot's forward axis f in (-pi, pi] [rad], (B,), from qpos (B, nq)."""
-    return position_and_heading(robot, qpos)[1]
 
 
 def _frame(robot: RobotModel) -> tuple[tuple[float, ...], tuple[float, ...]]:
