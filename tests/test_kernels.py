@@ -178,6 +178,11 @@ class _OwnCall(OUTER_LAWS["paper"]):
         return type(command)(command.velocity * 0.5, command.error, command.surface)
 
 
+def test_the_feasible_cascade_has_no_float_version(robot):
+    limits, function, _ = _limits_and_reference(robot)
+    assert scalar_cascade(FEASIBLE_LAWS["gftsmc"](robot.params, limits, function, robot.timestep)) is None
+
+
 def test_a_law_that_overrides_its_call_is_not_run_through_the_inherited_row_kernel(robot):
     inner = INNER_LAWS["gftsmc"](robot.params)
     own = dd.Cascade(robot.params, _OwnCall(), inner, period=robot.timestep)

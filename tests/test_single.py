@@ -71,18 +71,3 @@ def test_single_robot_path_with_contacts_and_snapshots(robot):
     ]  # fmt: skip
     for name in ("pose", "slip", "normal_force", "snapshots"):
         assert np.array_equal(getattr(runs[0], name), getattr(runs[1], name)), name
-
-
-def test_the_feasible_cascade_has_no_float_version(robot):
-    from ddmr_mj.core.feasible import FEASIBLE_LAWS, ReferenceFunction, TractionLimits
-
-    limits = TractionLimits.from_robot(robot.params, 1.0, np.array([1.3, 1.3]), 1.0, 9.81)
-    function = ReferenceFunction(
-        dd.sample_reference,
-        "circle",
-        speed=1.0,
-        turn_rate=1.0,
-        start=(2.0, 1.0, 0.5),
-        period=dd.REFERENCES["circle"].period,
-    )
-    assert scalar_cascade(FEASIBLE_LAWS["gftsmc"](robot.params, limits, function, robot.timestep)) is None
