@@ -10,7 +10,7 @@ import numpy as np
 
 from ddmr_mj.core import kernels
 from ddmr_mj.core.controllers import posture_error
-from ddmr_mj.core.feasible.limits import _positive, acceleration_scale_row
+from ddmr_mj.core.feasible.limits import _positive, acceleration_scale_row, max_yaw_rate
 from ddmr_mj.core.feasible.laws import BoundedKinematicGFTSMC, bounded_outer_row
 from ddmr_mj.core.kernels import kernel
 from ddmr_mj.core.metrics import wrap_angle
@@ -320,9 +320,8 @@ def _governor_rows(pose, velocity, sigma, factor, previous_command, has_previous
             pose[i, 0], pose[i, 1], pose[i, 2], reference_pose[i, 0], reference_pose[i, 1], reference_pose[i, 2],
             s * reference_velocity[i, 0], s * reference_velocity[i, 1], law_gains,
         )  # fmt: skip
-        # the lateral budget: |v_g omega_c| <= lateral_share a_lat (TractionLimits.max_yaw_rate)
-        max_yaw_rate = kernels.minimum(lateral_acceleration / kernels.maximum(abs(velocity[i, 0]), 1e-9), max_turn_rate)
-        limit = lateral_share * max_yaw_rate
+        # the lateral budget: |v_g omega_c| <= lateral_share a_lat
+        limit = lateral_share * max_yaw_rate(velocity[i, 0], lateral_acceleration, max_turn_rate)
         omega = kernels.clip(omega, -limit, limit)
         rate_v, rate_omega = 0.0, 0.0
         if has_previous:

@@ -112,8 +112,10 @@ class TractionLimits:
         return self.params.wheel_radius / self.params.half_track * self.max_wheel_speed
 
     def max_yaw_rate(self, speed) -> np.ndarray:
-        """max |omega| [rad/s] at forward speed ``speed`` [m/s] within the lateral budget."""
-        return np.minimum(self.lateral_acceleration / np.maximum(np.abs(speed), 1e-9), self.max_turn_rate)
+        """max |omega| [rad/s] at forward speed ``speed`` [m/s] within the lateral budget (:func:`max_yaw_rate`)."""
+        speeds = np.asarray(speed, dtype=float)
+        rates = _max_yaw_rates(speeds.ravel(), float(self.lateral_acceleration), float(self.max_turn_rate))
+        return rates.reshape(speeds.shape)
 
     def required_torque(self, velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
         """Wheel torques [N m], (..., 2), that realise body acceleration (dv [m/s^2], domega [rad/s^2])
@@ -124,10 +126,15 @@ class TractionLimits:
 
     def acceleration_scale(self, velocity: np.ndarray, acceleration: np.ndarray, budget: float) -> np.ndarray:
         """Largest factor in [0, 1], (batch,), by which ``acceleration`` may be scaled (direction kept)
-        so that every wheel's torque stays within ``budget`` [N m]."""
-        coriolis = coriolis_torque(self.params, apply_2x2(self.params.inverse_kinematics, velocity))
-        inertial = self.required_torque(np.zeros_like(velocity), acceleration)
-        return _largest_step(coriolis, inertial, budget)
+        so that every wheel's torque stays within ``budget`` [N m] (:func:`acceleration_scale_row`)."""
+        return _acceleration_scales(
+            kernels.rows_of(velocity),
+            kernels.rows_of(acceleration),
+            float(budget),
+            kernels.matrix_entries(self.params.inverse_kinematics),
+            kernels.matrix_entries(self.params.wheel_space_inertia),
+            float(self.params.coriolis_coefficient),
+        )
 
     def reference_speed_factor(
         self,
@@ -177,16 +184,18 @@ def largest_step(base_r, base_l, step_r, step_l, budget):
 
 
 @kernel
-def _largest_steps(base, step, budget):
-    out = np.empty(len(base))
-    for i in range(len(base)):
-        out[i] = largest_step(base[i, 0], base[i, 1], step[i, 0], step[i, 1], budget)
+def max_yaw_rate(speed, lateral_acceleration, max_turn_rate):
+    """max |omega| [rad/s] at forward speed ``speed`` [m/s] within the lateral acceleration
+    [m/s^2] and the turn-rate limit [rad/s] (:meth:`TractionLimits.max_yaw_rate`)."""
+    return kernels.minimum(lateral_acceleration / kernels.maximum(abs(speed), 1e-9), max_turn_rate)
+
+
+@kernel
+def _max_yaw_rates(speeds, lateral_acceleration, max_turn_rate):
+    out = np.empty(len(speeds))
+    for i in range(len(speeds)):
+        out[i] = max_yaw_rate(speeds[i], lateral_acceleration, max_turn_rate)
     return out
-
-
-def _largest_step(base: np.ndarray, step: np.ndarray, budget: float) -> np.ndarray:
-    """:func:`largest_step` of every row, (batch,), of (batch, 2) arrays."""
-    return _largest_steps(kernels.rows_of(base), kernels.rows_of(step), float(budget))
 
 
 @kernel
@@ -203,3 +212,13 @@ def acceleration_scale_row(v, omega, dv, domega, budget, kinematics, inertia, co
     c0_r, c0_l = kernels.coriolis(zero_r, zero_l, coefficient, False)
     inertial_r, inertial_l = kernels.apply_2x2(m00, m01, m10, m11, acc_r, acc_l)
     return largest_step(coriolis_r, coriolis_l, inertial_r + c0_r, inertial_l + c0_l, budget)
+
+
+@kernel
+def _acceleration_scales(velocity, acceleration, budget, kinematics, inertia, coefficient):
+    out = np.empty(len(velocity))
+    for i in range(len(velocity)):
+        out[i] = acceleration_scale_row(
+            velocity[i, 0], velocity[i, 1], acceleration[i, 0], acceleration[i, 1], budget, kinematics, inertia, coefficient
+        )
+    return out
