@@ -125,22 +125,82 @@ def test_posture_error_of_a_batch_is_each_rows():
     assert np.array_equal(batch, np.concatenate(alone), equal_nan=True)
 
 
-def _limits_and_reference(robot):
+def _limits_and_reference(robot, name="circle", *, compiled=True):
+    """(limits, the reference ``name`` as a function: sampled by the governor's kernels, or where not
+    ``compiled`` through Python at every step, a governor without a planned join)."""
     limits = TractionLimits.from_robot(robot.params, 1.0, np.array([1.3, 1.3]), 1.0, 9.81)
     function = ReferenceFunction(
         dd.sample_reference,
-        "circle",
+        name,
         speed=1.0,
         turn_rate=1.0,
         start=(2.0, 1.0, 0.5),
-        period=dd.REFERENCES["circle"].period,
+        period=dd.REFERENCES[name].period,
+        row=dd.REFERENCES[name].row if compiled else -1,
     )
     return limits, function, FeasibleGovernor(limits, function, robot.timestep, plan_candidates=0)
 
 
-def test_the_governor_moves_each_robot_alone_as_in_a_batch(robot):
+@pytest.mark.parametrize("name", ["circle", "line", "figure8"])
+def test_the_governor_moves_as_it_does_when_python_samples_the_reference(robot, name):
+    """Its compiled reference and planned join against the same reference sampled through
+    :func:`ddmr_mj.sample_reference` at every step, the planned join stepped from Python."""
+    pose, velocity = RNG.normal(0, 1, (3, 3)), RNG.normal(0, 0.2, (3, 2))
+    runs = []
+    for compiled in (True, False):
+        limits, function, _ = _limits_and_reference(robot, name, compiled=compiled)
+        governor = FeasibleGovernor(limits, function, robot.timestep)
+        governor.start(pose, velocity)
+        runs.append([np.concatenate(governor.step(), axis=1) for _ in range(300)])
+    assert np.array_equal(runs[0], runs[1])
+
+
+def _closed_forms(name, time, speed, turn_rate, start):
+    """The shipped references written out in NumPy: an independent check of reference_row."""
+    x0, y0, theta0 = start
+    if name == "line":
+        one = np.ones_like(time)
+        pose = np.stack([x0 + speed * time * np.cos(theta0), y0 + speed * time * np.sin(theta0), theta0 * one], -1)
+        return pose, np.stack([speed * one, 0 * one], -1)
+    if name == "figure8":
+        a = dd.core.references.FIGURE_EIGHT_AMPLITUDE
+        w = speed / (a * np.sqrt(2.0))
+        local = np.stack([a * np.sin(w * time), 0.5 * a * np.sin(2 * w * time)], -1)
+        d1 = np.stack([a * w * np.cos(w * time), a * w * np.cos(2 * w * time)], -1)
+        d2 = np.stack([-a * w**2 * np.sin(w * time), -4 * a * w**2 * np.sin(2 * w * time) / 2], -1)
+        turn = theta0 - np.pi / 4
+        xy = np.array([x0, y0]) + local @ np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]]).T
+        # the heading unwrapped along a fine grid from t = 0, where it is pi/4 in the curve's frame
+        grid = np.union1d(np.linspace(time.min(), time.max(), 400_001), [0.0])
+        dense = np.unwrap(np.arctan2(np.cos(2 * w * grid), np.cos(w * grid)))
+        dense += np.pi / 4 - dense[np.searchsorted(grid, 0.0)]
+        heading = np.interp(time, grid, dense) + turn
+        v = np.hypot(d1[:, 0], d1[:, 1])
+        return np.column_stack([xy, heading]), np.stack([v, (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / v**2], -1)
+    omega = turn_rate if name == "circle" else -turn_rate
+    theta = theta0 + omega * time
+    x = x0 + speed / omega * (np.sin(theta) - np.sin(theta0))
+    y = y0 - speed / omega * (np.cos(theta) - np.cos(theta0))
+    return np.stack([x, y, theta], -1), np.stack([speed + 0 * time, omega + 0 * time], -1)
+
+
+@pytest.mark.parametrize("name", ["circle", "circle-cw", "line", "figure8"])
+def test_each_shipped_reference_is_its_closed_form(name):
+    time = np.concatenate([np.arange(20001) * 1e-3, RNG.uniform(-40, 40, 2000)])
+    for speed, turn_rate, start in ((2.0, 2.0, (2.0, 1.0, np.pi / 6)), (0.37, 1.3, (0.3, -1.0, -2.0))):
+        samples = dd.sample_reference(name, time, speed=speed, turn_rate=turn_rate, start=start)
+        pose, velocity = _closed_forms(name, time, speed, turn_rate, start)
+        np.testing.assert_allclose(samples.pose[:, :2], pose[:, :2], rtol=0, atol=1e-12)
+        # the figure-eight's heading against one unwrapped along a grid: its branch, to the grid's accuracy
+        np.testing.assert_allclose(samples.pose[:, 2], pose[:, 2], rtol=0, atol=1e-6 if name == "figure8" else 1e-12)
+        np.testing.assert_allclose(samples.velocity, velocity, rtol=1e-13, atol=1e-13)
+    assert dd.sample_reference(name, np.array([[0.0, 1.0]])).pose.shape == (1, 2, 3)  # the times' own shape
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_the_governor_moves_each_robot_alone_as_in_a_batch(robot, compiled):
     """The governor, its planned join included, for four starts at once and for each alone."""
-    limits, function, _ = _limits_and_reference(robot)
+    limits, function, _ = _limits_and_reference(robot, compiled=compiled)
     pose, velocity = RNG.normal(0, 1, (4, 3)), RNG.normal(0, 0.2, (4, 2))
     runs = []
     for rows in ([slice(0, 4)], [slice(i, i + 1) for i in range(4)]):

@@ -1,4 +1,4 @@
-"""Reference trajectories, sampled on the simulation's time grid. Pure NumPy.
+"""Reference trajectories, sampled on the simulation's time grid (compiled, :mod:`ddmr_mj.core.kernels`).
 
 Each reference is a unicycle motion (x_d, y_d, theta_d) with its velocities (v_d, omega_d), so
 the outer loop's feed-forward is consistent with the reference pose. All start from the same
@@ -14,9 +14,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ddmr_mj.core.arrays import stack_last
 from ddmr_mj.core.budget import check_samples, sample_count
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.kernels import kernel
 from ddmr_mj.core.registry import Registry
 from ddmr_mj.core.schema import setting
 
@@ -97,59 +97,78 @@ def sample_times(time, duration, timestep) -> np.ndarray:
     return np.arange(samples) * float(timestep)
 
 
-def _circle(config: ReferenceConfig, time: np.ndarray, omega: float) -> ReferenceSamples:
-    x0, y0, theta0 = config.start
-    radius = config.speed / omega  # signed
-    theta = theta0 + omega * time
-    x = x0 + radius * (np.sin(theta) - np.sin(theta0))
-    y = y0 - radius * (np.cos(theta) - np.cos(theta0))
-    velocity = stack_last(np.full_like(time, config.speed), np.full_like(time, omega))
-    return ReferenceSamples(time, stack_last(x, y, theta), velocity)
+# The shipped references' indices in reference_row (ReferenceFunction.row; -1: a reference without one).
+CIRCLE, CIRCLE_CW, LINE, FIGURE_EIGHT = 0, 1, 2, 3
+FIGURE_EIGHT_AMPLITUDE = 1.5  # [m] half the figure-eight's width
 
 
-def _line(config: ReferenceConfig, time: np.ndarray) -> ReferenceSamples:
-    x0, y0, theta0 = config.start
-    x = x0 + config.speed * time * np.cos(theta0)
-    y = y0 + config.speed * time * np.sin(theta0)
-    pose = stack_last(x, y, np.full_like(time, theta0))
-    return ReferenceSamples(time, pose, stack_last(np.full_like(time, config.speed), np.zeros_like(time)))
+@kernel
+def reference_row(kind, time, speed, turn_rate, x0, y0, theta0):
+    """(x_d [m], y_d [m], theta_d [rad], v_d [m/s], omega_d [rad/s]) of shipped reference ``kind``
+    (:data:`CIRCLE`, ...) at ``time`` [s], from its speed, turn rate and start pose.
 
-
-def _figure_eight(config: ReferenceConfig, time: np.ndarray) -> ReferenceSamples:
-    x0, y0, theta0 = config.start
-    # Figure-eight (lemniscate of Gerono) in a frame turned so that it starts heading theta0:
-    # (a sin(w t), (a/2) sin(2 w t)); it starts at pi/4 in its own frame, with speed a w sqrt(2).
-    amplitude = FIGURE_EIGHT_AMPLITUDE
-    rate = config.speed / (amplitude * np.sqrt(2.0))
-    phase = rate * time
-    local = stack_last(amplitude * np.sin(phase), 0.5 * amplitude * np.sin(2 * phase))
-    d1 = stack_last(amplitude * rate * np.cos(phase), amplitude * rate * np.cos(2 * phase))
-    d2 = stack_last(-amplitude * rate**2 * np.sin(phase), -2 * amplitude * rate**2 * np.sin(2 * phase))
-    turn = theta0 - np.pi / 4
-    rotation = np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]])
-    xy = np.array([x0, y0]) + local @ rotation.T
-    heading = _continuous_heading(np.arctan2(d1[:, 1], d1[:, 0]), time, rate) + turn
-    v = np.hypot(d1[:, 0], d1[:, 1])
-    omega = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / v**2
-    return ReferenceSamples(time, np.column_stack([xy, heading]), stack_last(v, omega))
-
-
-def _continuous_heading(direction: np.ndarray, time: np.ndarray, rate: float) -> np.ndarray:
-    """The figure-eight's heading, continuous from t = 0 (where it is pi/4 in its own frame), at any times.
-
-    ``direction`` is the direction of motion modulo 2 pi; the branch is chosen by unwrapping on a
-    grid from 0 fine enough (0.05 rad of phase a sample) to follow the heading, so that arbitrary
-    sample times (not a grid from 0) get the same heading as a grid would.
+    The one implementation of every shipped reference: :func:`sample_reference` runs it over a time
+    grid, the feasible governor at its own clock, a sample at a time.
     """
-    if time.size == 0:
-        return direction
-    low, high = min(0.0, float(time.min())), max(0.0, float(time.max()))
-    grid = np.linspace(low, high, max(2, int(np.ceil((high - low) * rate / 0.05)) + 1))
-    grid = np.union1d(grid, [0.0])
-    dense = np.unwrap(np.arctan2(np.cos(2 * rate * grid), np.cos(rate * grid)))
-    dense += np.pi / 4 - dense[np.searchsorted(grid, 0.0)]
-    approx = np.interp(time, grid, dense)
-    return direction + 2 * np.pi * np.round((approx - direction) / (2 * np.pi))
+    if kind == LINE:
+        x = x0 + speed * time * math.cos(theta0)
+        y = y0 + speed * time * math.sin(theta0)
+        return x, y, theta0, speed, 0.0
+    if kind == FIGURE_EIGHT:
+        return _figure_eight_row(time, speed, x0, y0, theta0)
+    omega = turn_rate if kind == CIRCLE else -turn_rate
+    radius = speed / omega  # signed
+    theta = theta0 + omega * time
+    x = x0 + radius * (math.sin(theta) - math.sin(theta0))
+    y = y0 - radius * (math.cos(theta) - math.cos(theta0))
+    return x, y, theta, speed, omega
+
+
+@kernel
+def _figure_eight_row(time, speed, x0, y0, theta0):
+    """The figure-eight (lemniscate of Gerono) (a sin(w t), (a/2) sin(2 w t)) in a frame turned so that
+    it starts heading theta0; it starts at pi/4 in its own frame, with speed a w sqrt(2)."""
+    amplitude = FIGURE_EIGHT_AMPLITUDE
+    rate = speed / (amplitude * math.sqrt(2.0))
+    phase = rate * time
+    local_x, local_y = amplitude * math.sin(phase), 0.5 * amplitude * math.sin(2 * phase)
+    d1_x, d1_y = amplitude * rate * math.cos(phase), amplitude * rate * math.cos(2 * phase)
+    d2_x, d2_y = -amplitude * rate**2 * math.sin(phase), -2 * amplitude * rate**2 * math.sin(2 * phase)
+    turn = theta0 - math.pi / 4
+    cos_turn, sin_turn = math.cos(turn), math.sin(turn)
+    x = x0 + (local_x * cos_turn + local_y * -sin_turn)
+    y = y0 + (local_x * sin_turn + local_y * cos_turn)
+    # The heading in the curve's own frame, continuous from pi/4 at t = 0, is periodic (the two lobes
+    # turn opposite ways) and stays within [-5 pi/4, pi/4]: the direction of motion, less a turn
+    # where atan2 gives it in (pi/2, pi] (it never lies in (pi/4, 3 pi/4)).
+    direction = math.atan2(d1_y, d1_x)
+    if direction > math.pi / 2:
+        direction = direction + 2 * math.pi * -1.0
+    v = math.hypot(d1_x, d1_y)
+    omega = (d1_x * d2_y - d1_y * d2_x) / v**2
+    return x, y, direction + turn, v, omega
+
+
+@kernel
+def _reference_rows(kind, time, speed, turn_rate, x0, y0, theta0):
+    """:func:`reference_row` at every time of ``time`` (T,): (pose (T, 3), velocity (T, 2))."""
+    pose, velocity = np.empty((len(time), 3)), np.empty((len(time), 2))
+    for k in range(len(time)):
+        pose[k, 0], pose[k, 1], pose[k, 2], velocity[k, 0], velocity[k, 1] = reference_row(
+            kind, time[k], speed, turn_rate, x0, y0, theta0
+        )
+    return pose, velocity
+
+
+def _sampler(kind: int) -> Callable[[ReferenceConfig, np.ndarray], ReferenceSamples]:
+    """The :attr:`Reference.sample` of shipped reference ``kind``: :func:`reference_row` over the times."""
+
+    def sample(config: ReferenceConfig, time: np.ndarray) -> ReferenceSamples:
+        flat = np.ascontiguousarray(time, dtype=float).reshape(-1)
+        pose, velocity = _reference_rows(kind, flat, float(config.speed), float(config.turn_rate), *map(float, config.start))
+        return ReferenceSamples(time, pose.reshape(np.shape(time) + (3,)), velocity.reshape(np.shape(time) + (2,)))
+
+    return sample
 
 
 @dataclasses.dataclass(frozen=True)
@@ -160,13 +179,14 @@ class Reference:
         sample: (configuration, times (T,) [s]) -> :class:`ReferenceSamples`.
         period: (speed [m/s], turn rate [rad/s]) -> period [s], ``math.inf`` for one that never
             repeats; the feasible governor joins a periodic reference wherever it is nearest.
+        row: its index in :func:`reference_row` (the shipped ones), or -1: a reference without a
+            compiled sampler, which the feasible governor then samples through ``sample`` at every
+            step (the same numbers, about 20 us a step slower).
     """
 
     sample: Callable[[ReferenceConfig, np.ndarray], ReferenceSamples]
     period: Callable[[float, float], float]
-
-
-FIGURE_EIGHT_AMPLITUDE = 1.5  # [m] half the figure-eight's width
+    row: int = -1
 
 
 def _circle_period(speed: float, turn_rate: float) -> float:
@@ -184,9 +204,9 @@ def _never(speed: float, turn_rate: float) -> float:
 REFERENCES = Registry(
     "reference",
     {
-        "circle": Reference(lambda config, time: _circle(config, time, config.turn_rate), _circle_period),
-        "circle-cw": Reference(lambda config, time: _circle(config, time, -config.turn_rate), _circle_period),
-        "line": Reference(_line, _never),
-        "figure8": Reference(_figure_eight, _figure_eight_period),
+        "circle": Reference(_sampler(CIRCLE), _circle_period, CIRCLE),
+        "circle-cw": Reference(_sampler(CIRCLE_CW), _circle_period, CIRCLE_CW),
+        "line": Reference(_sampler(LINE), _never, LINE),
+        "figure8": Reference(_sampler(FIGURE_EIGHT), _figure_eight_period, FIGURE_EIGHT),
     },
 )

@@ -145,6 +145,7 @@ def feasible_reference(
         turn_rate=paper.turn_rate,
         start=paper.start,
         period=REFERENCES[paper.name].period,
+        row=REFERENCES[paper.name].row,
     )
     function = full.scaled(limits, REFERENCE_TORQUE_SHARE, REFERENCE_LATERAL_SHARE)
     reference = sample_reference(

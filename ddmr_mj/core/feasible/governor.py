@@ -14,6 +14,7 @@ from ddmr_mj.core.feasible.limits import _positive, acceleration_scale_row, max_
 from ddmr_mj.core.feasible.laws import BoundedKinematicGFTSMC, bounded_outer_row
 from ddmr_mj.core.kernels import kernel
 from ddmr_mj.core.metrics import wrap_angle
+from ddmr_mj.core.references import reference_row
 
 if TYPE_CHECKING:
     from ddmr_mj.core.feasible.limits import TractionLimits
@@ -223,24 +224,41 @@ class FeasibleGovernor:
                 hi = distance / v_n + v_n / a_g + t_scale
             offsets = lo[:, None] + (hi - lo)[:, None] * np.arange(count)[None, :] / max(count - 1, 1)
         sigma0 = (self.sigma[:, None] + offsets).ravel()
-        trial = FeasibleGovernor(self.limits, ref, plan_period, **self._kwargs)
-        trial.start(np.repeat(self.pose, count, axis=0), np.repeat(self.velocity, count, axis=0))
-        trial.sigma = sigma0.copy()  # the trial advances its clock in place
         steps = int(round(horizon / plan_period))
-        last_bad = np.zeros(batch * count)
+        pose, velocity = np.repeat(self.pose, count, axis=0), np.repeat(self.velocity, count, axis=0)
+        if ref.row >= 0:  # the whole coarse simulation in one compiled call
+            last_bad = _planned_join_rows(
+                pose, velocity, sigma0.copy(), np.repeat(self.factor, count), steps, float(plan_period),
+                self.law.gains, self._terms, ref.row, ref.terms,
+            )  # fmt: skip
+        else:
+            last_bad = self._planned_join_through(ref, pose, velocity, sigma0, plan_period, steps)
+        best = np.argmin(last_bad.reshape(batch, count), axis=1)
+        return sigma0.reshape(batch, count)[np.arange(batch), best]
+
+    def _planned_join_through(self, ref, pose, velocity, sigma0, plan_period, steps) -> np.ndarray:
+        """The last time [s] each candidate of :meth:`_planned_join` is off the reference, for a
+        reference without a compiled sampler: the same governor, stepped from Python."""
+        trial = FeasibleGovernor(self.limits, ref, plan_period, **self._kwargs)
+        trial.start(pose, velocity)
+        trial.sigma = sigma0.copy()  # the trial advances its clock in place
+        last_bad = np.zeros(len(sigma0))
         for k in range(steps):
             t = k * plan_period
             pose, _, _ = trial.step()
             paper_pose, _ = ref.pose_velocity(np.full(1, t))
             e = posture_error(pose, np.repeat(paper_pose, len(pose), axis=0))
-            bad = (np.hypot(e[:, 0], e[:, 1]) > 2e-3) | (np.abs(wrap_angle(e[:, 2])) > 2e-3)
+            bad = (np.hypot(e[:, 0], e[:, 1]) > _ON_REFERENCE) | (np.abs(wrap_angle(e[:, 2])) > _ON_REFERENCE)
             last_bad[bad] = t
-        best = np.argmin(last_bad.reshape(batch, count), axis=1)
-        return sigma0.reshape(batch, count)[np.arange(batch), best]
+        return last_bad
 
     def step(self, *_):
         """Advance one period; returns (pose (B,3), velocity (B,2), acceleration (B,2)) before the step."""
-        reference_pose, reference_velocity = self.reference.pose_velocity(self.sigma)
+        ref = self.reference
+        if ref.row >= 0:  # the kernel samples the reference at each robot's clock
+            reference_pose, reference_velocity = _NO_POSE, _NO_VELOCITY
+        else:
+            reference_pose, reference_velocity = ref.pose_velocity(self.sigma)
         rows = _governor_rows(
             self.pose,
             self.velocity,
@@ -250,6 +268,8 @@ class FeasibleGovernor:
             self._has_previous,
             self.time,
             self.period,
+            ref.row,
+            ref.terms,
             reference_pose,
             reference_velocity,
             self.law.gains,
@@ -304,47 +324,90 @@ def _phase_target(lag, size, period, s_min, s_max, factor_rate, factor_time, slo
     return s_min + (phase - s_min) * math.exp(-size / slow_error)
 
 
+_ON_REFERENCE = 2e-3  # [m] and [rad]: a planned approach is on the paper's reference within these
+_NO_POSE, _NO_VELOCITY = np.empty((0, 3)), np.empty((0, 2))  # the samples a compiled reference does not need
+
+
 @kernel
-def _governor_rows(pose, velocity, sigma, factor, previous_command, has_previous, time, h, reference_pose, reference_velocity, law_gains, terms):  # fmt: skip
+def _governor_rows(pose, velocity, sigma, factor, previous_command, has_previous, time, h, kind, reference_terms, reference_pose, reference_velocity, law_gains, terms):  # fmt: skip
     """One step of every virtual robot (:meth:`FeasibleGovernor.step`): updates ``pose``, ``velocity``,
     ``sigma``, ``factor`` and ``previous_command`` in place and returns (pose, velocity, acceleration)
-    before the step, (B, 7)."""
+    before the step, (B, 7). The reference at each robot's clock: shipped reference ``kind``
+    (:func:`~ddmr_mj.core.references.reference_row` with ``reference_terms``), or for ``kind`` -1
+    the samples ``reference_pose`` (B, 3) and ``reference_velocity`` (B, 2)."""
+    speed, turn_rate, x0, y0, theta0 = reference_terms
+    out = np.empty((len(pose), 7))
+    for i in range(len(pose)):
+        if kind >= 0:
+            x_d, y_d, theta_d, v_d, omega_d = reference_row(kind, sigma[i], speed, turn_rate, x0, y0, theta0)
+        else:
+            x_d, y_d, theta_d = reference_pose[i, 0], reference_pose[i, 1], reference_pose[i, 2]
+            v_d, omega_d = reference_velocity[i, 0], reference_velocity[i, 1]
+        row = _governor_row(i, pose, velocity, sigma, factor, previous_command, has_previous, time, h, x_d, y_d, theta_d, v_d, omega_d, law_gains, terms)  # fmt: skip
+        for j in range(7):
+            out[i, j] = row[j]
+    return out
+
+
+@kernel
+def _planned_join_rows(pose, velocity, sigma, factor, steps, h, law_gains, terms, kind, reference_terms):
+    """:meth:`FeasibleGovernor._planned_join`'s coarse simulation: each candidate row (its pose, velocity,
+    clock ``sigma`` and speed factor, all updated in place) governed for ``steps`` steps of ``h`` [s]
+    along shipped reference ``kind``; returns the last time [s] each is off the paper's reference."""
+    speed, turn_rate, x0, y0, theta0 = reference_terms
+    last_bad = np.zeros(len(pose))
+    previous_command = np.zeros((len(pose), 2))
+    for i in range(len(pose)):  # the candidates are independent: each runs its whole horizon in turn
+        time = 0.0
+        for k in range(steps):
+            t = k * h
+            x_d, y_d, theta_d, v_d, omega_d = reference_row(kind, sigma[i], speed, turn_rate, x0, y0, theta0)
+            x, y, theta, _, _, _, _ = _governor_row(i, pose, velocity, sigma, factor, previous_command, k > 0, time, h, x_d, y_d, theta_d, v_d, omega_d, law_gains, terms)  # fmt: skip
+            paper_x, paper_y, paper_theta, _, _ = reference_row(kind, t, speed, turn_rate, x0, y0, theta0)
+            x_e, y_e, theta_e = kernels.posture_error(x, y, theta, paper_x, paper_y, paper_theta)
+            if math.hypot(x_e, y_e) > _ON_REFERENCE or abs(kernels.wrap_angle(theta_e)) > _ON_REFERENCE:
+                last_bad[i] = t
+            time += h
+    return last_bad
+
+
+@kernel
+def _governor_row(i, pose, velocity, sigma, factor, previous_command, has_previous, time, h, x_d, y_d, theta_d, v_d, omega_d, law_gains, terms):  # fmt: skip
+    """One step of virtual robot ``i`` (row ``i`` of the arrays, updated in place) about the reference
+    sample (x_d, y_d, theta_d, v_d, omega_d) at its clock; returns its (pose, velocity, acceleration)
+    before the step."""
     (
         lateral_share, lateral_acceleration, max_turn_rate, velocity_time, torque_budget, kinematics, inertia,
         coefficient, slow_lateral, slow_error, period, s_min, s_max, factor_rate, factor_time,
     ) = terms  # fmt: skip
-    out = np.empty((len(pose), 7))
-    for i in range(len(pose)):
-        s = factor[i]
-        v, omega, x_e, y_e, theta_e, _, _ = bounded_outer_row(
-            pose[i, 0], pose[i, 1], pose[i, 2], reference_pose[i, 0], reference_pose[i, 1], reference_pose[i, 2],
-            s * reference_velocity[i, 0], s * reference_velocity[i, 1], law_gains,
-        )  # fmt: skip
-        # the lateral budget: |v_g omega_c| <= lateral_share a_lat
-        limit = lateral_share * max_yaw_rate(velocity[i, 0], lateral_acceleration, max_turn_rate)
-        omega = kernels.clip(omega, -limit, limit)
-        rate_v, rate_omega = 0.0, 0.0
-        if has_previous:
-            rate_v, rate_omega = (v - previous_command[i, 0]) / h, (omega - previous_command[i, 1]) / h
-        previous_command[i, 0], previous_command[i, 1] = v, omega
-        dv = rate_v + (v - velocity[i, 0]) / velocity_time
-        domega = rate_omega + (omega - velocity[i, 1]) / velocity_time
-        scale = acceleration_scale_row(velocity[i, 0], velocity[i, 1], dv, domega, torque_budget, kinematics, inertia, coefficient)  # fmt: skip
-        dv, domega = dv * scale, domega * scale
-        out[i, 0], out[i, 1], out[i, 2] = pose[i, 0], pose[i, 1], pose[i, 2]
-        out[i, 3], out[i, 4], out[i, 5], out[i, 6] = velocity[i, 0], velocity[i, 1], dv, domega
-        # speed factor and governor clock
-        size = math.hypot(x_e, slow_lateral * y_e) + slow_error * (1 - math.cos(theta_e))
-        target = _phase_target(time - sigma[i], size, period, s_min, s_max, factor_rate, factor_time, slow_error)
-        ds = kernels.clip((target - s) / factor_time, -factor_rate, factor_rate)
-        factor[i] = s + h * ds
-        sigma[i] = sigma[i] + h * (s + 0.5 * h * ds)
-        # virtual robot: held acceleration, midpoint pose
-        new_v, new_omega = velocity[i, 0] + h * dv, velocity[i, 1] + h * domega
-        mid_v, mid_omega = 0.5 * (velocity[i, 0] + new_v), 0.5 * (velocity[i, 1] + new_omega)
-        theta_mid = pose[i, 2] + 0.5 * h * mid_omega
-        pose[i, 0] = pose[i, 0] + h * (mid_v * math.cos(theta_mid))
-        pose[i, 1] = pose[i, 1] + h * (mid_v * math.sin(theta_mid))
-        pose[i, 2] = pose[i, 2] + h * mid_omega
-        velocity[i, 0], velocity[i, 1] = new_v, new_omega
-    return out
+    s = factor[i]
+    v, omega, x_e, y_e, theta_e, _, _ = bounded_outer_row(
+        pose[i, 0], pose[i, 1], pose[i, 2], x_d, y_d, theta_d, s * v_d, s * omega_d, law_gains
+    )
+    # the lateral budget: |v_g omega_c| <= lateral_share a_lat
+    limit = lateral_share * max_yaw_rate(velocity[i, 0], lateral_acceleration, max_turn_rate)
+    omega = kernels.clip(omega, -limit, limit)
+    rate_v, rate_omega = 0.0, 0.0
+    if has_previous:
+        rate_v, rate_omega = (v - previous_command[i, 0]) / h, (omega - previous_command[i, 1]) / h
+    previous_command[i, 0], previous_command[i, 1] = v, omega
+    dv = rate_v + (v - velocity[i, 0]) / velocity_time
+    domega = rate_omega + (omega - velocity[i, 1]) / velocity_time
+    scale = acceleration_scale_row(velocity[i, 0], velocity[i, 1], dv, domega, torque_budget, kinematics, inertia, coefficient)  # fmt: skip
+    dv, domega = dv * scale, domega * scale
+    before = (pose[i, 0], pose[i, 1], pose[i, 2], velocity[i, 0], velocity[i, 1], dv, domega)
+    # speed factor and governor clock
+    size = math.hypot(x_e, slow_lateral * y_e) + slow_error * (1 - math.cos(theta_e))
+    target = _phase_target(time - sigma[i], size, period, s_min, s_max, factor_rate, factor_time, slow_error)
+    ds = kernels.clip((target - s) / factor_time, -factor_rate, factor_rate)
+    factor[i] = s + h * ds
+    sigma[i] = sigma[i] + h * (s + 0.5 * h * ds)
+    # virtual robot: held acceleration, midpoint pose
+    new_v, new_omega = velocity[i, 0] + h * dv, velocity[i, 1] + h * domega
+    mid_v, mid_omega = 0.5 * (velocity[i, 0] + new_v), 0.5 * (velocity[i, 1] + new_omega)
+    theta_mid = pose[i, 2] + 0.5 * h * mid_omega
+    pose[i, 0] = pose[i, 0] + h * (mid_v * math.cos(theta_mid))
+    pose[i, 1] = pose[i, 1] + h * (mid_v * math.sin(theta_mid))
+    pose[i, 2] = pose[i, 2] + h * mid_omega
+    velocity[i, 0], velocity[i, 1] = new_v, new_omega
+    return before

@@ -22,15 +22,21 @@ class ReferenceFunction:
         period: (speed, turn_rate) -> the reference's period [s], ``math.inf`` if it never repeats:
             the reference's own (:attr:`ddmr_mj.core.references.Reference.period`), not guessed
             from its name.
+        row: its index in :func:`ddmr_mj.core.references.reference_row`
+            (:attr:`~ddmr_mj.core.references.Reference.row`), which the governor's kernels then
+            sample themselves; -1 (a reference without one): sampled through ``sampler``.
     """
 
-    def __init__(self, sampler, name: str, *, speed: float, turn_rate: float, start, period):
+    def __init__(self, sampler, name: str, *, speed: float, turn_rate: float, start, period, row: int = -1):
         # sampler: ddmr_mj.core.references.sample_reference or any function with its signature, and
         # period: the reference's own (ddmr_mj.core.references.Reference.period), both passed in so
         # that this module depends on nothing but params/analytic/controllers/errors.
         self._sample, self._period = sampler, period
         self.name, self.speed, self.turn_rate = name, float(speed), float(turn_rate)
         self.start = tuple(start)
+        self.row = int(row)
+        # reference_row's arguments after the index and the time
+        self.terms = (self.speed, self.turn_rate) + tuple(float(v) for v in self.start)
         self.period = float(period(self.speed, self.turn_rate))
         if not self.period > 0:
             raise DdmrError(f"the period of reference {name!r} must be positive (inf if it never repeats), got {self.period}")
@@ -71,6 +77,7 @@ class ReferenceFunction:
             turn_rate=self.turn_rate * factor,
             start=self.start,
             period=self._period,
+            row=self.row,
         )
         out.speed_factor = factor
         return out
