@@ -238,9 +238,40 @@ class _OwnCall(OUTER_LAWS["paper"]):
         return type(command)(command.velocity * 0.5, command.error, command.surface)
 
 
-def test_the_feasible_cascade_has_no_float_version(robot):
+@pytest.mark.parametrize("inner", ["gftsmc", "smc"])
+def test_a_feasible_cascade_alone_runs_its_float_path_with_the_batch_codes_bits(robot, inner):
+    """One MuJoCo robot takes the float path (one compiled call a step); the same cascade behind a
+    wrapper takes the batch code: every trace equal. A reference sampled in Python takes the batch path."""
     limits, function, _ = _limits_and_reference(robot)
-    assert scalar_cascade(FEASIBLE_LAWS["gftsmc"](robot.params, limits, function, robot.timestep)) is None
+    reference = dd.sample_reference("circle", duration=0.6, timestep=robot.timestep, start=(2.0, 1.0, 0.5))
+    disturbance = RNG.normal(0, 0.2, (len(reference.time), 2))
+    runs = []
+    for opaque in (False, True):
+        cascade = FEASIBLE_LAWS[inner](robot.params, limits, function, robot.timestep)
+        assert (scalar_cascade(cascade) is None) is False
+        runs.append(
+            dd.simulate(
+                dd.MujocoPlant(robot), _Opaque(cascade) if opaque else cascade, reference, [(1.0, 0.5, 0.2)],
+                disturbance, torque_limit=limits.motor_torque, measure_contacts=True,
+            )
+        )  # fmt: skip
+    for field in ("pose", "wheel_speeds", "torque", "torque_command", "error", "command", "outer_surface", "wheel_reference", "slip", "normal_force"):  # fmt: skip
+        assert np.array_equal(getattr(runs[0], field), getattr(runs[1], field)), field
+    _, python_sampled, _ = _limits_and_reference(robot, compiled=False)
+    assert scalar_cascade(FEASIBLE_LAWS[inner](robot.params, limits, python_sampled, robot.timestep)) is None
+
+
+class _Opaque:
+    """A cascade behind a wrapper: simulate() cannot see what it is and runs the batch code."""
+
+    def __init__(self, cascade):
+        self.cascade = cascade
+
+    def reset(self):
+        self.cascade.reset()
+
+    def __call__(self, *args):
+        return self.cascade(*args)
 
 
 def test_a_law_that_overrides_its_call_is_not_run_through_the_inherited_row_kernel(robot):

@@ -8,13 +8,17 @@ floats. There is no second copy of any law: ``tests/test_single.py`` runs every 
 both ways and asserts the traces are equal, bit for bit.
 
 :func:`scalar_cascade` returns the float version of a :class:`~ddmr_mj.core.controllers.Cascade`
-whose laws have row kernels (``row_kernel`` and ``gains``), or ``None`` for any other controller
-(the traction-feasible cascades, whose governor keeps batch state, run on their batch kernels).
+whose laws have row kernels (``row_kernel`` and ``gains``) or of a traction-feasible cascade
+(:class:`~ddmr_mj.core.feasible.FeasibleCascade`, one compiled call a step: governor, outer
+correction and bounded inner law), or ``None`` for any other controller.
 """
 
 from __future__ import annotations
 
+import numpy as np
+
 from ddmr_mj.core.controllers import Cascade
+from ddmr_mj.core.feasible.cascade import FeasibleCascade, feasible_step
 from ddmr_mj.core.kernels import matrix_entries
 
 
@@ -47,8 +51,40 @@ class ScalarCascade:
         return tau_r, tau_l, x_e, y_e, theta_e, v, omega, s1, s2, reference_r, reference_l
 
 
-def scalar_cascade(cascade) -> ScalarCascade | None:
-    """The float version of ``cascade``, or ``None`` where it is not a Cascade of laws with row kernels."""
+class ScalarFeasibleCascade:
+    """A :class:`~ddmr_mj.core.feasible.FeasibleCascade` of one robot, in floats: its batch kernel's
+    row (:func:`~ddmr_mj.core.feasible.cascade.feasible_row`) called with the robot's numbers."""
+
+    def __init__(self, cascade: FeasibleCascade):
+        self.cascade = cascade
+        self.reset()
+
+    def reset(self) -> None:
+        self.cascade.reset()
+
+    def __call__(self, x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d) -> tuple:
+        """(tau_r, tau_l, x_e, y_e, theta_e, v, omega, surface_1, surface_2, reference_r, reference_l)."""
+        cascade = self.cascade
+        governor = cascade.governor
+        if governor.pose is None:
+            cascade._start(np.array([[x, y, theta]]), np.array([[right, left]]))
+            laws, gains = cascade._inner_rows
+            self._law = (int(laws[0]),) + tuple(gains[0].tolist())
+            self._state = (governor.pose, governor.velocity, governor.sigma, governor.factor)
+            self._state += (governor._previous_command,)
+        out = feasible_step(
+            x, y, theta, right, left, x_d, y_d, theta_d, cascade.constants, *self._state, governor._has_previous,
+            governor.time, cascade._correction, governor.reference.row, *self._law,
+        )  # fmt: skip
+        governor.advance()
+        return out
+
+
+def scalar_cascade(cascade) -> ScalarCascade | ScalarFeasibleCascade | None:
+    """The float version of ``cascade``, or ``None`` where it is neither a Cascade of laws with row
+    kernels nor a feasible cascade (a subclass may change what the call does: it runs its own code)."""
+    if type(cascade) is FeasibleCascade:  # with a compiled reference (one sampled in Python takes the batch path)
+        return ScalarFeasibleCascade(cascade) if cascade.governor.reference.row >= 0 else None
     if type(cascade) is not Cascade:
         return None
     if not all(_runs_its_row_kernel(law) for law in (cascade.outer, cascade.inner)):

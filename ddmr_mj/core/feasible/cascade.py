@@ -2,23 +2,26 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ddmr_mj.core import kernels
 from ddmr_mj.core.baselines import KanayamaComputedTorque
 from ddmr_mj.core.controllers import OuterCommand
 from ddmr_mj.core.errors import DdmrError
-from ddmr_mj.core.feasible.governor import FeasibleGovernor
+from ddmr_mj.core.feasible.governor import _NO_POSE, _NO_VELOCITY, FeasibleGovernor, _governor_row
 from ddmr_mj.core.feasible.laws import (
     BOUNDED_INNER_LAWS,
     BoundedKinematicGFTSMC,
-    _bounded_inner_rows,
     _inner_law_rows,
+    bounded_inner_row,
     bounded_outer_row,
 )
 from ddmr_mj.core.feasible.limits import _positive
 from ddmr_mj.core.kernels import kernel
 from ddmr_mj.core.params import apply_2x2
+from ddmr_mj.core.references import reference_row
 from ddmr_mj.core.registry import Registry
 from ddmr_mj.core.stacked import StackedCascade
 
@@ -81,59 +84,137 @@ class FeasibleCascade:
 
     def __call__(self, pose, wheel_speeds, reference_pose, reference_velocity):
         if self.governor.pose is None:
-            self.governor.start(pose, apply_2x2(self.params.forward_kinematics, wheel_speeds))
-            self._correction = np.zeros((len(pose), 2))
-            self._inner_rows = _inner_law_rows(self.inner_laws, len(pose))
-        g_pose, g_vel, g_acc = self.governor.step()
-        rows = _track_rows(
-            kernels.rows_of(pose),
-            g_pose,
-            g_vel,
-            g_acc,
-            self._correction,
-            kernels.rows_of(reference_pose),
-            self.outer.gains,
-            self._inverse_kinematics,
-            float(self.filter_time),
-            float(self.period),
-        )
-        velocity, wheel_reference, wheel_acceleration = rows[:, 0:2], rows[:, 2:4], rows[:, 4:6]
-        law = self.inner_laws[0]
-        torque = _bounded_inner_rows(
-            kernels.rows_of(wheel_speeds), wheel_reference, wheel_acceleration, *law.model_terms, law.limit, *self._inner_rows
-        )  # bounded_inner_torque, with the rows' laws worked out once
-        return torque, OuterCommand(velocity, rows[:, 6:9], rows[:, 9:11]), wheel_reference
+            self._start(pose, wheel_speeds)
+        governor = self.governor
+        ref = governor.reference
+        if ref.row >= 0:  # the kernel samples the reference at each robot's clock
+            governor_pose, governor_velocity = _NO_POSE, _NO_VELOCITY
+        else:
+            governor_pose, governor_velocity = ref.pose_velocity(governor.sigma)
+        laws, gains = self._inner_rows
+        rows = _feasible_rows(
+            kernels.rows_of(pose), kernels.rows_of(wheel_speeds), kernels.rows_of(reference_pose), laws, gains,
+            self.constants, *governor.row_state(), self._correction, ref.row, governor_pose, governor_velocity,
+        )  # fmt: skip
+        governor.advance()
+        return rows[:, 0:2], OuterCommand(rows[:, 5:7], rows[:, 2:5], rows[:, 7:9]), rows[:, 9:11]
+
+    def _start(self, pose, wheel_speeds) -> None:
+        """Start the governor at the robots' measured motion, before the first step."""
+        self.governor.start(pose, apply_2x2(self.params.forward_kinematics, wheel_speeds))
+        self._correction = np.zeros((len(pose), 2))
+        self._inner_rows = _inner_law_rows(self.inner_laws, len(pose))
+
+    @functools.cached_property
+    def constants(self) -> np.ndarray:
+        """Every constant :func:`feasible_row` reads, in one array (a call converts one array much
+        faster than a dozen tuples): the reference's terms, the governor's law gains and constants,
+        the outer law's gains, K^-1, T_f, the period, M, the Coriolis coefficient and the torque
+        limit; :func:`_unpacked` reads them back."""
+        governor, law = self.governor, self.inner_laws[0]
+        inertia, coefficient = law.model_terms
+        parts = [governor.reference.terms, governor.law.gains]
+        parts += [entry if isinstance(entry, tuple) else (entry,) for entry in governor.row_constants]
+        parts += [self.outer.gains, self._inverse_kinematics, (self.filter_time, self.period), inertia]
+        parts += [(coefficient, law.limit)]
+        flat = np.array([float(value) for part in parts for value in part])
+        if len(flat) != _CONSTANTS:
+            raise AssertionError(f"the feasible cascade packs {len(flat)} constants, _unpacked reads {_CONSTANTS}")
+        return flat
+
+
+_CONSTANTS = 54  # the length of FeasibleCascade.constants
 
 
 @kernel
-def _track_rows(pose, g_pose, g_vel, g_acc, correction, reference_pose, outer_gains, inverse_kinematics, filter_time, period):  # fmt: skip
-    """The cascade about the governor, for every robot: the bounded outer law's correction about the
-    governor's motion, filtered (``correction`` updated in place), the wheel-speed reference and its
-    exact derivative, and the error against the paper's reference. Returns (B, 11): velocity (2),
-    wheel reference (2), wheel acceleration (2), error (3, heading wrapped), surface (2)."""
-    k00, k01, k10, k11 = inverse_kinematics
+def _unpacked(c):
+    """The tuples :func:`feasible_row` takes, from :attr:`FeasibleCascade.constants` (in its order)."""
+    reference_terms = (c[0], c[1], c[2], c[3], c[4])
+    governor_gains = (c[5], c[6], c[7], c[8], c[9], c[10], c[11], c[12])
+    governor_terms = (
+        c[13], c[14], c[15], c[16], c[17], (c[18], c[19], c[20], c[21]), (c[22], c[23], c[24], c[25]),
+        c[26], c[27], c[28], c[29], c[30], c[31], c[32], c[33],
+    )  # fmt: skip
+    outer_gains = (c[34], c[35], c[36], c[37], c[38], c[39], c[40], c[41])
+    inverse_kinematics, inertia = (c[42], c[43], c[44], c[45]), (c[48], c[49], c[50], c[51])
+    return reference_terms, governor_gains, governor_terms, outer_gains, inverse_kinematics, c[46], c[47], inertia, c[52], c[53]  # fmt: skip
+
+
+@kernel
+def _feasible_rows(pose, speeds, reference_pose, laws, inner_gains, constants, g_pose, g_velocity, sigma, factor, previous_command, has_previous, time, correction, kind, governor_pose, governor_velocity):  # fmt: skip
+    """One step of the feasible cascade for every robot (:func:`feasible_row` on each row), (B, 11)."""
+    terms = _unpacked(constants)
+    state = (g_pose, g_velocity, sigma, factor, previous_command, has_previous, time)
     out = np.empty((len(pose), 11))
     for i in range(len(pose)):
-        v, omega, _, _, _, surface_1, surface_2 = bounded_outer_row(
-            pose[i, 0], pose[i, 1], pose[i, 2], g_pose[i, 0], g_pose[i, 1], g_pose[i, 2], g_vel[i, 0], g_vel[i, 1],
-            outer_gains,
+        row = feasible_row(
+            i, pose[i, 0], pose[i, 1], pose[i, 2], speeds[i, 0], speeds[i, 1],
+            reference_pose[i, 0], reference_pose[i, 1], reference_pose[i, 2],
+            state, correction, kind, governor_pose, governor_velocity, terms,
+            laws[i], inner_gains[i, 0], inner_gains[i, 1], inner_gains[i, 2], inner_gains[i, 3],
         )  # fmt: skip
-        # First-order filter: its derivative is known exactly and bounded by 2 max|correction| / T_f.
-        rate_v = (v - g_vel[i, 0] - correction[i, 0]) / filter_time
-        rate_omega = (omega - g_vel[i, 1] - correction[i, 1]) / filter_time
-        velocity_v, velocity_omega = g_vel[i, 0] + correction[i, 0], g_vel[i, 1] + correction[i, 1]
-        acceleration_v, acceleration_omega = g_acc[i, 0] + rate_v, g_acc[i, 1] + rate_omega
-        correction[i, 0] = correction[i, 0] + period * rate_v
-        correction[i, 1] = correction[i, 1] + period * rate_omega
-        out[i, 0], out[i, 1] = velocity_v, velocity_omega
-        out[i, 2], out[i, 3] = kernels.apply_2x2(k00, k01, k10, k11, velocity_v, velocity_omega)
-        out[i, 4], out[i, 5] = kernels.apply_2x2(k00, k01, k10, k11, acceleration_v, acceleration_omega)
-        x_e, y_e, theta_e = kernels.posture_error(
-            pose[i, 0], pose[i, 1], pose[i, 2], reference_pose[i, 0], reference_pose[i, 1], reference_pose[i, 2]
-        )
-        out[i, 6], out[i, 7], out[i, 8] = x_e, y_e, kernels.wrap_angle(theta_e)
-        out[i, 9], out[i, 10] = surface_1, surface_2
+        for j in range(11):
+            out[i, j] = row[j]
     return out
+
+
+@kernel
+def feasible_step(x, y, theta, right, left, x_d, y_d, theta_d, constants, g_pose, g_velocity, sigma, factor, previous_command, has_previous, time, correction, kind, law, alpha, beta, exponent, eta):  # fmt: skip
+    """:func:`feasible_row` of a batch of one, with a compiled reference: one call a step with few
+    arguments (:class:`~ddmr_mj.core.single.ScalarFeasibleCascade`)."""
+    state = (g_pose, g_velocity, sigma, factor, previous_command, has_previous, time)
+    return feasible_row(
+        0, x, y, theta, right, left, x_d, y_d, theta_d, state, correction, kind, _NO_POSE, _NO_VELOCITY,
+        _unpacked(constants), law, alpha, beta, exponent, eta,
+    )  # fmt: skip
+
+
+@kernel
+def feasible_row(i, x, y, theta, right, left, x_d, y_d, theta_d, governor_state, correction, kind, governor_pose, governor_velocity, terms, law, alpha, beta, exponent, eta):  # fmt: skip
+    """One step of the feasible cascade for robot ``i`` (row ``i`` of the governor's and the correction's
+    state, updated in place): the governor, the bounded outer law about it with its filtered
+    correction, the bounded inner law. Returns (tau_r, tau_l [N m], x_e, y_e [m], theta_e [rad,
+    wrapped], v [m/s], omega [rad/s], surface_1, surface_2, wheel-speed reference right, left
+    [rad/s]), the order of :class:`~ddmr_mj.core.single.ScalarCascade`. ``terms``: :func:`_unpacked`;
+    the governor's reference: shipped reference ``kind``, or for -1 the samples ``governor_pose``,
+    ``governor_velocity`` at its clock."""
+    g_pose, g_velocity, sigma, factor, previous_command, has_previous, time = governor_state
+    (
+        reference_terms, governor_gains, governor_terms, outer_gains, inverse_kinematics, filter_time, period,
+        inertia, coefficient, limit,
+    ) = terms  # fmt: skip
+    if kind >= 0:
+        speed, turn_rate, x0, y0, theta0 = reference_terms
+        g_x_d, g_y_d, g_theta_d, g_v_d, g_omega_d = reference_row(kind, sigma[i], speed, turn_rate, x0, y0, theta0)
+    else:
+        g_x_d, g_y_d, g_theta_d = governor_pose[i, 0], governor_pose[i, 1], governor_pose[i, 2]
+        g_v_d, g_omega_d = governor_velocity[i, 0], governor_velocity[i, 1]
+    g_x, g_y, g_theta, g_v, g_omega, g_dv, g_domega = _governor_row(
+        i, g_pose, g_velocity, sigma, factor, previous_command, has_previous, time, period,
+        g_x_d, g_y_d, g_theta_d, g_v_d, g_omega_d, governor_gains, governor_terms,
+    )  # fmt: skip
+    # the bounded outer law's correction about the governor's motion, filtered (correction updated in
+    # place): its derivative is known exactly and bounded by 2 max|correction| / T_f
+    v, omega, _, _, _, surface_1, surface_2 = bounded_outer_row(x, y, theta, g_x, g_y, g_theta, g_v, g_omega, outer_gains)
+    rate_v = (v - g_v - correction[i, 0]) / filter_time
+    rate_omega = (omega - g_omega - correction[i, 1]) / filter_time
+    velocity_v, velocity_omega = g_v + correction[i, 0], g_omega + correction[i, 1]
+    acceleration_v, acceleration_omega = g_dv + rate_v, g_domega + rate_omega
+    correction[i, 0] = correction[i, 0] + period * rate_v
+    correction[i, 1] = correction[i, 1] + period * rate_omega
+    # the wheel-speed reference, its exact derivative, and the error against the paper's reference
+    k00, k01, k10, k11 = inverse_kinematics
+    reference_r, reference_l = kernels.apply_2x2(k00, k01, k10, k11, velocity_v, velocity_omega)
+    acceleration_r, acceleration_l = kernels.apply_2x2(k00, k01, k10, k11, acceleration_v, acceleration_omega)
+    x_e, y_e, theta_e = kernels.posture_error(x, y, theta, x_d, y_d, theta_d)
+    tau_r, tau_l = bounded_inner_row(
+        right, left, reference_r, reference_l, acceleration_r, acceleration_l, inertia, coefficient, limit,
+        law, alpha, beta, exponent, eta,
+    )  # fmt: skip
+    return (
+        tau_r, tau_l, x_e, y_e, kernels.wrap_angle(theta_e), velocity_v, velocity_omega, surface_1, surface_2,
+        reference_r, reference_l,
+    )  # fmt: skip
 
 
 # The feasible cascades by name, as the configuration chooses them (ddmr_mj.core.config.FeasibleConfig).

@@ -228,8 +228,8 @@ class FeasibleGovernor:
         pose, velocity = np.repeat(self.pose, count, axis=0), np.repeat(self.velocity, count, axis=0)
         if ref.row >= 0:  # the whole coarse simulation in one compiled call
             last_bad = _planned_join_rows(
-                pose, velocity, sigma0.copy(), np.repeat(self.factor, count), steps, float(plan_period),
-                self.law.gains, self._terms, ref.row, ref.terms,
+                pose, velocity, sigma0.copy(), np.repeat(self.factor, count), count, steps, float(plan_period),
+                self.law.gains, self.row_constants, ref.row, ref.terms,
             )  # fmt: skip
         else:
             last_bad = self._planned_join_through(ref, pose, velocity, sigma0, plan_period, steps)
@@ -273,15 +273,24 @@ class FeasibleGovernor:
             reference_pose,
             reference_velocity,
             self.law.gains,
-            self._terms,
+            self.row_constants,
         )
-        self._has_previous = True
-        self.time += self.period
+        self.advance()
         return rows[:, 0:3], rows[:, 3:5], rows[:, 5:7]
 
+    def advance(self) -> None:
+        """The governor's own clock after a step of its kernels (which update its arrays in place)."""
+        self._has_previous = True
+        self.time += self.period
+
+    def row_state(self) -> tuple:
+        """The state :func:`_governor_row` reads and updates, as of now: (pose, velocity, clock sigma,
+        speed factor, previous command, whether there is one, time)."""
+        return self.pose, self.velocity, self.sigma, self.factor, self._previous_command, self._has_previous, self.time
+
     @functools.cached_property
-    def _terms(self) -> tuple:
-        """The governor's constants in the order :func:`_governor_rows` reads them (set in __init__, never changed)."""
+    def row_constants(self) -> tuple:
+        """The governor's constants in the order :func:`_governor_row` reads them (set in __init__, never changed)."""
         limits, ref = self.limits, self.reference
         return (
             float(self.lateral_share),
@@ -350,14 +359,19 @@ def _governor_rows(pose, velocity, sigma, factor, previous_command, has_previous
 
 
 @kernel
-def _planned_join_rows(pose, velocity, sigma, factor, steps, h, law_gains, terms, kind, reference_terms):
+def _planned_join_rows(pose, velocity, sigma, factor, count, steps, h, law_gains, terms, kind, reference_terms):
     """:meth:`FeasibleGovernor._planned_join`'s coarse simulation: each candidate row (its pose, velocity,
-    clock ``sigma`` and speed factor, all updated in place) governed for ``steps`` steps of ``h`` [s]
-    along shipped reference ``kind``; returns the last time [s] each is off the paper's reference."""
+    clock ``sigma`` and speed factor, all updated in place; ``count`` consecutive rows a robot)
+    governed for up to ``steps`` steps of ``h`` [s] along shipped reference ``kind``. Returns, per
+    row, the last time [s] it is off the paper's reference, or for a candidate that cannot be chosen
+    any more (off it at a time no earlier than the last of a candidate before it: the choice is the
+    first of the smallest), that time, where its simulation stops."""
     speed, turn_rate, x0, y0, theta0 = reference_terms
     last_bad = np.zeros(len(pose))
     previous_command = np.zeros((len(pose), 2))
-    for i in range(len(pose)):  # the candidates are independent: each runs its whole horizon in turn
+    for i in range(len(pose)):  # the candidates are independent: each runs its horizon in turn
+        first = i - i % count
+        best = math.inf if i == first else last_bad[first:i].min()
         time = 0.0
         for k in range(steps):
             t = k * h
@@ -367,6 +381,8 @@ def _planned_join_rows(pose, velocity, sigma, factor, steps, h, law_gains, terms
             x_e, y_e, theta_e = kernels.posture_error(x, y, theta, paper_x, paper_y, paper_theta)
             if math.hypot(x_e, y_e) > _ON_REFERENCE or abs(kernels.wrap_angle(theta_e)) > _ON_REFERENCE:
                 last_bad[i] = t
+                if t >= best:
+                    break
             time += h
     return last_bad
 
