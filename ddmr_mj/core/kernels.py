@@ -59,6 +59,7 @@ os.environ.setdefault("NUMBA_CACHE_DIR", str(_cache_dir()))
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
+from numba.extending import intrinsic  # noqa: E402
 
 numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]  # where Numba had read its configuration already
 
@@ -67,6 +68,19 @@ kernel = numba.njit(cache=True, nogil=True)
 
 NAN = math.nan
 INF = math.inf
+
+
+@intrinsic
+def fused_multiply_add(typingctx, a, b, c):
+    """a b + c rounded once (IEEE-754 fma; in software where the CPU has no FMA instruction): the
+    arithmetic of the matrix products the NumPy code did through an FMA-using BLAS, kept so that the
+    numbers it gave stay the same bits (the figure-eight's rotation)."""
+    signature = numba.types.float64(numba.types.float64, numba.types.float64, numba.types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.fma(*args)
+
+    return signature, codegen
 
 
 @kernel

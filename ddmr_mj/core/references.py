@@ -16,6 +16,7 @@ import numpy as np
 
 from ddmr_mj.core.budget import check_samples, sample_count
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core import kernels
 from ddmr_mj.core.kernels import kernel
 from ddmr_mj.core.registry import Registry
 from ddmr_mj.core.schema import setting
@@ -136,8 +137,9 @@ def _figure_eight_row(time, speed, x0, y0, theta0):
     d2_x, d2_y = -amplitude * rate**2 * math.sin(phase), -2 * amplitude * rate**2 * math.sin(2 * phase)
     turn = theta0 - math.pi / 4
     cos_turn, sin_turn = math.cos(turn), math.sin(turn)
-    x = x0 + (local_x * cos_turn + local_y * -sin_turn)
-    y = y0 + (local_x * sin_turn + local_y * cos_turn)
+    # the rotation as the NumPy code's matrix product rounded it (kernels.fused_multiply_add)
+    x = x0 + kernels.fused_multiply_add(local_y, -sin_turn, local_x * cos_turn)
+    y = y0 + kernels.fused_multiply_add(local_y, cos_turn, local_x * sin_turn)
     # The heading in the curve's own frame, continuous from pi/4 at t = 0, is periodic (the two lobes
     # turn opposite ways) and stays within [-5 pi/4, pi/4]: the direction of motion, less a turn
     # where atan2 gives it in (pi/2, pi] (it never lies in (pi/4, 3 pi/4)).
