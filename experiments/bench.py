@@ -5,10 +5,14 @@
 Prints, and writes to bench.json in its run folder, one JSON object on its last line:
 raw_step_us (a plain mj_step loop), rollout_step_us (open-loop mujoco.rollout, all cores, per
 robot-step), closed_loop_step_us (one closed-loop MuJoCo run with the cascade and full traces, per
-step), feasible_step_us (the same with the feasible GFTSMC cascade under the motor limit), batch_step_us (the closed-loop MuJoCo batch of 256 on mujoco.rollout, all cores, per
-robot-step), analytic_step_us (the analytic plant, batch of 1024, per robot-step), the ratios
-closed_loop_over_raw, feasible_over_raw and batch_over_rollout, and sweep_runs_per_s (a 200-run sweep of 10 s runs,
-end to end). Not a test: the figures depend on the machine; the ratios less so.
+step), feasible_step_us (the same with the feasible GFTSMC cascade under the motor limit, less its
+planned join) and feasible_join_ms (that join, once a run), batch_step_us (the closed-loop MuJoCo
+batch of 256 on mujoco.rollout, all cores, per robot-step), analytic_step_us (the analytic plant,
+batch of 1024, per robot-step), the ratios closed_loop_over_raw, feasible_over_raw and
+batch_over_rollout, sweep_runs_per_s (a 200-run sweep of 10 s runs, end to end), and
+sweep_over_rollout_paper / sweep_over_rollout_feasible (each cascade's 100-run MuJoCo sweep, end to
+end, over open-loop rollout of the same robot-steps; 3 interleaved rounds). Not a test: the figures
+depend on the machine; the ratios less so.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ from ddmr_mj.cli import ArgumentParser, run_main, select_renderer
 def main(argv=None) -> None:
     parser = ArgumentParser(prog="python -m experiments.bench", description=__doc__.split("\n")[0])
     parser.add_argument("--out", default="runs", help="folder that receives the new run folder (default: runs)")
-    parser.add_argument("--no-sweep", action="store_true", help="skip the 200-run sweep")
+    parser.add_argument("--no-sweep", action="store_true", help="skip the sweeps")
     args = parser.parse_args(argv)
     select_renderer("none")
     from ddmr_mj.reports.bench import run_bench_experiment

@@ -6,14 +6,16 @@ import json
 import pathlib
 import time
 
+import numpy as np
+
 from ddmr_mj.reports.format import json_ready, write_json
 from ddmr_mj.reports.rundir import new_run_dir, write_config
 from ddmr_mj.reports.sweep import Execution, run_sweep
-from ddmr_mj.studies.bench import BenchConfig, bench, sweep_config
+from ddmr_mj.studies.bench import BenchConfig, bench, rollout_step_us, sweep_config, sweep_robot_steps
 
 
 def run_bench_experiment(config: BenchConfig, *, out, sweep: bool = True) -> tuple[pathlib.Path, dict]:
-    """(the run folder, the figures); the 200-run sweep runs end to end inside the folder."""
+    """(the run folder, the figures); the sweeps run end to end inside the folder."""
     with new_run_dir(out, "bench") as run:
         write_config(run.work, "bench", config)
         result = bench(config)
@@ -22,5 +24,33 @@ def run_bench_experiment(config: BenchConfig, *, out, sweep: bool = True) -> tup
             _, ran = run_sweep(sweep_config(config), out=run.work / "sweep", execution=Execution(), progress=False)
             result["sweep_runs"] = ran
             result["sweep_runs_per_s"] = ran / (time.perf_counter() - begin)
+            result.update(sweep_over_rollout(config, run.work))
         write_json(run.work / "bench.json", result)
     return run.final, json.loads(json.dumps(json_ready(result)))
+
+
+def sweep_over_rollout(config: BenchConfig, work: pathlib.Path) -> dict:
+    """``sweep_over_rollout_paper`` and ``_feasible``: the wall time of each cascade's sweep on the
+    MuJoCo robot, end to end (its process pool, files and all), over what open-loop
+    ``mujoco.rollout`` takes for the same robot-steps (its per-robot-step figure, all cores, in the
+    same round); the median of ``config.sweep_rounds`` interleaved rounds."""
+    import os
+
+    from ddmr_mj.mj.loading import load_robot
+    from ddmr_mj.mj.settings import ModelSettings
+
+    cold = load_robot(settings=ModelSettings(warmstart=False, contact_sensors=True))
+    ratios: dict[str, list[float]] = {}
+    for round_index in range(config.sweep_rounds):
+        for cascade in ("paper", "feasible"):
+            sweep = sweep_config(config, cascade, plants=("mujoco",))
+            begin = time.perf_counter()
+            _, ran = run_sweep(sweep, out=work / f"sweep-{cascade}-{round_index}", execution=Execution(), progress=False)
+            elapsed = time.perf_counter() - begin
+            floor = rollout_step_us(cold, config.batch, config.steps, os.cpu_count() or 1) * 1e-6
+            ratios.setdefault(f"sweep_over_rollout_{cascade}", []).append(
+                elapsed / (floor * sweep_robot_steps(sweep, ran))
+            )
+    result = {name: float(np.median(values)) for name, values in ratios.items()}
+    result.update({name + "_rounds": [round(v, 3) for v in values] for name, values in ratios.items()})
+    return result

@@ -19,7 +19,8 @@ from mujoco import rollout
 
 from ddmr_mj.core.analytic import AnalyticPlant
 from ddmr_mj.core.closed_loop import simulate
-from ddmr_mj.core.config import PAPER_STARTS, ExperimentConfig, SweepConfig
+from ddmr_mj.core.budget import sample_count
+from ddmr_mj.core.config import PAPER_STARTS, PLANTS, ExperimentConfig, SweepConfig
 from ddmr_mj.core.controllers import Cascade
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples
 from ddmr_mj.core.feasible import FEASIBLE_LAWS
@@ -42,6 +43,7 @@ class BenchConfig:
     sweep_seeds: int = 25  # the sweep: 25 seeds x 2 starts x 2 laws x 2 plants = 200 runs
     sweep_duration: float = 10.0  # [s] of each sweep run
     rounds: int = 5  # rounds of every measurement; figures and ratios are medians over them
+    sweep_rounds: int = 3  # rounds of the sweep-over-rollout figures (each: both cascades' MuJoCo sweeps)
 
 
 RATIOS = {
@@ -114,16 +116,22 @@ def feasible_robot() -> tuple:
     return limited, traction_limits(limited, limit, grip, tyre_friction(robot))
 
 
-def feasible_step_us(robot, limits, steps: int) -> float:
-    """One closed-loop MuJoCo run of the feasible GFTSMC cascade on the default circle from the
-    paper's first start, full traces (the governor's planned join included), per step."""
+def feasible_step_us(robot, limits, steps: int) -> tuple[float, float]:
+    """(per step [us], the planned join [ms]) of one closed-loop MuJoCo run of the feasible GFTSMC
+    cascade on the default circle from the paper's first start, full traces. The governor plans its
+    join once a run (a coarse simulation of up to 48 candidate joins over 20 s): it is timed on its
+    own, just before the run, and the per-step figure is the run's time less it."""
     config = ExperimentConfig()
     _, function, reference = feasible_reference(config.reference, limits, (steps - 1) * robot.timestep, robot.timestep)
     cascade = FEASIBLE_LAWS["gftsmc"](robot.params, limits, function, robot.timestep)
     disturbance = _disturbance(steps, 1, robot.timestep)
+    start = _starts(1)
     begin = time.perf_counter()
-    simulate(MujocoPlant(robot), cascade, reference, _starts(1), disturbance, torque_limit=limits.motor_torque)
-    return (time.perf_counter() - begin) / steps * 1e6
+    cascade.governor.start(start[:, :3], start[:, 3:])  # what the run's first step does (a start at rest)
+    join = time.perf_counter() - begin
+    begin = time.perf_counter()
+    simulate(MujocoPlant(robot), cascade, reference, start, disturbance, torque_limit=limits.motor_torque)
+    return (time.perf_counter() - begin - join) / steps * 1e6, join * 1e3
 
 
 def bench(config: BenchConfig = BenchConfig()) -> dict:
@@ -144,15 +152,17 @@ def bench(config: BenchConfig = BenchConfig()) -> dict:
     # figure once, the two of a ratio close together; a ratio is the median of its rounds' ratios.
     figures: dict[str, list[float]] = {}
     for _ in range(config.rounds):
-        for name, measure in (
-            ("raw_step_us", lambda: raw_step_us(warm, 5 * steps)),
-            ("closed_loop_step_us", lambda: _closed_loop(MujocoPlant(warm), params, steps, full_traces=True)),
-            ("feasible_step_us", lambda: feasible_step_us(limited, limits, steps)),
-            ("rollout_step_us", lambda: rollout_step_us(cold, config.batch, steps, threads)),
-            ("batch_step_us", lambda: _closed_loop(batch, params, steps, full_traces=False)),
-            ("analytic_step_us", lambda: _closed_loop(analytic, params, steps // 4, full_traces=False)),
+        for names, measure in (
+            (("raw_step_us",), lambda: raw_step_us(warm, 5 * steps)),
+            (("closed_loop_step_us",), lambda: _closed_loop(MujocoPlant(warm), params, steps, full_traces=True)),
+            (("feasible_step_us", "feasible_join_ms"), lambda: feasible_step_us(limited, limits, steps)),
+            (("rollout_step_us",), lambda: rollout_step_us(cold, config.batch, steps, threads)),
+            (("batch_step_us",), lambda: _closed_loop(batch, params, steps, full_traces=False)),
+            (("analytic_step_us",), lambda: _closed_loop(analytic, params, steps // 4, full_traces=False)),
         ):
-            figures.setdefault(name, []).append(measure())
+            values = measure()
+            for name, value in zip(names, values if len(names) > 1 else (values,)):
+                figures.setdefault(name, []).append(value)
     batch.close()
     result.update({name: float(np.median(values)) for name, values in figures.items()})
     for ratio, (top, bottom) in RATIOS.items():
@@ -161,10 +171,23 @@ def bench(config: BenchConfig = BenchConfig()) -> dict:
     return result
 
 
-def sweep_config(config: BenchConfig) -> SweepConfig:
+def sweep_config(config: BenchConfig, cascade: str = "paper", plants: tuple[str, ...] = PLANTS) -> SweepConfig:
     """The sweep ``sweep_runs_per_s`` times: the paper cascade under the motor limit (as printed,
     unlimited, the MuJoCo robot diverges within seconds, which would flatter the figure) over
-    ``sweep_seeds`` seeds, both laws, both plants, from the paper's starts."""
+    ``sweep_seeds`` seeds, both laws, both plants, from the paper's starts; or ``cascade`` on
+    ``plants`` (the sweep-over-rollout figures: each cascade on the MuJoCo robot alone), its runs
+    ``sweep_duration`` long."""
     return SweepConfig(
-        seeds=config.sweep_seeds, cascades=("paper",), paper_torque="motor", duration=config.sweep_duration
+        seeds=config.sweep_seeds,
+        cascades=(cascade,),
+        paper_torque="motor",
+        duration=config.sweep_duration,
+        plants=plants,
+        feasible=dataclasses.replace(SweepConfig().feasible, duration=config.sweep_duration),
     )
+
+
+def sweep_robot_steps(config: SweepConfig, runs: int) -> int:
+    """Robot-steps of ``runs`` runs of a one-cascade sweep ``config`` (each as long as its cascade's duration)."""
+    duration = config.feasible.duration if config.cascades == ("feasible",) else config.duration
+    return runs * sample_count(duration, load_robot(config.robot.model, wheels=config.robot.wheels).timestep)
