@@ -111,11 +111,45 @@ def select_renderer(name: str) -> None:
         ) from None
 
 
-def _interrupt(signum, _frame):
+def _interrupt(signum, frame):
+    if _under_numba(frame):
+        # Numba's dispatcher runs Python code of its own while it hands a compiled call's result
+        # back (and llvmlite while it compiles or loads machine code, through C callbacks), and does
+        # not look for an exception raised there (CPython then raises a SystemError, or prints and
+        # drops it): the stop is raised as soon as this project's own code runs again outside them.
+        _raise_at_next_call(signum)
+        return
+    _stop(signum)
+
+
+def _stop(signum):
     # One stop is enough: a second Ctrl-C must not cut the clean-up of the first short.
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, signal.SIG_IGN)
     raise Interrupted(signum)
+
+
+def _under_numba(frame) -> bool:
+    """Whether ``frame`` or one that called it is Numba's or llvmlite's."""
+    while frame is not None:
+        if frame.f_globals.get("__name__", "").startswith(("numba.", "llvmlite.")):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _raise_at_next_call(signum):
+    """Raise :class:`Interrupted` when this thread next calls a function of this project (``ddmr_mj``,
+    ``experiments``) outside Numba: a trace function until then (the one it replaces is put back)."""
+    previous = sys.gettrace()
+
+    def trace(frame, event, arg):
+        if frame.f_globals.get("__name__", "").startswith(("ddmr_mj", "experiments")) and not _under_numba(frame):
+            sys.settrace(previous)
+            _stop(signum)
+        return None
+
+    sys.settrace(trace)
 
 
 def run_main(main, argv=None) -> int:

@@ -1,18 +1,25 @@
 """A run stopped by Ctrl-C, SIGTERM or kill -9 leaves nothing a reader could take for a result.
 
-Each case starts a real ``python -m experiments.validate`` subprocess, waits until its run folder
-exists (the hidden ``.partial`` one), and sends the signal at a moment during the computation.
+Each case waits until the run folder exists (the hidden ``.partial`` one) and sends a real signal
+at a moment during the computation: to a ``python -m experiments.<name>`` subprocess for kill -9
+(which only another process can send) and for the validate experiment's own cases, and for Ctrl-C
+and SIGTERM of every other experiment to this very process, running the experiment's ``main``
+through :func:`ddmr_mj.cli.run_main` as its command line does (the same handler, the same clean-up,
+without starting an interpreter for each case).
 """
 
+import importlib
 import os
 import pathlib
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
 
+from ddmr_mj.cli import run_main
 from ddmr_mj.reports.rundir import INCOMPLETE
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -36,9 +43,12 @@ def test_a_caught_signal_removes_the_unfinished_folder_and_says_so(tmp_path, sig
     process.send_signal(sig)
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 128 + sig
-    assert stderr.strip().splitlines() == [
-        f"error: interrupted by {signal.Signals(sig).name}; the unfinished run folder was removed"
-    ]
+    (line,) = stderr.strip().splitlines()
+    assert line.startswith(f"error: interrupted by {signal.Signals(sig).name}; ")
+    # a signal as the folder appears may stop the run before the folder holds its marker: it is
+    # removed then too, and the line says that nothing was written
+    endings = ("the unfinished run folder was removed",) + (("nothing was written",) if delay == 0 else ())
+    assert line.endswith(endings), line
     assert list(tmp_path.iterdir()) == []
 
 
@@ -102,21 +112,28 @@ def _wait_for_partial(process: subprocess.Popen, out: pathlib.Path, timeout: flo
 @pytest.mark.parametrize(
     "experiment, sig, moment", CASES, ids=[f"{e}-{signal.Signals(s).name}-{m}" for e, s, m in CASES]
 )
-def test_every_experiment_stopped_by_any_signal_leaves_no_result(tmp_path, experiment, sig, moment):
-    process = _start_experiment(experiment, tmp_path)
-    _wait_for_partial(process, tmp_path)
-    time.sleep(1.0 if moment == A_SECOND_LATER else 0.0)
-    assert process.poll() is None, f"{experiment} finished before the signal: lengthen it"
-    process.send_signal(sig)
-    _, stderr = process.communicate(timeout=120)
+def test_every_experiment_stopped_by_any_signal_leaves_no_result(tmp_path, capsys, experiment, sig, moment):
+    delay = 1.0 if moment == A_SECOND_LATER else 0.0
+    if sig == signal.SIGKILL:
+        process = _start_experiment(experiment, tmp_path)
+        _wait_for_partial(process, tmp_path)
+        time.sleep(delay)
+        assert process.poll() is None, f"{experiment} finished before the signal: lengthen it"
+        process.send_signal(sig)
+        process.communicate(timeout=120)
+        returncode, stderr = process.returncode, None
+    else:
+        returncode, sent = _signal_in_process(experiment, tmp_path, sig, delay)
+        assert sent, f"{experiment} finished before the signal: lengthen it"
+        stderr = capsys.readouterr().err
     left = list(tmp_path.iterdir())
     assert all(p.name.startswith(".") and p.name.endswith(".partial") for p in left), left  # no finished folder
     for folder in left:  # what is left says it is unfinished: its marker, or (killed between the
         assert (folder / INCOMPLETE).is_file() or not any(folder.iterdir())  # folder and its marker) empty
     if sig == signal.SIGKILL:
-        assert process.returncode == -signal.SIGKILL and len(left) <= 1
+        assert returncode == -signal.SIGKILL and len(left) <= 1
         return
-    assert process.returncode == 128 + sig, stderr
+    assert returncode == 128 + sig, stderr
     lines = stderr.strip().splitlines()
     assert "Traceback" not in stderr and lines[-1].startswith(f"error: interrupted by {signal.Signals(sig).name}; ")
     if left:  # only the sweep keeps its folder, once it holds its configuration, for --resume
@@ -124,3 +141,37 @@ def test_every_experiment_stopped_by_any_signal_leaves_no_result(tmp_path, exper
         assert lines[-1].endswith(f"the finished runs are kept; resume with --resume {left[0]}")
     else:  # removed, or stopped before there was one (the one line says which)
         assert lines[-1].endswith(("the unfinished run folder was removed", "nothing was written"))
+
+
+def _signal_in_process(experiment: str, out: pathlib.Path, sig: int, delay: float) -> tuple[int, bool]:
+    """(exit status, whether the signal was sent while it ran) of ``experiments.<experiment>`` run
+    here through ``run_main``, sent ``sig`` by a watching thread ``delay`` s after its run folder appears.
+
+    A signal that comes too late (the run already over) finds a handler that ignores it, not
+    pytest's, and the case then fails as the run's status says.
+    """
+    main = importlib.import_module(f"experiments.{experiment}").main
+    finished, sent = threading.Event(), threading.Event()
+
+    def watch():
+        deadline = time.monotonic() + 120
+        while not finished.is_set() and time.monotonic() < deadline:
+            if list(out.glob(".*.partial")):
+                if delay:
+                    time.sleep(delay)
+                if not finished.is_set():
+                    sent.set()
+                    os.kill(os.getpid(), sig)
+                return
+            time.sleep(0.002)
+
+    outside = signal.signal(sig, lambda *_: None)  # what run_main restores: a late signal is ignored
+    watcher = threading.Thread(target=watch)
+    watcher.start()
+    try:
+        returncode = run_main(main, ["--out", str(out), *EXPERIMENTS[experiment]])
+    finally:
+        finished.set()
+        watcher.join()
+        signal.signal(sig, outside)
+    return returncode, sent.is_set() and returncode == 128 + sig
