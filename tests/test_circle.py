@@ -129,8 +129,22 @@ def test_circle_cli_writes_video_and_reruns_from_its_config(tmp_path):
     assert np.abs(frames[-1] - frames[0]).mean() > 1.0  # the robots moved
     saved = json.loads((run / "config.json").read_text())
     assert saved["experiment"] == "circle" and saved["config"]["seed"] == 3 and saved["provenance"]["mujoco"]
-    again = _run(tmp_path / "b", "--config", str(run), "--renderer", "none")
-    assert (again / "report.json").read_text() == (run / "report.json").read_text()
+    # Rerun from its config: every file the same bytes (the video, figures, traces and JSON; the
+    # Markdown but for the command it quotes). This is also the circle case of test_determinism.py.
+    again = _run(tmp_path / "b", "--config", str(run), *video)
+    first, second = _files(run), _files(again)
+    assert first.keys() == second.keys()
+    assert [name for name in first if name not in ("config.json", "report.md") and first[name] != second[name]] == []
+    assert _without_command(first["report.md"]) == _without_command(second["report.md"])
+    assert b"Reproduce with `python -m experiments.circle --out" in first["report.md"]
+
+
+def _files(folder):
+    return {path.name: path.read_bytes() for path in sorted(folder.iterdir()) if path.is_file()}
+
+
+def _without_command(markdown: bytes) -> list[bytes]:
+    return [line for line in markdown.splitlines() if not line.startswith(b"Reproduce with `python -m experiments.circle")]
 
 
 def test_runs_never_overwrite_and_a_failed_run_leaves_nothing(tmp_path):

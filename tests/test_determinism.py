@@ -1,7 +1,8 @@
 """The same command and seed give the same results files, byte for byte; wall times live in timings.json.
 
-Each experiment runs twice in this process with the same command line, and every file of the
-two run folders but ``timings.json`` is compared byte for byte: the JSON reports, the Markdown,
+Each experiment runs twice in this process with the same command line (the circle experiment:
+its CLI test's ``--config`` rerun), and every file of the two run folders but ``timings.json`` is
+compared byte for byte: the JSON reports, the Markdown,
 the figures (PNG), the traces (``.npz``), the video (``.mp4``) and the sweep's Parquet. The
 benchmark is left out: its results are timings. A ``--config`` rerun of an older version's
 folder is read back where it fits, refused with the version named where it does not.
@@ -15,9 +16,9 @@ import pytest
 
 from ddmr_mj.cli import run_main
 
+# The circle experiment's case is tests/test_circle.py::test_circle_cli_writes_video_and_reruns_from_its_config:
+# its --config rerun writes every file byte for byte again, its video included.
 RUNS = {
-    "circle": ["--duration", "0.3", "--feasible", "gftsmc", "--feasible.duration", "0.5", "--width", "160",
-               "--height", "120", "--no-progress"],
     "validate": ["--duration", "0.3", "--study", "false"],
     "references": ["--experiment.duration", "0.2", "--references", "circle,line", "--no-progress"],
     "smc_step": ["--timesteps", "1e-3,5e-4", "--duration", "0.2"],
