@@ -10,6 +10,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib import ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ddmr_mj.core.metrics import position_gap, wrap_angle  # noqa: E402
@@ -17,7 +18,21 @@ from ddmr_mj.core.metrics import position_gap, wrap_angle  # noqa: E402
 PLANT_STYLE = {"analytic": dict(color="tab:blue", linestyle="-"), "mujoco": dict(color="tab:red", linestyle="--")}
 
 
+class PlainLogFormatter(ticker.LogFormatter):
+    """Matplotlib's choice of log-axis labels, written as plain numbers (``0.01``, ``2e+04``) instead of
+    its default mathtext (``10^{-2}``), whose parser costs ~30 ms a distinct label: most of the time
+    of a sweep report's figures."""
+
+    def _num_to_string(self, x, vmin, vmax):
+        return f"{x:.4g}"
+
+
 def save(figure, path: pathlib.Path) -> pathlib.Path:
+    for axes in figure.axes:
+        for axis in (axes.xaxis, axes.yaxis):
+            if axis.get_scale() == "log":  # the formatters of matplotlib's log scale, in plain text
+                axis.set_major_formatter(PlainLogFormatter())
+                axis.set_minor_formatter(PlainLogFormatter(labelOnlyBase=False))
     if figure.get_layout_engine() is None:  # a figure laid out on its own (constrained) keeps it
         figure.tight_layout()
     figure.savefig(path, dpi=110)
