@@ -13,6 +13,7 @@ import time
 import pyarrow.parquet as pq
 import pytest
 
+from ddmr_mj.cli import run_main
 from ddmr_mj.core.config import FeasibleConfig, SweepConfig
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.sweep_plan import batch_tasks, plan_runs
@@ -128,11 +129,10 @@ def test_a_killed_sweep_resumes_with_no_run_lost_or_counted_twice(serial, tmp_pa
     assert (partial / INCOMPLETE).is_file() and not (partial / "runs.parquet").exists()
     kept = read_rows(partial)
     assert 6 <= len(kept) < 32
-    resumed = subprocess.run(
-        [sys.executable, "-m", "experiments.sweep", "--resume", str(partial), "--no-progress", "--executor", "serial"],
-        cwd=ROOT, capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
-    assert resumed.returncode == 0, resumed.stderr
+    # resumed by its command line, in this process (the kill needed another one; the resume does not)
+    from experiments.sweep import main
+
+    assert run_main(main, ["--resume", str(partial), "--no-progress", "--executor", "serial"]) == 0
     (folder,) = [p for p in tmp_path.iterdir()]
     assert not folder.name.startswith(".") and not (folder / INCOMPLETE).exists()
     rows = _rows(folder)
