@@ -32,6 +32,7 @@ def _disturbance(robot, batch, duration=2.0, seed=0):
     return np.random.default_rng(seed).normal(0.0, 0.2, (steps, batch, 2))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("nthread", [0, 2])
 def test_batch_equals_single_runs_bit_for_bit(robot, nthread):
     disturbance = _disturbance(robot, len(STARTS))
@@ -48,6 +49,7 @@ def test_batch_equals_single_runs_bit_for_bit(robot, nthread):
         assert np.isnan(batch.slip[-1, i]).all()
 
 
+@pytest.mark.slow
 def test_per_robot_models_equal_single_runs_of_each_model():
     slippery, grippy = (
         dd.load_robot(settings=ModelSettings(warmstart=False, contact_sensors=True, wheel_friction=mu))

@@ -64,6 +64,7 @@ def test_on_reference_start_moves_with_the_chosen_reference():
     np.testing.assert_allclose(experiment_starts(config, reference)[-1, 3:], [0.2, 1.0])
 
 
+@pytest.mark.slow
 def test_same_seed_same_report(short_result):
     again = json.dumps(json_ready(report_payload(run_circle(SHORT))))
     assert json.dumps(json_ready(report_payload(short_result))) == again
@@ -73,6 +74,7 @@ def test_same_seed_same_report(short_result):
     assert not np.array_equal(first.traces.pose, second.traces.pose)
 
 
+@pytest.mark.slow
 def test_report_writes_tables_figures_and_json(short_result, tmp_path):
     payload = write_report(tmp_path, short_result, video=None, command="python -m experiments.circle")
     names = {p.name for p in tmp_path.iterdir()}
@@ -105,6 +107,7 @@ def test_report_writes_tables_figures_and_json(short_result, tmp_path):
     assert "at full speed it needs" in text  # what the reference needs, against the budgets
 
 
+@pytest.mark.slow
 def test_circle_cli_writes_video_and_reruns_from_its_config(tmp_path):
     import imageio_ffmpeg
 
@@ -201,6 +204,7 @@ def test_config_of_another_experiment_is_refused(tmp_path, capsys):
     assert "is the configuration of 'validate', not of 'circle'" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_unavailable_renderer_names_the_alternatives(tmp_path):
     """In a fresh process, since the GL backend is bound when mujoco is first imported."""
     import subprocess
@@ -221,6 +225,7 @@ def test_unavailable_renderer_names_the_alternatives(tmp_path):
     assert not (tmp_path / "runs").exists()
 
 
+@pytest.mark.slow
 def test_references_experiment_writes_its_report(tmp_path):
     from experiments.references import main as references
 

@@ -111,6 +111,7 @@ def _unicycle(outer, reference, pose):
     return np.array(errors)
 
 
+@pytest.mark.slow
 def test_paper_outer_law_reaches_theta_error_zero_in_the_time_of_eq35():
     reference = sample_reference("circle", np.arange(0, 1.0, 1e-5))
     errors = _unicycle(PaperKinematicGFTSMC(), reference, (1.0, -1.0, 0.0))

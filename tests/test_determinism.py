@@ -36,6 +36,7 @@ def _files(folder: pathlib.Path) -> dict[str, bytes]:
     }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("experiment", list(RUNS))
 def test_the_same_command_writes_the_same_bytes(experiment, tmp_path, capsys):
     main = importlib.import_module(f"experiments.{experiment}").main

@@ -48,6 +48,7 @@ def paper_starts_on_both_plants():
     return config, limits, run_feasible(config, limited, limits, lambda reference: experiment_starts(config, reference))
 
 
+@pytest.mark.slow
 def test_feasible_gftsmc_reaches_the_circle_from_the_paper_starts_on_mujoco(paper_starts_on_both_plants):
     config, limits, result = paper_starts_on_both_plants
     mujoco = result.run(plant="mujoco", law="gftsmc").traces
@@ -92,6 +93,7 @@ def test_grid_experiment_writes_its_picture_and_table(tmp_path):
     assert all(r["max_abs_torque_Nm"] <= r["motor_limit_Nm"] + 1e-12 for r in rows)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["circle-cw", "line", "figure8"])
 def test_feasible_gftsmc_converges_on_the_other_references_from_far_and_reversed(name):
     """A start 3 m away facing nearly backwards (theta_e = pi - 0.01), on MuJoCo, within 20 s."""
@@ -116,6 +118,7 @@ def test_feasible_gftsmc_converges_on_the_other_references_from_far_and_reversed
         assert result.speed_factor < 1 and result.demand["peak_torque_Nm"] > result.demand["torque_budget_Nm"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["circle", "circle-cw", "line", "figure8"])
 def test_feasible_gftsmc_converges_on_the_turtlebot_with_its_own_limits(name):
     """The same cascade, no retuning: point-contact tyres, the disturbance sized by the robot's inertia."""

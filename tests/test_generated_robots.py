@@ -326,6 +326,7 @@ def _expected_assumptions(robot, design: DiffDriveDesign) -> set[str]:
 # --- properties -----------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @settings(max_examples=_examples(4.0))
 @given(design=designs())
 def test_generated_robot_loads_with_the_parameters_it_was_built_with(design):
@@ -365,6 +366,7 @@ def _grip_used(robot, friction: float, duration: float = DURATION) -> float:
     return float(np.max(np.abs(speed * turn))) / (9.81 * friction)
 
 
+@pytest.mark.slow
 @settings(max_examples=_examples(0.5, least=4))
 @given(design=designs(tyre="sphere", validated=True))
 def test_point_contact_robot_meets_the_open_loop_bar(design):
@@ -379,6 +381,7 @@ def test_point_contact_robot_meets_the_open_loop_bar(design):
     assert all(gap <= BAR for gap in gaps.values()), gaps
 
 
+@pytest.mark.slow
 @settings(max_examples=_examples(0.1, least=2))
 @given(design=designs(tyre="cylinder", validated=True))
 def test_cylinder_tyre_robot_validates_with_its_scrub(design):
@@ -452,6 +455,7 @@ def test_every_defect_has_its_expected_message():
         assert _expected_error(defect, RobotNames())
 
 
+@pytest.mark.slow
 @settings(max_examples=_examples(4.0))
 @given(case=broken_robots())
 def test_broken_robot_gets_its_one_line_error(case):

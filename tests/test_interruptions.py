@@ -33,6 +33,7 @@ def _wait_for_run_folder(process: subprocess.Popen, out: pathlib.Path) -> pathli
     return _wait_for_partial(process, out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("delay", [0.0, 1.0], ids=["as the folder appears", "during the runs"])
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["Ctrl-C", "SIGTERM"])
 def test_a_caught_signal_removes_the_unfinished_folder_and_says_so(tmp_path, sig, delay):
@@ -52,6 +53,7 @@ def test_a_caught_signal_removes_the_unfinished_folder_and_says_so(tmp_path, sig
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_kill_9_leaves_only_a_hidden_folder_marked_incomplete(tmp_path):
     process = _start(tmp_path)
     partial = _wait_for_run_folder(process, tmp_path)
@@ -109,6 +111,7 @@ def _wait_for_partial(process: subprocess.Popen, out: pathlib.Path, timeout: flo
     raise AssertionError("the run folder never appeared")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "experiment, sig, moment", CASES, ids=[f"{e}-{signal.Signals(s).name}-{m}" for e, s, m in CASES]
 )

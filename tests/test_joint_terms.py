@@ -86,6 +86,7 @@ def test_each_term_is_read_off_the_compiled_model(edited_scene, case):
         np.testing.assert_allclose(np.array(getattr(terms, name), dtype=float), np.array(value), rtol=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", [*CASES, "everything"], ids=str)
 def test_extended_model_meets_the_bar_where_the_ideal_one_does_not(edited_scene, case):
     edit = _everything if case == "everything" else CASES[case][0]
@@ -190,6 +191,7 @@ def _cylinder_tyres(spec):
                 geom.quat = [0.7071067811865476, 0.7071067811865476, 0.0, 0.0]
 
 
+@pytest.mark.slow
 def test_scrub_of_cylinder_tyres_is_covered_by_the_extended_model(edited_scene):
     robot = load_robot(edited_scene(_cylinder_tyres))
     scrub = tyre_scrub(robot)
@@ -208,6 +210,7 @@ def test_scrub_of_cylinder_tyres_is_covered_by_the_extended_model(edited_scene):
     assert max(extended) <= 0.01 < 0.1 < max(ideal), (extended, ideal)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("factor", [0.8, 1.5])
 def test_scrub_holds_a_turn_below_its_limit_and_slides_above_it(edited_scene, factor):
     """Equal and opposite wheel torques at a factor of the stick limit M_s R / (2 L), both plants."""
@@ -242,6 +245,7 @@ def _castor_friction(friction):
     return edit
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("friction", "bar"), [(0.05, 0.007), (0.2, 0.02)])
 def test_castor_drag_is_covered_by_the_extended_model(edited_scene, friction, bar):
     """What is left grows with the wheels' slip, which the castor's drag causes and no rolling model has."""

@@ -30,6 +30,7 @@ def test_three_robots_are_shipped():
     assert len(SCENES) >= 3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scene", SCENES, ids=lambda p: p.parent.name)
 def test_open_loop_agreement_meets_the_documented_bar(scene):
     wheels, bars = _readme_settings(scene)

@@ -61,6 +61,7 @@ def test_the_plan_names_every_run_once_and_pairs_the_laws():
     assert all(len({run.batch_key for run in task.runs}) == 1 and len(task.runs) <= 3 for task in tasks)
 
 
+@pytest.mark.slow
 def test_serial_sweep_writes_every_run_and_a_summary(serial):
     folder, ran = serial
     rows = _rows(folder)
@@ -75,12 +76,14 @@ def test_serial_sweep_writes_every_run_and_a_summary(serial):
     assert paper["metrics"]["torque_variation"]["first_wins"] == 1.0
 
 
+@pytest.mark.slow
 def test_rows_do_not_depend_on_executor_or_batch_size(serial, tmp_path):
     folder, _ = serial
     process, _ = run_sweep(SMALL, out=tmp_path, execution=Execution("process", workers=2, batch_size=5), progress=False)
     assert _same(_rows(folder), _rows(process))
 
 
+@pytest.mark.slow
 def test_a_two_worker_dask_cluster_gives_the_local_rows(serial, tmp_path):
     pytest.importorskip("distributed")
     folder, _ = serial
@@ -88,6 +91,7 @@ def test_a_two_worker_dask_cluster_gives_the_local_rows(serial, tmp_path):
     assert _same(_rows(folder), _rows(dask))
 
 
+@pytest.mark.slow
 def test_a_finished_sweep_started_again_does_no_work(serial):
     folder, _ = serial
     before = {p.name: p.stat().st_mtime_ns for p in folder.iterdir()}
@@ -115,6 +119,7 @@ def _wait_for_parts(process, out: pathlib.Path, count: int, timeout: float = 120
     raise AssertionError("the sweep wrote no parts in time")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["kill -9", "Ctrl-C"])
 def test_a_killed_sweep_resumes_with_no_run_lost_or_counted_twice(serial, tmp_path, sig):
     process = _start(tmp_path)
@@ -176,6 +181,7 @@ def _alive(pid: int) -> bool:
     return "\nState:\tZ" not in status
 
 
+@pytest.mark.slow
 def test_kill_9_of_a_process_pool_sweep_leaves_no_worker_running(tmp_path):
     command = [sys.executable, "-m", "experiments.sweep", "--out", str(tmp_path), "--no-progress", *SMALL_FLAGS]
     command += ["--executor", "process", "--workers", "2", "--batch-size", "2"]

@@ -32,6 +32,7 @@ def runs():
     return analytic, mujoco_traces
 
 
+@pytest.mark.slow
 def test_profiles_keep_the_wheels_rolling(runs):
     analytic, mujoco_traces = runs
     speed = np.abs(analytic.wheel_speeds).max() * 0.05
@@ -44,6 +45,7 @@ def test_open_loop_paths_agree_within_half_a_percent(runs):
         assert row["position_gap_fraction"] < 0.005, (profile.name, row)
 
 
+@pytest.mark.slow
 def test_validate_cli_writes_a_complete_run_folder(tmp_path):
     from experiments.validate import main
 
