@@ -11,8 +11,9 @@ batch of 256 on mujoco.rollout, all cores, per robot-step), analytic_step_us (th
 batch of 1024, per robot-step), the ratios closed_loop_over_raw, feasible_over_raw and
 batch_over_rollout, sweep_runs_per_s (a 200-run sweep of 10 s runs, end to end), and
 sweep_over_rollout_paper / sweep_over_rollout_feasible (each cascade's 100-run MuJoCo sweep, end to
-end, over open-loop rollout of the same robot-steps; 3 interleaved rounds). Not a test: the figures
-depend on the machine; the ratios less so.
+end, over open-loop rollout of the same robot-steps; 3 interleaved rounds), and circle_end_to_end_s
+(python -m experiments.circle --renderer egl in a process of its own, video included). Not a
+test: the figures depend on the machine; the ratios less so.
 """
 
 from __future__ import annotations
@@ -26,7 +27,9 @@ from ddmr_mj.cli import ArgumentParser, run_main, select_renderer
 def main(argv=None) -> None:
     parser = ArgumentParser(prog="python -m experiments.bench", description=__doc__.split("\n")[0])
     parser.add_argument("--out", default="runs", help="folder that receives the new run folder (default: runs)")
-    parser.add_argument("--no-sweep", action="store_true", help="skip the sweeps")
+    parser.add_argument(
+        "--no-sweep", action="store_true", help="skip the end-to-end figures (the sweeps and the circle experiment)"
+    )
     args = parser.parse_args(argv)
     select_renderer("none")
     from ddmr_mj.reports.bench import run_bench_experiment

@@ -167,7 +167,8 @@ def _sampler(kind: int) -> Callable[[ReferenceConfig, np.ndarray], ReferenceSamp
 
     def sample(config: ReferenceConfig, time: np.ndarray) -> ReferenceSamples:
         flat = np.ascontiguousarray(time, dtype=float).reshape(-1)
-        pose, velocity = _reference_rows(kind, flat, float(config.speed), float(config.turn_rate), *map(float, config.start))
+        speed, turn_rate, start = float(config.speed), float(config.turn_rate), tuple(map(float, config.start))
+        pose, velocity = _reference_rows(kind, flat, speed, turn_rate, *start)
         return ReferenceSamples(time, pose.reshape(np.shape(time) + (3,)), velocity.reshape(np.shape(time) + (2,)))
 
     return sample

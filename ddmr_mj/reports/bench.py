@@ -15,7 +15,8 @@ from ddmr_mj.studies.bench import BenchConfig, bench, rollout_step_us, sweep_con
 
 
 def run_bench_experiment(config: BenchConfig, *, out, sweep: bool = True) -> tuple[pathlib.Path, dict]:
-    """(the run folder, the figures); the sweeps run end to end inside the folder."""
+    """(the run folder, the figures); the sweeps and the circle experiment (where ``sweep``) run end to
+    end inside the folder."""
     with new_run_dir(out, "bench") as run:
         write_config(run.work, "bench", config)
         result = bench(config)
@@ -25,8 +26,28 @@ def run_bench_experiment(config: BenchConfig, *, out, sweep: bool = True) -> tup
             result["sweep_runs"] = ran
             result["sweep_runs_per_s"] = ran / (time.perf_counter() - begin)
             result.update(sweep_over_rollout(config, run.work))
+            result["circle_end_to_end_s"] = circle_end_to_end_s(run.work / "circle")
         write_json(run.work / "bench.json", result)
     return run.final, json.loads(json.dumps(json_ready(result)))
+
+
+def circle_end_to_end_s(out: pathlib.Path) -> float:
+    """Wall time [s] of the README's first command, ``python -m experiments.circle --renderer egl``,
+    in a process of its own as a user starts it (the interpreter, the imports, the runs, the figures
+    and the video), its run folder under ``out``."""
+    import subprocess
+    import sys
+
+    from ddmr_mj.core.errors import DdmrError
+
+    command = [sys.executable, "-m", "experiments.circle", "--renderer", "egl", "--out", str(out), "--no-progress"]
+    begin = time.perf_counter()
+    done = subprocess.run(command, capture_output=True, text=True)
+    elapsed = time.perf_counter() - begin
+    if done.returncode != 0:
+        last = (done.stderr.strip().splitlines() or ["no message"])[-1]
+        raise DdmrError(f"the end-to-end circle run failed (exit status {done.returncode}): {last}")
+    return elapsed
 
 
 def sweep_over_rollout(config: BenchConfig, work: pathlib.Path) -> dict:
@@ -45,7 +66,8 @@ def sweep_over_rollout(config: BenchConfig, work: pathlib.Path) -> dict:
         for cascade in ("paper", "feasible"):
             sweep = sweep_config(config, cascade, plants=("mujoco",))
             begin = time.perf_counter()
-            _, ran = run_sweep(sweep, out=work / f"sweep-{cascade}-{round_index}", execution=Execution(), progress=False)
+            folder = work / f"sweep-{cascade}-{round_index}"
+            _, ran = run_sweep(sweep, out=folder, execution=Execution(), progress=False)
             elapsed = time.perf_counter() - begin
             floor = rollout_step_us(cold, config.batch, config.steps, os.cpu_count() or 1) * 1e-6
             ratios.setdefault(f"sweep_over_rollout_{cascade}", []).append(

@@ -195,7 +195,9 @@ def feasible_row(i, x, y, theta, right, left, x_d, y_d, theta_d, governor_state,
     )  # fmt: skip
     # the bounded outer law's correction about the governor's motion, filtered (correction updated in
     # place): its derivative is known exactly and bounded by 2 max|correction| / T_f
-    v, omega, _, _, _, surface_1, surface_2 = bounded_outer_row(x, y, theta, g_x, g_y, g_theta, g_v, g_omega, outer_gains)
+    v, omega, _, _, _, surface_1, surface_2 = bounded_outer_row(
+        x, y, theta, g_x, g_y, g_theta, g_v, g_omega, outer_gains
+    )
     rate_v = (v - g_v - correction[i, 0]) / filter_time
     rate_omega = (omega - g_omega - correction[i, 1]) / filter_time
     velocity_v, velocity_omega = g_v + correction[i, 0], g_omega + correction[i, 1]
