@@ -17,6 +17,7 @@ from ddmr_mj.core.feasible import (
 )
 from ddmr_mj.core.metrics import wrap_angle
 from ddmr_mj.core.single import scalar_cascade
+from ddmr_mj.core.stacked import StackedCascade
 
 RNG = np.random.default_rng(7)
 # ordinary values, tiny ones (the fractional powers near zero), large ones, and the special cases
@@ -240,18 +241,18 @@ class _OwnCall(OUTER_LAWS["paper"]):
 
 @pytest.mark.parametrize("inner", ["gftsmc", "smc"])
 def test_a_feasible_cascade_alone_runs_its_float_path_with_the_batch_codes_bits(robot, inner):
-    """One MuJoCo robot takes the float path (one compiled call a step); the same cascade behind a
-    wrapper takes the batch code: every trace equal. A reference sampled in Python takes the batch path."""
+    """One MuJoCo robot takes the float path (one compiled call a step); the same cascade as a stack of
+    one takes the batch code: every trace equal. A reference sampled in Python takes the batch path."""
     limits, function, _ = _limits_and_reference(robot)
     reference = dd.sample_reference("circle", duration=0.6, timestep=robot.timestep, start=(2.0, 1.0, 0.5))
     disturbance = RNG.normal(0, 0.2, (len(reference.time), 2))
     runs = []
-    for opaque in (False, True):
+    for stacked in (False, True):
         cascade = FEASIBLE_LAWS[inner](robot.params, limits, function, robot.timestep)
-        assert (scalar_cascade(cascade) is None) is False
+        assert scalar_cascade(cascade) is not None
         runs.append(
             dd.simulate(
-                dd.MujocoPlant(robot), _Opaque(cascade) if opaque else cascade, reference, [(1.0, 0.5, 0.2)],
+                dd.MujocoPlant(robot), StackedCascade([cascade], [1]) if stacked else cascade, reference, [(1.0, 0.5, 0.2)],
                 disturbance, torque_limit=limits.motor_torque, measure_contacts=True,
             )
         )  # fmt: skip
@@ -259,19 +260,6 @@ def test_a_feasible_cascade_alone_runs_its_float_path_with_the_batch_codes_bits(
         assert np.array_equal(getattr(runs[0], field), getattr(runs[1], field)), field
     _, python_sampled, _ = _limits_and_reference(robot, compiled=False)
     assert scalar_cascade(FEASIBLE_LAWS[inner](robot.params, limits, python_sampled, robot.timestep)) is None
-
-
-class _Opaque:
-    """A cascade behind a wrapper: simulate() cannot see what it is and runs the batch code."""
-
-    def __init__(self, cascade):
-        self.cascade = cascade
-
-    def reset(self):
-        self.cascade.reset()
-
-    def __call__(self, *args):
-        return self.cascade(*args)
 
 
 def test_a_law_that_overrides_its_call_is_not_run_through_the_inherited_row_kernel(robot):
