@@ -16,7 +16,7 @@ from ddmr_mj.core.feasible import (
     TractionLimits,
 )
 from ddmr_mj.core.metrics import wrap_angle
-from ddmr_mj.core.single import scalar_cascade
+from ddmr_mj.core.single import compiled_controller
 from ddmr_mj.core.stacked import StackedCascade
 
 RNG = np.random.default_rng(7)
@@ -249,7 +249,7 @@ def test_a_feasible_cascade_alone_runs_its_float_path_with_the_batch_codes_bits(
     runs = []
     for stacked in (False, True):
         cascade = FEASIBLE_LAWS[inner](robot.params, limits, function, robot.timestep)
-        assert scalar_cascade(cascade) is not None
+        assert compiled_controller(cascade) is not None
         runs.append(
             dd.simulate(
                 dd.MujocoPlant(robot), StackedCascade([cascade], [1]) if stacked else cascade, reference, [(1.0, 0.5, 0.2)],
@@ -259,14 +259,14 @@ def test_a_feasible_cascade_alone_runs_its_float_path_with_the_batch_codes_bits(
     for field in ("pose", "wheel_speeds", "torque", "torque_command", "error", "command", "outer_surface", "wheel_reference", "slip", "normal_force"):  # fmt: skip
         assert np.array_equal(getattr(runs[0], field), getattr(runs[1], field)), field
     _, python_sampled, _ = _limits_and_reference(robot, compiled=False)
-    assert scalar_cascade(FEASIBLE_LAWS[inner](robot.params, limits, python_sampled, robot.timestep)) is None
+    assert compiled_controller(FEASIBLE_LAWS[inner](robot.params, limits, python_sampled, robot.timestep)) is None
 
 
 def test_a_law_that_overrides_its_call_is_not_run_through_the_inherited_row_kernel(robot):
     inner = INNER_LAWS["gftsmc"](robot.params)
     own = dd.Cascade(robot.params, _OwnCall(), inner, period=robot.timestep)
     shipped = dd.Cascade(robot.params, OUTER_LAWS["paper"](), inner, period=robot.timestep)
-    assert scalar_cascade(own) is None and scalar_cascade(shipped) is not None
+    assert compiled_controller(own) is None and compiled_controller(shipped) is not None
 
 
 def test_the_compiled_code_is_cached_by_the_package_sources_and_falls_back_where_it_cannot_be_written(

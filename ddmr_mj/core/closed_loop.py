@@ -16,7 +16,7 @@ from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.plant import MAX_VALUE, Plant, as_batch
 from ddmr_mj.core.references import ReferenceSamples
-from ddmr_mj.core.single import scalar_cascade
+from ddmr_mj.core.single import LOG_COLUMNS, compiled_controller
 from ddmr_mj.core.traces import Traces, record_divergence
 
 _PROGRESS_EVERY = 500  # steps between progress callbacks
@@ -64,10 +64,10 @@ def simulate(
         progress: called with the number of steps done since the last call.
     """
     starts, disturbance = _check_inputs(plant, reference, starts, disturbance, torque_limit)
-    scalar = scalar_cascade(cascade) if plant.batch_size == 1 and hasattr(plant, "single_step") else None
-    if scalar is not None:
+    controller = compiled_controller(cascade) if plant.batch_size == 1 and hasattr(plant, "run_single") else None
+    if controller is not None:
         return _simulate_one(
-            plant, scalar, reference, starts, disturbance, torque_limit, measure_contacts, snapshot_every, progress
+            plant, controller, reference, starts, disturbance, torque_limit, measure_contacts, snapshot_every, progress
         )
     traces = empty_traces(reference.time, plant.batch_size, disturbance, measure_contacts, snapshot_every)
     snapshots = []
@@ -99,43 +99,24 @@ def simulate(
     return traces
 
 
-# Columns of the one log array of the single-robot loop, in the order ScalarCascade returns them.
-_SINGLE_COLUMNS = ("x", "y", "theta", "right", "left", "tau_r", "tau_l", "x_e", "y_e", "theta_e", "v", "omega")
-_SINGLE_COLUMNS += ("s1", "s2", "reference_r", "reference_l", "applied_r", "applied_l")
-
-
 def _simulate_one(
-    plant, scalar, reference, starts, disturbance, torque_limit, measure_contacts, snapshot_every, progress
+    plant, controller, reference, starts, disturbance, torque_limit, measure_contacts, snapshot_every, progress
 ):
-    """:func:`simulate` for one robot of a plant with ``single_state``/``single_step`` and a cascade
-    whose laws have row kernels, in Python floats (:mod:`ddmr_mj.core.single`): the same numbers,
-    one log row a step, no arrays in the loop."""
+    """:func:`simulate` for one robot of a plant that runs a compiled controller's whole loop
+    (``run_single``, :mod:`ddmr_mj.mj.single`): the same numbers, in compiled code."""
     time = reference.time
     steps = len(time)
     plant.reset(starts[:, :3], apply_2x2(plant.params.inverse_kinematics, starts[:, 3:]))
-    scalar.reset()
+    controller.reset()
     traces = empty_traces(time, 1, disturbance, measure_contacts, snapshot_every)
-    log = np.empty((steps, len(_SINGLE_COLUMNS)))
-    reference_pose, reference_velocity = reference.pose.tolist(), reference.velocity.tolist()
-    disturbances = disturbance.reshape(steps, 2).tolist()
-    state, step, limit = plant.single_state, plant.single_step, torque_limit
-    snapshots = []
-    for k in range(steps):
-        x, y, theta, right, left = state()
-        x_d, y_d, theta_d = reference_pose[k]
-        v_d, omega_d = reference_velocity[k]
-        out = scalar(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d)
-        applied_r, applied_l = min(max(out[0], -limit), limit), min(max(out[1], -limit), limit)
-        log[k] = (x, y, theta, right, left) + out + (applied_r, applied_l)
-        if measure_contacts:
-            traces.slip[k], traces.normal_force[k] = plant.wheel_slip(), plant.wheel_normal_force()
-        if snapshot_every and k % snapshot_every == 0:
-            snapshots.append(plant.snapshot())
-        if k + 1 < steps:
-            step(applied_r, applied_l, *disturbances[k])
-        if progress and (k % _PROGRESS_EVERY == _PROGRESS_EVERY - 1 or k + 1 == steps):
-            progress(k % _PROGRESS_EVERY + 1)
-    column = {name: log[:, i, None] for i, name in enumerate(_SINGLE_COLUMNS)}
+    log = np.empty((steps, len(LOG_COLUMNS)))
+    snapshots = np.empty(((steps - 1) // snapshot_every + 1, plant.model.nq)) if snapshot_every else None
+    plant.run_single(
+        controller, reference.pose, reference.velocity, np.ascontiguousarray(disturbance.reshape(steps, 2)),
+        torque_limit, log, snapshots=snapshots, snapshot_every=snapshot_every or 0,
+        contacts=(traces.slip, traces.normal_force) if measure_contacts else None, progress=progress,
+    )  # fmt: skip
+    column = {name: log[:, i, None] for i, name in enumerate(LOG_COLUMNS)}
     traces.pose = np.stack([column["x"], column["y"], column["theta"]], axis=-1)
     traces.wheel_speeds = np.stack([column["right"], column["left"]], axis=-1)
     traces.torque_command = np.stack([column["tau_r"], column["tau_l"]], axis=-1)
@@ -146,7 +127,7 @@ def _simulate_one(
     traces.wheel_reference = np.stack([column["reference_r"], column["reference_l"]], axis=-1)
     record_divergence(traces, plant)
     if snapshot_every:
-        traces.snapshots = np.array(snapshots)
+        traces.snapshots = snapshots[:, None, :]
     return traces
 
 

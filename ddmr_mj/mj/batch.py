@@ -42,7 +42,8 @@ from mujoco import rollout
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.plant import BAD_TORQUE, MAX_VALUE, as_batch, mark_diverged, torque_input
-from ddmr_mj.mj.plant import axle_position, engine_error, place_robot, position_and_heading, unwrap_yaw
+from ddmr_mj.mj.plant import engine_error
+from ddmr_mj.mj.pose import axle_position, place_robot, position_and_heading, unwrap_yaw
 from ddmr_mj.mj.robot import RobotModel
 from ddmr_mj.mj.settings import CONTACT_SENSORS, SENSOR_SIDES, contact_sensor_name
 

@@ -13,10 +13,14 @@ import mujoco
 import numpy as np
 
 from ddmr_mj.core.errors import DdmrError
-from ddmr_mj.core.kernels import kernel
 from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.plant import BAD_TORQUE, MAX_VALUE, as_batch, mark_diverged, torque_input
+from ddmr_mj.mj.native import StepGuard
+from ddmr_mj.mj.pose import axle_position, frame, place_robot, pose_of_qpos, poses_of_qpos, unwrap_yaw
 from ddmr_mj.mj.robot import RobotModel
+from ddmr_mj.mj.single import DONE, ENGINE_ERROR, REFUSED_TORQUE, WARNED, run_steps
+
+_PROGRESS_EVERY = 500  # steps between progress calls of run_single
 
 _INSTABILITY_WARNINGS = tuple(
     int(w)
@@ -49,7 +53,7 @@ def instability(warning_counts: np.ndarray, start: float, timestep: float) -> tu
     return at, f"MuJoCo found a bad number in the state ({', '.join(names)}) and reset it"
 
 
-def engine_error(robot: RobotModel, error: Exception) -> DdmrError:
+def engine_error(robot: RobotModel, error: Exception | str) -> DdmrError:
     """The one-line error for a MuJoCo engine error in a step (an arena too small for the contacts, ...)."""
     return DdmrError(f"MuJoCo stopped in a step of {robot.path}: {' '.join(str(error).split())}")
 
@@ -81,11 +85,17 @@ class MujocoPlant:
         # the same as floats, for single_state / single_step
         self._sign_list, self._gear_list = self._signs.tolist(), self._gears.tolist()
         self._actuator_list, self._dof_list = self._actuators.tolist(), self._dofs.tolist()
-        self._frame = _frame(robot)
+        self._frame = frame(robot)
         self._ctrl = [data.ctrl for data in self.datas]  # live views, read once
         self._applied = [data.qfrc_applied for data in self.datas]
         self._yaw = np.zeros(batch_size)
         self._single_yaw, self._single_pose = 0.0, None  # robot 0 in floats (single_state, single_step)
+        self._guard = None  # the compiled loop's mj_step of data 0 (run_single), made on first use
+        self._single_robot = (  # what run_single's kernel reads of robot 0 (live views and constants)
+            data.qpos, data.qvel, data.ctrl, data.qfrc_applied, data.warning.number,
+            tuple(self._dof_list), tuple(self._actuator_list), tuple(self._sign_list), tuple(self._gear_list),
+            robot.base_qpos_address, *self._frame, self.timestep,
+        )  # fmt: skip
         self._velocity, self._wrench = np.zeros(6), np.zeros(6)
         self._geom_to_wheel = {g: j for j, w in enumerate(robot.wheels) for g in w.collision_geoms}
         self.diverged_at = np.full(batch_size, np.nan)  # [s] first sample that is not a result (Plant)
@@ -206,7 +216,7 @@ class MujocoPlant:
 
     def _update_poses(self) -> None:
         """(x, y) of P and the unwrapped yaw of every robot from the state just reached (live robots' yaw only)."""
-        poses = _poses_of_qpos(self._qpos(), self.robot.base_qpos_address, *self._frame)
+        poses = poses_of_qpos(self._qpos(), self.robot.base_qpos_address, *self._frame)
         live = np.isnan(self.diverged_at)
         self._yaw[live] = unwrap_yaw(self._yaw[live], poses[live, 2])
         self._positions = poses[:, :2]
@@ -224,7 +234,7 @@ class MujocoPlant:
 
     def _pose_of_one(self) -> tuple[tuple[float, float], float]:
         """((x, y) of P, heading angle) of robot 0 from its qpos, in floats: :func:`position_and_heading`'s arithmetic."""
-        x, y, heading = _pose_of_qpos(self._views[0], self.robot.base_qpos_address, *self._frame)
+        x, y, heading = pose_of_qpos(self._views[0], self.robot.base_qpos_address, *self._frame)
         return (x, y), heading
 
     def single_step(self, right: float, left: float, disturbance_right: float, disturbance_left: float) -> None:
@@ -245,6 +255,10 @@ class MujocoPlant:
             mujoco.mj_step(self.model, self.datas[0])
         except mujoco.FatalError as error:
             raise engine_error(self.robot, error) from None
+        self._finish_single_step()
+
+    def _finish_single_step(self) -> None:
+        """What :meth:`single_step` does after ``mj_step``: the warnings, the pose, the clock."""
         if self._warnings[0].tobytes() != self._warning_bytes[0]:  # rare: MuJoCo warned
             self._check_warnings(0)
             if self.diverged_at[0] == self.diverged_at[0]:  # and reset the data
@@ -255,6 +269,56 @@ class MujocoPlant:
         self._single_yaw = yaw + (heading - yaw + np.pi) % (2 * np.pi) - np.pi
         self._yaw[0] = self._single_yaw
         self._time += self.timestep
+
+    def run_single(self, controller, reference_pose, reference_velocity, disturbance, torque_limit, log, *, snapshots=None, snapshot_every=0, contacts=None, progress=None):  # fmt: skip
+        """The closed loop of a batch of one, compiled whole (:mod:`ddmr_mj.mj.single`), from the
+        state of the last reset: the numbers of ``single_state``, ``controller`` and ``single_step``
+        a step at a time.
+
+        Args:
+            controller: a :class:`~ddmr_mj.core.single.CompiledController`, reset.
+            reference_pose, reference_velocity: (T, 3) and (T, 2) reference samples.
+            disturbance: (T, 2) wheel torque added at each sample [N m].
+            torque_limit: symmetric limit on the controller's torque [N m].
+            log: (T, 18) array filled with :data:`~ddmr_mj.core.single.LOG_COLUMNS`.
+            snapshots: (T // snapshot_every + 1, nq) array for qpos every ``snapshot_every`` steps.
+            contacts: (slip, normal force) (T, 1, 2) arrays, filled before each step.
+            progress: called with the number of steps done since the last call, every 500 steps.
+        """
+        if self._guard is None:
+            self._guard = StepGuard(self.model, self.datas[0])
+        steps, chunk = len(log), 1 if contacts is not None else _PROGRESS_EVERY
+        snapshots = np.zeros((1, self.model.nq)) if snapshots is None else snapshots
+        state = np.empty(5)
+        controller.prepare(*self.single_state())
+        k = reported = 0
+        while k < steps:
+            if contacts is not None:
+                contacts[0][k], contacts[1][k] = self.wheel_slip(), self.wheel_normal_force()
+            if self._single_pose is None:
+                self._single_pose = self._pose_of_one()[0]
+            state[:] = (*self._single_pose, self._single_yaw, self._time, self.diverged_at[0] == self.diverged_at[0])
+            seen = np.frombuffer(self._warning_bytes[0], dtype=np.int32)
+            stop = min(steps, (k // chunk + 1) * chunk)
+            k, event = run_steps(
+                k, stop, steps - 1, controller.kernel, controller.arguments, reference_pose, reference_velocity,
+                disturbance, float(torque_limit), log, snapshots, snapshot_every, self._single_robot, seen, state,
+                self._guard.arguments,
+            )  # fmt: skip
+            x, y, yaw, self._time = state[:4].tolist()
+            self._single_pose, self._single_yaw, self._yaw[0] = (x, y), yaw, yaw
+            if event == ENGINE_ERROR:
+                controller.finish()
+                raise engine_error(self.robot, self._guard.error())
+            if event == WARNED:
+                self._finish_single_step()
+            elif event == REFUSED_TORQUE:
+                self.single_step(float(log[k, 16]), float(log[k, 17]), *disturbance[k].tolist())
+            k += event != DONE
+            if progress and (k % _PROGRESS_EVERY == 0 or k == steps) and k > reported:
+                progress(k - reported)
+                reported = k
+        controller.finish()
 
     def snapshot(self) -> np.ndarray:
         """qpos of every robot of the batch, shape (batch, nq): enough to render a frame."""
@@ -308,71 +372,3 @@ class MujocoPlant:
             else:
                 limits.append(float("inf"))
         return np.array(limits)
-
-
-def place_robot(robot: RobotModel, model: mujoco.MjModel, data: mujoco.MjData, pose, wheel_speeds, velocity) -> None:
-    """Reset ``data`` to the robot at rest height with P at ``pose`` (x [m], y [m], theta [rad]),
-    wheel speeds (right, left) [rad/s], and the chassis moving at the rolling body velocity
-    ``velocity`` (v [m/s], omega [rad/s]) those speeds imply; then ``mj_forward``."""
-    mujoco.mj_resetData(model, data)
-    data.qpos[:] = robot.home_qpos
-    quat, rotation = robot.base_orientation(pose[2])
-    offset = rotation @ robot.axle_midpoint
-    q = robot.base_qpos_address
-    data.qpos[q : q + 3] = [pose[0] - offset[0], pose[1] - offset[1], robot.base_height]
-    data.qpos[q + 3 : q + 7] = quat
-    linear, angular = velocity
-    heading = np.array([np.cos(pose[2]), np.sin(pose[2]), 0.0])
-    omega = np.array([0.0, 0.0, angular])
-    base_velocity = linear * heading - np.cross(omega, offset)  # base origin, world frame
-    dof = robot.base_dof_address
-    data.qvel[dof : dof + 3] = base_velocity
-    data.qvel[dof + 3 : dof + 6] = rotation.T @ omega  # free-joint angular velocity is in the base frame
-    dofs = [w.dof for w in robot.wheels]
-    data.qvel[dofs] = np.asarray(wheel_speeds) * [w.sign for w in robot.wheels]
-    mujoco.mj_forward(model, data)
-
-
-@kernel
-def _pose_of_qpos(qpos, q, midpoint, heading):
-    """(x [m], y [m] of P, heading of f in (-pi, pi] [rad]) of one robot from its qpos: the base
-    free joint at ``q``, the axle midpoint and forward axis in the base frame. Every plant and
-    report reads the pose through this one formula, so that they agree to the bit."""
-    x0, y0, w, qx, qy, qz = qpos[q], qpos[q + 1], qpos[q + 3], qpos[q + 4], qpos[q + 5], qpos[q + 6]
-    # the first two rows of the rotation matrix of the unit quaternion (w, x, y, z)
-    xx, xy, xz = 1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - w * qz), 2 * (qx * qz + w * qy)
-    yx, yy, yz = 2 * (qx * qy + w * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - w * qx)
-    px = xx * midpoint[0] + xy * midpoint[1] + xz * midpoint[2]
-    py = yx * midpoint[0] + yy * midpoint[1] + yz * midpoint[2]
-    fx = xx * heading[0] + xy * heading[1] + xz * heading[2]
-    fy = yx * heading[0] + yy * heading[1] + yz * heading[2]
-    return x0 + px, y0 + py, math.atan2(fy, fx)
-
-
-@kernel
-def _poses_of_qpos(qpos, q, midpoint, heading):
-    out = np.empty((len(qpos), 3))
-    for i in range(len(qpos)):
-        out[i, 0], out[i, 1], out[i, 2] = _pose_of_qpos(qpos[i], q, midpoint, heading)
-    return out
-
-
-def position_and_heading(robot: RobotModel, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """((x, y) of P [m] (B, 2), heading of f in (-pi, pi] [rad] (B,)) from qpos (B, nq)."""
-    poses = _poses_of_qpos(np.asarray(qpos, dtype=float), robot.base_qpos_address, *_frame(robot))
-    return poses[:, :2], poses[:, 2]
-
-
-def axle_position(robot: RobotModel, qpos: np.ndarray) -> np.ndarray:
-    """(x, y) of P [m], (B, 2), from qpos (B, nq)."""
-    return position_and_heading(robot, qpos)[0]
-
-
-def _frame(robot: RobotModel) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """(axle midpoint [m], forward axis) in the base frame, as floats for :func:`_pose_of_qpos`."""
-    return tuple(robot.axle_midpoint.tolist()), tuple(robot.heading.tolist())
-
-
-def unwrap_yaw(previous: np.ndarray, heading: np.ndarray) -> np.ndarray:
-    """The unwrapped yaw [rad] nearest ``previous`` whose angle is ``heading``."""
-    return previous + (heading - previous + np.pi) % (2 * np.pi) - np.pi

@@ -159,14 +159,22 @@ def _feasible_rows(pose, speeds, reference_pose, laws, inner_gains, constants, g
 
 
 @kernel
-def feasible_step(x, y, theta, right, left, x_d, y_d, theta_d, constants, g_pose, g_velocity, sigma, factor, previous_command, has_previous, time, correction, kind, law, alpha, beta, exponent, eta):  # fmt: skip
-    """:func:`feasible_row` of a batch of one, with a compiled reference: one call a step with few
-    arguments (:class:`~ddmr_mj.core.single.ScalarFeasibleCascade`)."""
-    state = (g_pose, g_velocity, sigma, factor, previous_command, has_previous, time)
-    return feasible_row(
+def feasible_step(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, arguments):
+    """:func:`feasible_row` of a batch of one with a compiled reference, as a controller of the
+    compiled single-robot loop (:class:`~ddmr_mj.core.single.FeasibleController`): ``arguments``
+    (constants, the governor's arrays, ``clock`` (whether there is a previous command, the
+    governor's time [s], its period [s]; advanced here as the governor's own ``advance``), the
+    correction, the reference kind, the inner law and its four gains). ``v_d``, ``omega_d``: unused
+    (the governor makes the motion the outer law tracks)."""
+    constants, g_pose, g_velocity, sigma, factor, previous_command, clock, correction, kind, law, alpha, beta, exponent, eta = arguments  # fmt: skip
+    state = (g_pose, g_velocity, sigma, factor, previous_command, clock[0] > 0, clock[1])
+    out = feasible_row(
         0, x, y, theta, right, left, x_d, y_d, theta_d, state, correction, kind, _NO_POSE, _NO_VELOCITY,
         _unpacked(constants), law, alpha, beta, exponent, eta,
     )  # fmt: skip
+    clock[0] = 1.0
+    clock[1] = clock[1] + clock[2]
+    return out
 
 
 @kernel
@@ -175,7 +183,7 @@ def feasible_row(i, x, y, theta, right, left, x_d, y_d, theta_d, governor_state,
     state, updated in place): the governor, the bounded outer law about it with its filtered
     correction, the bounded inner law. Returns (tau_r, tau_l [N m], x_e, y_e [m], theta_e [rad,
     wrapped], v [m/s], omega [rad/s], surface_1, surface_2, wheel-speed reference right, left
-    [rad/s]), the order of :class:`~ddmr_mj.core.single.ScalarCascade`. ``terms``: :func:`_unpacked`;
+    [rad/s]), the order of a compiled controller (:mod:`ddmr_mj.core.single`). ``terms``: :func:`_unpacked`;
     the governor's reference: shipped reference ``kind``, or for -1 the samples ``governor_pose``,
     ``governor_velocity`` at its clock."""
     g_pose, g_velocity, sigma, factor, previous_command, has_previous, time = governor_state

@@ -1,0 +1,103 @@
+"""The closed loop of one MuJoCo robot, compiled whole: read the state, control, limit, step, log.
+
+:meth:`~ddmr_mj.mj.plant.MujocoPlant.run_single` calls :func:`run_steps` for a stretch of steps; it
+returns to Python only for what needs Python: a MuJoCo warning to record (or the reset that comes
+with one), a torque MuJoCo would not apply, an engine error, the contact measurements, progress.
+Each step is the arithmetic of the plant's ``single_state`` and ``single_step`` and of the loop in
+:func:`ddmr_mj.core.closed_loop.simulate`, operation for operation, with ``mj_step`` itself called
+through :class:`~ddmr_mj.mj.native.StepGuard`: the same bits as the step-by-step loop.
+
+``controller`` is a compiled :class:`~ddmr_mj.core.single.CompiledController` kernel, called as
+``controller(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, arguments)`` and returning
+(tau_r, tau_l, x_e, y_e, theta_e, v, omega, surface_1, surface_2, reference_r, reference_l); its
+state lives in arrays of ``arguments``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ddmr_mj.core.kernels import NAN, kernel
+from ddmr_mj.core.plant import MAX_VALUE
+from ddmr_mj.mj.native import guarded_step
+from ddmr_mj.mj.pose import pose_of_qpos
+
+# Why run_steps returned before ``end``, at step k (its log row written):
+DONE = 0  # every step to ``end`` taken
+WARNED = 1  # MuJoCo's warning counters moved in step k's mj_step: the plant records them and finishes the step
+REFUSED_TORQUE = 2  # step k's torque is not a number MuJoCo would apply: the plant marks the robot diverged
+ENGINE_ERROR = 3  # mj_step raised an engine error in step k (StepGuard.error has MuJoCo's message)
+
+
+@kernel
+def limited(value: float, limit: float) -> float:
+    """``min(max(value, -limit), limit)`` with Python's semantics (a NaN stays NaN)."""
+    if -limit > value:
+        value = -limit
+    if limit < value:
+        value = limit
+    return value
+
+
+@kernel
+def run_steps(begin, end, last, controller, arguments, reference_pose, reference_velocity, disturbance, limit, log, snapshots, snapshot_every, robot, seen, state, guard):  # fmt: skip
+    """Steps ``begin`` to ``end`` of a run whose last sample is ``last``; (next step, :data:`DONE`
+    or why it stopped at the step it returns).
+
+    ``robot``: (qpos, qvel, ctrl, qfrc_applied and the warning counters, live views on the MjData;
+    the wheels' dofs, actuators, signs and gears (right, left); the base qpos address, axle midpoint
+    and heading axis; the timestep [s]). ``seen``: the warning counts last recorded. ``state`` (x,
+    y [m] of P, unwrapped yaw [rad], plant time [s], 1 if diverged) is read and written back.
+    ``log`` (T, 18) gets :data:`~ddmr_mj.core.single.LOG_COLUMNS`; ``snapshots`` qpos every
+    ``snapshot_every`` steps (0: none).
+    """
+    qpos, qvel, ctrl, applied, warnings, dofs, actuators, signs, gears, q, midpoint, heading, timestep = robot
+    (dof_r, dof_l), (actuator_r, actuator_l), (sign_r, sign_l), (gear_r, gear_l) = dofs, actuators, signs, gears
+    x, y, yaw, time, diverged = state[0], state[1], state[2], state[3], state[4] > 0
+    stop, event = end, DONE
+    for k in range(begin, end):
+        if diverged:
+            sx = sy = st = right = left = NAN
+        else:
+            sx, sy, st, right, left = x, y, yaw, qvel[dof_r] * sign_r, qvel[dof_l] * sign_l
+        out = controller(
+            sx, sy, st, right, left, reference_pose[k, 0], reference_pose[k, 1], reference_pose[k, 2],
+            reference_velocity[k, 0], reference_velocity[k, 1], arguments,
+        )  # fmt: skip
+        applied_r, applied_l = limited(out[0], limit), limited(out[1], limit)
+        row = log[k]
+        row[0], row[1], row[2], row[3], row[4] = sx, sy, st, right, left
+        for j in range(11):
+            row[5 + j] = out[j]
+        row[16], row[17] = applied_r, applied_l
+        if snapshot_every > 0 and k % snapshot_every == 0:
+            snapshots[k // snapshot_every, :] = qpos
+        if k >= last:
+            continue
+        if diverged:
+            time += timestep
+            continue
+        if not (abs(applied_r) <= MAX_VALUE and abs(applied_l) <= MAX_VALUE):  # NaN fails <= too
+            stop, event = k, REFUSED_TORQUE
+            break
+        ctrl[actuator_r], ctrl[actuator_l] = applied_r * sign_r / gear_r, applied_l * sign_l / gear_l
+        applied[dof_r], applied[dof_l] = disturbance[k, 0] * sign_r, disturbance[k, 1] * sign_l
+        if not guarded_step(guard):
+            stop, event = k, ENGINE_ERROR
+            break
+        if _moved(warnings, seen):
+            stop, event = k, WARNED
+            break
+        x, y, new_heading = pose_of_qpos(qpos, q, midpoint, heading)
+        yaw = yaw + (new_heading - yaw + math.pi) % (2 * math.pi) - math.pi
+        time += timestep
+    state[0], state[1], state[2], state[3] = x, y, yaw, time
+    return stop, event
+
+
+@kernel
+def _moved(counts, seen) -> bool:
+    for w in range(len(seen)):
+        if counts[w] != seen[w]:
+            return True
+    return False
