@@ -118,3 +118,61 @@ def test_a_robots_summary_does_not_depend_on_its_batch():
                 assert single.indices[signal][name][0] == batch.indices[signal][name][i]
         for name in ("converged_at", "peak_torque", "time_over_grip", "torque_variation", "torque_energy"):
             assert getattr(single, name)[0] == getattr(batch, name)[i], name
+
+
+class _Opaque:
+    """The same cascade behind a wrapper: summarize() cannot see its laws and steps the plant a step at a time."""
+
+    def __init__(self, cascade):
+        self.cascade = cascade
+
+    def reset(self):
+        self.cascade.reset()
+
+    def __call__(self, *args):
+        return self.cascade(*args)
+
+
+@pytest.mark.parametrize("cascade_name, nthread", [("paper", 0), ("paper", 2), ("feasible", 2)])
+def test_the_batched_mujoco_plants_compiled_loops_give_the_step_by_step_numbers(cascade_name, nthread):
+    """RolloutPlant runs a cascade with a compiled controller robot by robot, each loop compiled whole
+    (run_each); behind a wrapper the same cascade steps the batch through mujoco.rollout. Every summary
+    figure and trace is the same, bit for bit, for robots that run to the end, one whose torque MuJoCo
+    refuses (a start 1e9 m away, under the paper's cascade) and one MuJoCo resets (1e9 N m on a wheel at step 3); only the reason
+    of the reset is worded apart (the compiled loop reads MuJoCo's warning, rollout hides it)."""
+    from ddmr_mj.core.feasible import FEASIBLE_LAWS, ReferenceFunction, TractionLimits
+
+    robot = dd.load_robot(settings=ModelSettings(warmstart=False, contact_sensors=True, torque_limit=1.0))
+    reference = dd.sample_reference("circle", duration=0.4, timestep=robot.timestep)
+    starts = np.array([(1.0, -1.0, 0.3, 0.0, 0.0), (0.0, 0.2, 0.0, 0.0, 0.0), (1e9, 0.0, 0.0, 0.0, 0.0)] * 2)[:4]
+    disturbance = np.random.default_rng(3).normal(0, 0.2, (len(reference.time), 4, 2))
+    disturbance[3, 3, 0] = 1e9
+
+    def cascade():
+        if cascade_name == "paper":
+            return dd.Cascade.from_names(robot.params, period=robot.timestep)
+        limits = TractionLimits.from_robot(robot.params, 1.0, np.array([1.3, 1.3]), 1.0, 9.81)
+        function = ReferenceFunction(dd.sample_reference, "circle", speed=1.0, turn_rate=1.0, start=(0.0, 0.0, 0.0),
+                                     period=dd.REFERENCES["circle"].period, row=dd.REFERENCES["circle"].row)  # fmt: skip
+        return FEASIBLE_LAWS["gftsmc"](robot.params, limits, function, robot.timestep)
+
+    runs = [
+        summarize(RolloutPlant(robot, batch_size=4, nthread=nthread), wrap(cascade()), reference, starts, disturbance,
+                  grip_coefficient=np.full(2, robot.params.wheel_radius), measure_contacts=True,
+                  record_traces=True)  # fmt: skip
+        for wrap in (lambda c: c, _Opaque)
+    ]
+    compiled, stepped = runs
+    assert np.isnan(compiled.diverged_at[:2]).all() and np.isfinite(compiled.diverged_at[3])
+    assert np.isfinite(compiled.diverged_at[2]) == (cascade_name == "paper")  # the feasible law's torque is bounded
+    assert np.array_equal(compiled.diverged_at, stepped.diverged_at, equal_nan=True)
+    assert compiled.diverged_reason[2] == stepped.diverged_reason[2]
+    assert "mjWARN_BADQACC" in compiled.diverged_reason[3] and "reset" in stepped.diverged_reason[3]
+    for name in ("final_error", "converged_at", "peak_torque", "time_over_grip", "peak_slip", "torque_variation", "torque_energy"):  # fmt: skip
+        assert np.array_equal(getattr(compiled, name), getattr(stepped, name), equal_nan=True), name
+    for signal in SIGNALS:
+        for name in INDEX_NAMES:
+            assert np.array_equal(compiled.indices[signal][name], stepped.indices[signal][name], equal_nan=True)
+    for name in ("pose", "wheel_speeds", "torque", "torque_command", "error", "command", "wheel_reference", "slip", "normal_force"):  # fmt: skip
+        assert np.array_equal(getattr(compiled.traces, name), getattr(stepped.traces, name), equal_nan=True), name
+    assert np.isfinite(compiled.peak_slip[:2]).all() and compiled.time_over_grip[:2].max() > 0

@@ -29,7 +29,6 @@ import math
 import os
 import pathlib
 import tempfile
-import warnings
 
 
 def _cache_dir() -> pathlib.Path:
@@ -60,13 +59,9 @@ os.environ.setdefault("NUMBA_CACHE_DIR", str(_cache_dir()))
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
-from numba.core.errors import NumbaExperimentalFeatureWarning  # noqa: E402
 from numba.extending import intrinsic  # noqa: E402
 
 numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]  # where Numba had read its configuration already
-# A kernel handed to a kernel (a controller and its laws, ddmr_mj.core.single) is Numba's first-class
-# function type: in use since Numba 0.49, still labelled experimental, and warned about at each compile.
-warnings.filterwarnings("ignore", "First-class function type feature is experimental", NumbaExperimentalFeatureWarning)
 
 # Every kernel: compiled on first call, cached on disk, no Python objects inside (nopython).
 kernel = numba.njit(cache=True, nogil=True)

@@ -23,7 +23,13 @@ from typing import Protocol
 
 import numpy as np
 
-from ddmr_mj.core.controllers import Cascade
+from ddmr_mj.core.controllers import (
+    Cascade,
+    corrected_outer_row,
+    gftsmc_inner_row,
+    paper_outer_row,
+    smc_inner_row,
+)
 from ddmr_mj.core.feasible.cascade import FeasibleCascade, feasible_step
 from ddmr_mj.core.kernels import kernel, matrix_entries
 
@@ -34,29 +40,61 @@ LOG_COLUMNS += ("s1", "s2", "reference_r", "reference_l", "applied_r", "applied_
 
 
 class CompiledController(Protocol):
-    """What the compiled single-robot loop runs (:meth:`ddmr_mj.mj.plant.MujocoPlant.run_single`)."""
-
-    kernel: object  # a kernel: (x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, arguments) -> 11 floats
-    arguments: tuple  # its last argument; state in arrays, updated in place
+    """What the compiled loops run (:meth:`ddmr_mj.mj.plant.MujocoPlant.run_single`,
+    :meth:`ddmr_mj.mj.batch.RolloutPlant.run_each`): one cascade for a batch of robots, each robot's
+    loop run on its own through :func:`controller_step` with :meth:`arguments` of its row."""
 
     def reset(self) -> None:
         """Back to the state of a new run."""
 
-    def prepare(self, x: float, y: float, theta: float, right: float, left: float) -> None:
-        """Before the loop, with the robot's state at its first sample (may set :attr:`arguments`)."""
+    def prepare(self, states: np.ndarray) -> None:
+        """Before the loops, with every robot's state (x, y, theta, right, left) at the first sample, (B, 5)."""
+
+    def arguments(self, row: int) -> tuple:
+        """:func:`controller_step`'s last argument for robot ``row``: its state in arrays, updated in place."""
 
     def finish(self) -> None:
-        """After the loop: write back what the kernel kept in ``arguments``."""
+        """After the loops: write back what the kernel kept in the arguments."""
+
+
+# The laws a compiled cascade can run, by number. Kernels are chosen by number rather than handed to
+# a kernel: a kernel in a compiled signature cannot be cached on disk (Numba pickles it by value and
+# the copy it loads is another function).
+OUTER_ROWS = (paper_outer_row, corrected_outer_row)
+INNER_ROWS = (gftsmc_inner_row, smc_inner_row)
+_CASCADE, _FEASIBLE = 0, 1
+
+
+@kernel
+def _outer_row(law, x, y, theta, x_d, y_d, theta_d, v_d, omega_d, g):
+    if law == 0:
+        return paper_outer_row(x, y, theta, x_d, y_d, theta_d, v_d, omega_d, g[0], g[1], g[2])
+    return corrected_outer_row(x, y, theta, x_d, y_d, theta_d, v_d, omega_d, g[0], g[1], g[2], g[3])
+
+
+@kernel
+def _inner_row(law, right, left, reference_r, reference_l, acceleration_r, acceleration_l, g):
+    m00, m01, m10, m11, coefficient, eq33 = g[0], g[1], g[2], g[3], g[4], g[5] != 0.0
+    if law == 0:
+        return gftsmc_inner_row(
+            right, left, reference_r, reference_l, acceleration_r, acceleration_l, m00, m01, m10, m11, coefficient,
+            eq33, g[6], g[7], g[8],
+        )  # fmt: skip
+    return smc_inner_row(
+        right, left, reference_r, reference_l, acceleration_r, acceleration_l, m00, m01, m10, m11, coefficient, eq33,
+        g[6],
+    )  # fmt: skip
 
 
 @kernel
 def cascade_step(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, arguments):
     """One step of a :class:`~ddmr_mj.core.controllers.Cascade` for one robot: the outer law's row
     kernel, Eq. (4) and the backward difference of ``Cascade.__call__``, the inner law's row kernel.
-    ``arguments``: (outer row kernel, its gains, inner row kernel, its gains, K^-1 entries, period
-    [s], ``previous``: the last wheel-speed reference (right, left) [rad/s] and 1 once there is one)."""
+    ``arguments``: (outer law's number in :data:`OUTER_ROWS`, its gains, inner law's number in
+    :data:`INNER_ROWS`, its gains (float arrays), K^-1 entries, period [s], ``previous``: the last
+    wheel-speed reference (right, left) [rad/s] and 1 once there is one)."""
     outer, outer_gains, inner, inner_gains, (k00, k01, k10, k11), period, previous = arguments
-    v, omega, x_e, y_e, theta_e, s1, s2 = outer(x, y, theta, x_d, y_d, theta_d, v_d, omega_d, *outer_gains)
+    v, omega, x_e, y_e, theta_e, s1, s2 = _outer_row(outer, x, y, theta, x_d, y_d, theta_d, v_d, omega_d, outer_gains)
     reference_r = v * k00 + omega * k01
     reference_l = v * k10 + omega * k11
     if previous[2] > 0:
@@ -65,84 +103,112 @@ def cascade_step(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, argu
     else:
         acceleration_r = acceleration_l = 0.0
     previous[0], previous[1], previous[2] = reference_r, reference_l, 1.0
-    tau_r, tau_l = inner(right, left, reference_r, reference_l, acceleration_r, acceleration_l, *inner_gains)
+    tau_r, tau_l = _inner_row(inner, right, left, reference_r, reference_l, acceleration_r, acceleration_l, inner_gains)
     return tau_r, tau_l, x_e, y_e, theta_e, v, omega, s1, s2, reference_r, reference_l
 
 
+@kernel
+def controller_step(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, arguments):
+    """The step of a compiled controller: ``arguments`` (which one, :func:`cascade_step`'s arguments,
+    :func:`~ddmr_mj.core.feasible.cascade.feasible_step`'s arguments; the other's are placeholders).
+    Returns (tau_r, tau_l, x_e, y_e, theta_e, v, omega, surface_1, surface_2, reference_r, reference_l)."""
+    which, cascade, feasible = arguments
+    if which == _CASCADE:
+        return cascade_step(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, cascade)
+    return feasible_step(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, feasible)
+
+
+def _no_cascade() -> tuple:
+    """Placeholder :func:`cascade_step` arguments (of the types of real ones)."""
+    return (0, np.zeros(4), 0, np.zeros(9), (0.0, 0.0, 0.0, 0.0), 1.0, np.zeros(3))
+
+
+def _no_feasible() -> tuple:
+    """Placeholder :func:`~ddmr_mj.core.feasible.cascade.feasible_step` arguments (of the types of real ones)."""
+    rows, column = np.zeros((1, 3)), np.zeros(1)
+    return (np.zeros(1), rows, rows, column, column, rows, np.zeros(3), rows, 0, 0, 0, 0.0, 0.0, 0.0, 0.0)
+
+
 class CascadeController:
-    """A :class:`~ddmr_mj.core.controllers.Cascade` of one robot as a compiled controller (:func:`cascade_step`)."""
+    """A :class:`~ddmr_mj.core.controllers.Cascade` of ``batch`` robots as a compiled controller (:func:`cascade_step`)."""
 
-    kernel = staticmethod(cascade_step)
-
-    def __init__(self, cascade: Cascade):
-        self.previous = np.zeros(3)
+    def __init__(self, cascade: Cascade, batch: int = 1):
         outer, inner = cascade.outer, cascade.inner
-        entries = matrix_entries(cascade.params.inverse_kinematics)
-        self.arguments = (outer.row_kernel, outer.gains, inner.row_kernel, inner.gains, entries, float(cascade.period))
-        self.arguments += (self.previous,)
+        self.previous = np.zeros((batch, 3))
+        self._laws = (
+            OUTER_ROWS.index(outer.row_kernel), np.array(outer.gains, dtype=float),
+            INNER_ROWS.index(inner.row_kernel), np.array(inner.gains, dtype=float),
+            matrix_entries(cascade.params.inverse_kinematics), float(cascade.period),
+        )  # fmt: skip
+        self._placeholder = _no_feasible()
 
     def reset(self) -> None:
         self.previous[:] = 0.0
 
-    def prepare(self, x, y, theta, right, left) -> None:
-        """Before the first step, with the robot's state (nothing to do)."""
+    def prepare(self, states: np.ndarray) -> None:
+        """Nothing to do before the first step."""
+
+    def arguments(self, row: int) -> tuple:
+        return _CASCADE, self._laws + (self.previous[row],), self._placeholder
 
     def finish(self) -> None:
-        """After the loop (nothing to write back)."""
+        """Nothing to write back."""
 
 
 class FeasibleController:
-    """A :class:`~ddmr_mj.core.feasible.FeasibleCascade` of one robot as a compiled controller: its
-    batch kernel's row (:func:`~ddmr_mj.core.feasible.cascade.feasible_step`) on the cascade's own
-    arrays. The governor plans its join in :meth:`prepare` (Python, once a run) and gets its clock
-    back in :meth:`finish`."""
+    """A :class:`~ddmr_mj.core.feasible.FeasibleCascade` of ``batch`` robots as a compiled controller:
+    its batch kernel's row (:func:`~ddmr_mj.core.feasible.cascade.feasible_step`) on the cascade's
+    own arrays. The governor plans every robot's join in :meth:`prepare` (one compiled call) and gets
+    its clock back in :meth:`finish`; each robot's loop keeps a copy of the clock."""
 
-    kernel = staticmethod(feasible_step)
-
-    def __init__(self, cascade: FeasibleCascade):
+    def __init__(self, cascade: FeasibleCascade, batch: int = 1):
         self.cascade = cascade
-        self.clock = np.zeros(3)  # (1 if there is a previous command, the governor's time [s], its period [s])
-        self.arguments = None
+        self.clocks = np.zeros((batch, 3))  # per robot: (1 if there is a previous command, time [s], period [s])
+        self._placeholder = _no_cascade()
 
     def reset(self) -> None:
         self.cascade.reset()
 
-    def prepare(self, x, y, theta, right, left) -> None:
+    def prepare(self, states: np.ndarray) -> None:
         cascade, governor = self.cascade, self.cascade.governor
         if governor.pose is None:
-            cascade._start(np.array([[x, y, theta]]), np.array([[right, left]]))
+            cascade._start(states[:, :3], states[:, 3:])
+        self.clocks[:] = (float(governor._has_previous), governor.time, governor.period)
+
+    def arguments(self, row: int) -> tuple:
+        cascade, governor = self.cascade, self.cascade.governor
         laws, gains = cascade._inner_rows
-        self.clock[:] = (float(governor._has_previous), governor.time, governor.period)
-        self.arguments = (
+        feasible = (
             cascade.constants, governor.pose, governor.velocity, governor.sigma, governor.factor,
-            governor._previous_command, self.clock, cascade._correction, governor.reference.row, int(laws[0]),
-            *gains[0].tolist(),
+            governor._previous_command, self.clocks[row], cascade._correction, governor.reference.row, row,
+            int(laws[row]), *gains[row].tolist(),
         )  # fmt: skip
+        return _FEASIBLE, self._placeholder, feasible
 
     def finish(self) -> None:
         governor = self.cascade.governor
-        governor._has_previous, governor.time = bool(self.clock[0]), float(self.clock[1])
+        governor._has_previous, governor.time = bool(self.clocks[0, 0]), float(self.clocks[0, 1])
 
 
-def compiled_controller(cascade) -> CascadeController | FeasibleController | None:
-    """The compiled controller of ``cascade``, or ``None`` where it is neither a Cascade of laws with
-    row kernels nor a feasible cascade with a compiled reference (a subclass may change what the
-    call does: it runs its own code)."""
+def compiled_controller(cascade, batch: int = 1) -> CascadeController | FeasibleController | None:
+    """The compiled controller of ``cascade`` for ``batch`` robots, or ``None`` where it is neither a
+    Cascade of the laws of :data:`OUTER_ROWS` and :data:`INNER_ROWS` nor a feasible cascade with a
+    compiled reference (a subclass may change what the call does: it runs its own code)."""
     if type(cascade) is FeasibleCascade:  # with a compiled reference (one sampled in Python takes the batch path)
-        return FeasibleController(cascade) if cascade.governor.reference.row >= 0 else None
+        return FeasibleController(cascade, batch) if cascade.governor.reference.row >= 0 else None
     if type(cascade) is not Cascade:
         return None
-    if not all(_runs_its_row_kernel(law) for law in (cascade.outer, cascade.inner)):
+    if not all(_runs_its_row_kernel(law, rows) for law, rows in ((cascade.outer, OUTER_ROWS), (cascade.inner, INNER_ROWS))):  # fmt: skip
         return None
-    return CascadeController(cascade)
+    return CascadeController(cascade, batch)
 
 
-def _runs_its_row_kernel(law) -> bool:
-    """Whether ``law``'s call is the one written beside its row kernel (a subclass that overrides
-    ``__call__`` without a row kernel of its own runs its own code, on the batch path)."""
+def _runs_its_row_kernel(law, rows: tuple) -> bool:
+    """Whether ``law``'s call is the one written beside its row kernel, one of ``rows`` (a subclass that
+    overrides ``__call__`` without a row kernel of its own runs its own code, on the batch path)."""
     for klass in type(law).__mro__:
         if "row_kernel" in vars(klass):
-            return hasattr(law, "gains")
+            return hasattr(law, "gains") and any(law.row_kernel is row for row in rows)
         if "__call__" in vars(klass):
             return False
     return False

@@ -24,10 +24,11 @@ import dataclasses
 
 import numpy as np
 
-from ddmr_mj.core.closed_loop import _check_inputs, empty_traces, run_closed_loop
+from ddmr_mj.core.closed_loop import _check_inputs, empty_traces, run_closed_loop, run_each_compiled
 from ddmr_mj.core.metrics import wrap_angle
 from ddmr_mj.core.plant import Plant
 from ddmr_mj.core.references import ReferenceSamples
+from ddmr_mj.core.single import compiled_controller
 from ddmr_mj.core.traces import record_divergence
 
 SIGNALS = ("theta", "x", "y", "right", "left")
@@ -246,17 +247,13 @@ def summarize(
     def record_contacts(k):
         on_contacts(k, plant.wheel_slip(), plant.wheel_normal_force())
 
-    run_closed_loop(
-        plant,
-        cascade,
-        reference,
-        starts,
-        disturbance,
-        torque_limit,
-        record,
-        record_contacts if measure_contacts else None,
-        progress,
-    )
+    controller = compiled_controller(cascade, plant.batch_size) if hasattr(plant, "run_each") else None
+    if controller is not None:  # every robot's loop compiled whole, then the same records
+        contacts = on_contacts if measure_contacts else None
+        run_each_compiled(plant, controller, reference, starts, disturbance, torque_limit, record, contacts, progress)
+    else:
+        contacts = record_contacts if measure_contacts else None
+        run_closed_loop(plant, cascade, reference, starts, disturbance, torque_limit, record, contacts, progress)
     result = accumulator.result(plant.diverged_at.copy(), plant.diverged_reason)
     if traces is not None:
         record_divergence(traces, plant)

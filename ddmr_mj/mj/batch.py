@@ -34,6 +34,7 @@ import copy
 import math
 import os
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
 import numpy as np
@@ -42,15 +43,18 @@ from mujoco import rollout
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.plant import BAD_TORQUE, MAX_VALUE, as_batch, mark_diverged, torque_input
-from ddmr_mj.mj.plant import engine_error
-from ddmr_mj.mj.pose import axle_position, place_robot, position_and_heading, unwrap_yaw
+from ddmr_mj.mj.native import StepGuard
+from ddmr_mj.mj.plant import _INSTABILITY_WARNINGS, engine_error, instability
+from ddmr_mj.mj.pose import axle_position, frame, place_robot, position_and_heading, unwrap_yaw
 from ddmr_mj.mj.robot import RobotModel
 from ddmr_mj.mj.settings import CONTACT_SENSORS, SENSOR_SIDES, contact_sensor_name
+from ddmr_mj.mj.single import DONE, ENGINE_ERROR, REFUSED_TORQUE, run_steps
 
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _CONTROL = mujoco.mjtState.mjSTATE_CTRL.value | mujoco.mjtState.mjSTATE_QFRC_APPLIED.value
 _WARMSTART = mujoco.mjtDisableBit.mjDSBL_WARMSTART.value
 _RESET = "MuJoCo found a bad number in the state and reset it (rollout does not say which)"
+_NO_SNAPSHOTS = np.zeros((1, 1))  # run_each records none
 _CLOCK_START = 1000.0  # [s] MuJoCo's clock in the batch's states (the robots' physics do not read it)
 
 
@@ -256,25 +260,94 @@ class RolloutPlant:
     def wheel_slip(self) -> np.ndarray:
         """Horizontal speed of each tyre's material point below its axle [m/s], (batch, 2), at the
         state the last step started from (NaN before the first step)."""
-        address = self._require_sensors()
-        slip = np.full((self.batch_size, 2), np.nan)
-        if self._measured:
-            data = self._sensors[:, 0]
-            for j in range(2):
-                v = data[:, address["linvel"][j] + np.arange(3)]
-                w = data[:, address["angvel"][j] + np.arange(3)]
-                slip[:, j] = np.hypot(v[:, 0] - self._radius[j] * w[:, 1], v[:, 1] + self._radius[j] * w[:, 0])
+        self._require_sensors()
+        slip = self.contacts_of(self._sensors[:, 0])[0] if self._measured else np.full((self.batch_size, 2), np.nan)
         slip[~np.isnan(self.diverged_at)] = np.nan
         return slip
 
     def wheel_normal_force(self) -> np.ndarray:
         """Floor normal force on each wheel [N], (batch, 2), at the state the last step started from."""
-        address = self._require_sensors()
-        force = np.full((self.batch_size, 2), np.nan)
-        if self._measured:
-            force = self._sensors[:, 0][:, address["touch"]].copy()
+        self._require_sensors()
+        force = self.contacts_of(self._sensors[:, 0])[1] if self._measured else np.full((self.batch_size, 2), np.nan)
         force[~np.isnan(self.diverged_at)] = np.nan
         return force
+
+    def contacts_of(self, sensors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(tyre slip [m/s], normal force [N]), (..., 2) each, from sensor data (..., nsensordata):
+        the slip of the material point below the axle, v + w x (0, 0, -R), and the touch sensor."""
+        address = self._require_sensors()
+        slip = np.empty(sensors.shape[:-1] + (2,))
+        for j in range(2):
+            v = sensors[..., address["linvel"][j] + np.arange(3)]
+            w = sensors[..., address["angvel"][j] + np.arange(3)]
+            slip[..., j] = np.hypot(v[..., 0] - self._radius[j] * w[..., 1], v[..., 1] + self._radius[j] * w[..., 0])
+        return slip, sensors[..., address["touch"]]
+
+    def run_each(self, controller, reference_pose, reference_velocity, disturbance, torque_limit, logs, sensor_logs) -> None:  # fmt: skip
+        """Each robot's closed loop on its own MjData, compiled whole (:mod:`ddmr_mj.mj.single`), from
+        the states of the last reset, on ``nthread`` threads: the numbers :meth:`step` gives a step at a
+        time (a robot's own MjData carries what rollout hands over, the whole physics state; the warm
+        start is off either way). A robot stops where MuJoCo resets it as unstable (dated and named as
+        :class:`~ddmr_mj.mj.plant.MujocoPlant` does, from its warning) or its torque is not a number.
+
+        Args:
+            controller: a :class:`~ddmr_mj.core.single.CompiledController` for the batch, reset.
+            reference_pose, reference_velocity: (T, 3) and (T, 2) reference samples.
+            disturbance: (T, batch, 2) wheel torque added at each sample [N m].
+            torque_limit: symmetric limit on the controller's torque [N m].
+            logs: (batch, T, 18) arrays filled with :data:`~ddmr_mj.core.single.LOG_COLUMNS`.
+            sensor_logs: (batch, T, nsensordata) NaN arrays, filled with each step's sensor data (the
+                state the step started from; NaN at the last sample and from a robot's stop on).
+        """
+        controller.prepare(np.column_stack([self.pose, self.wheel_speeds]))
+        steps, watched = logs.shape[1], np.array(_INSTABILITY_WARNINGS)
+        dofs = tuple(int(w.dof) for w in self.robot.wheels)
+        constants = (dofs, tuple(int(a) for a in self._ctrl_columns), tuple(self._signs.tolist()))
+        constants += (tuple(self._gears.tolist()), self.robot.base_qpos_address, *frame(self.robot), self.timestep)
+        begin, end = self._time, np.empty(self.batch_size)
+
+        def run(i: int) -> None:
+            model = self.models[i]
+            data = mujoco.MjData(model)
+            mujoco.mj_setState(model, data, self._state[i], _STATE)
+            guard, arguments = StepGuard(model, data), controller.arguments(i)
+            robot = (data.qpos, data.qvel, data.ctrl, data.qfrc_applied, data.warning.number) + constants
+            state = np.array([*self._position[i], self._yaw[i], begin, 0.0])
+            seen = np.zeros(len(watched), np.int32)
+            k = 0
+            while k < steps:
+                k, event = run_steps(
+                    k, steps, steps - 1, arguments, reference_pose, reference_velocity,
+                    disturbance[:, i], float(torque_limit), logs[i], _NO_SNAPSHOTS, 0, robot, seen, state,
+                    guard.arguments, data.sensordata, sensor_logs[i], watched,
+                )  # fmt: skip
+                if event == ENGINE_ERROR:
+                    raise engine_error(self.robot, guard.error())
+                if event == DONE:
+                    break
+                start = float(state[3])
+                if event == REFUSED_TORQUE:
+                    self.diverged_at[i], self.diverged_reason[i] = start + self.timestep, BAD_TORQUE
+                else:  # an instability warning: MuJoCo reset the data
+                    self.diverged_at[i], self.diverged_reason[i] = instability(data.warning.number, start, self.timestep)
+                state[3], state[4] = start + self.timestep, 1.0
+                sensor_logs[i, k:] = np.nan
+                k += 1
+            sensor_logs[i, -1] = np.nan
+            if state[4]:  # as step() leaves a diverged robot: at its start
+                self._state[i] = self._initial[i]
+            else:
+                mujoco.mj_getState(model, data, self._state[i], _STATE)
+            self._position[i], self._yaw[i], end[i] = state[:2], state[2], state[3]
+
+        if self.nthread > 1:
+            with ThreadPoolExecutor(self.nthread) as pool:
+                list(pool.map(run, range(self.batch_size)))
+        else:
+            for i in range(self.batch_size):
+                run(i)
+        controller.finish()
+        self._time, self._measured = float(end[0]), False
 
     def torque_limit(self) -> np.ndarray:
         """Actuator torque limit of each wheel [N m] (inf if unlimited), shape (2,)."""

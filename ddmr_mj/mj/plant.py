@@ -32,6 +32,7 @@ WARNING_NAMES = tuple(  # by counter index: mjWARN_INERTIA, ..., mjWARN_BADCTRL
     if name != "mjNWARNING"
 )
 _NO_WARNINGS = np.zeros(len(WARNING_NAMES), dtype=np.int32).tobytes()
+_ALL_WARNINGS = np.arange(len(WARNING_NAMES))  # run_single returns to Python on any warning
 
 
 def unstable(warning_counts: np.ndarray) -> bool:
@@ -289,8 +290,9 @@ class MujocoPlant:
             self._guard = StepGuard(self.model, self.datas[0])
         steps, chunk = len(log), 1 if contacts is not None else _PROGRESS_EVERY
         snapshots = np.zeros((1, self.model.nq)) if snapshots is None else snapshots
-        state = np.empty(5)
-        controller.prepare(*self.single_state())
+        state, no_sensors = np.empty(5), np.empty((0, self.model.nsensordata))
+        controller.prepare(np.array([self.single_state()]))
+        arguments = controller.arguments(0)
         k = reported = 0
         while k < steps:
             if contacts is not None:
@@ -301,9 +303,9 @@ class MujocoPlant:
             seen = np.frombuffer(self._warning_bytes[0], dtype=np.int32)
             stop = min(steps, (k // chunk + 1) * chunk)
             k, event = run_steps(
-                k, stop, steps - 1, controller.kernel, controller.arguments, reference_pose, reference_velocity,
-                disturbance, float(torque_limit), log, snapshots, snapshot_every, self._single_robot, seen, state,
-                self._guard.arguments,
+                k, stop, steps - 1, arguments, reference_pose, reference_velocity, disturbance,
+                float(torque_limit), log, snapshots, snapshot_every, self._single_robot, seen, state,
+                self._guard.arguments, self.datas[0].sensordata, no_sensors, _ALL_WARNINGS,
             )  # fmt: skip
             x, y, yaw, self._time = state[:4].tolist()
             self._single_pose, self._single_yaw, self._yaw[0] = (x, y), yaw, yaw

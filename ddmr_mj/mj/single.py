@@ -7,10 +7,8 @@ Each step is the arithmetic of the plant's ``single_state`` and ``single_step`` 
 :func:`ddmr_mj.core.closed_loop.simulate`, operation for operation, with ``mj_step`` itself called
 through :class:`~ddmr_mj.mj.native.StepGuard`: the same bits as the step-by-step loop.
 
-``controller`` is a compiled :class:`~ddmr_mj.core.single.CompiledController` kernel, called as
-``controller(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, arguments)`` and returning
-(tau_r, tau_l, x_e, y_e, theta_e, v, omega, surface_1, surface_2, reference_r, reference_l); its
-state lives in arrays of ``arguments``.
+The controller is :func:`~ddmr_mj.core.single.controller_step` with the ``arguments`` of a
+:class:`~ddmr_mj.core.single.CompiledController`'s robot, its state in their arrays.
 """
 
 from __future__ import annotations
@@ -19,6 +17,7 @@ import math
 
 from ddmr_mj.core.kernels import NAN, kernel
 from ddmr_mj.core.plant import MAX_VALUE
+from ddmr_mj.core.single import controller_step
 from ddmr_mj.mj.native import guarded_step
 from ddmr_mj.mj.pose import pose_of_qpos
 
@@ -40,16 +39,18 @@ def limited(value: float, limit: float) -> float:
 
 
 @kernel
-def run_steps(begin, end, last, controller, arguments, reference_pose, reference_velocity, disturbance, limit, log, snapshots, snapshot_every, robot, seen, state, guard):  # fmt: skip
+def run_steps(begin, end, last, arguments, reference_pose, reference_velocity, disturbance, limit, log, snapshots, snapshot_every, robot, seen, state, guard, sensordata, sensor_log, watched):  # fmt: skip
     """Steps ``begin`` to ``end`` of a run whose last sample is ``last``; (next step, :data:`DONE`
     or why it stopped at the step it returns).
 
     ``robot``: (qpos, qvel, ctrl, qfrc_applied and the warning counters, live views on the MjData;
     the wheels' dofs, actuators, signs and gears (right, left); the base qpos address, axle midpoint
-    and heading axis; the timestep [s]). ``seen``: the warning counts last recorded. ``state`` (x,
+    and heading axis; the timestep [s]). ``seen``: the counts last recorded of the
+    warnings ``watched`` (their indices). ``state`` (x,
     y [m] of P, unwrapped yaw [rad], plant time [s], 1 if diverged) is read and written back.
     ``log`` (T, 18) gets :data:`~ddmr_mj.core.single.LOG_COLUMNS`; ``snapshots`` qpos every
-    ``snapshot_every`` steps (0: none).
+    ``snapshot_every`` steps (0: none); ``sensor_log`` (T, nsensordata, or no rows for none) the
+    live ``sensordata`` after each step: the sensors of the state the step started from.
     """
     qpos, qvel, ctrl, applied, warnings, dofs, actuators, signs, gears, q, midpoint, heading, timestep = robot
     (dof_r, dof_l), (actuator_r, actuator_l), (sign_r, sign_l), (gear_r, gear_l) = dofs, actuators, signs, gears
@@ -60,7 +61,7 @@ def run_steps(begin, end, last, controller, arguments, reference_pose, reference
             sx = sy = st = right = left = NAN
         else:
             sx, sy, st, right, left = x, y, yaw, qvel[dof_r] * sign_r, qvel[dof_l] * sign_l
-        out = controller(
+        out = controller_step(
             sx, sy, st, right, left, reference_pose[k, 0], reference_pose[k, 1], reference_pose[k, 2],
             reference_velocity[k, 0], reference_velocity[k, 1], arguments,
         )  # fmt: skip
@@ -85,7 +86,9 @@ def run_steps(begin, end, last, controller, arguments, reference_pose, reference
         if not guarded_step(guard):
             stop, event = k, ENGINE_ERROR
             break
-        if _moved(warnings, seen):
+        if len(sensor_log):
+            sensor_log[k, :] = sensordata
+        if _moved(warnings, seen, watched):
             stop, event = k, WARNED
             break
         x, y, new_heading = pose_of_qpos(qpos, q, midpoint, heading)
@@ -96,8 +99,9 @@ def run_steps(begin, end, last, controller, arguments, reference_pose, reference
 
 
 @kernel
-def _moved(counts, seen) -> bool:
-    for w in range(len(seen)):
-        if counts[w] != seen[w]:
+def _moved(counts, seen, watched) -> bool:
+    """Whether any of the warning counters ``watched`` differs from its count ``seen``."""
+    for j in range(len(watched)):
+        if counts[watched[j]] != seen[j]:
             return True
     return False

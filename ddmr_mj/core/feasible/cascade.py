@@ -160,16 +160,16 @@ def _feasible_rows(pose, speeds, reference_pose, laws, inner_gains, constants, g
 
 @kernel
 def feasible_step(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, arguments):
-    """:func:`feasible_row` of a batch of one with a compiled reference, as a controller of the
+    """:func:`feasible_row` of one robot with a compiled reference, as a controller of the
     compiled single-robot loop (:class:`~ddmr_mj.core.single.FeasibleController`): ``arguments``
     (constants, the governor's arrays, ``clock`` (whether there is a previous command, the
     governor's time [s], its period [s]; advanced here as the governor's own ``advance``), the
-    correction, the reference kind, the inner law and its four gains). ``v_d``, ``omega_d``: unused
-    (the governor makes the motion the outer law tracks)."""
-    constants, g_pose, g_velocity, sigma, factor, previous_command, clock, correction, kind, law, alpha, beta, exponent, eta = arguments  # fmt: skip
+    correction, the reference kind, the robot's row, the inner law and its four gains). ``v_d``,
+    ``omega_d``: unused (the governor makes the motion the outer law tracks)."""
+    constants, g_pose, g_velocity, sigma, factor, previous_command, clock, correction, kind, row, law, alpha, beta, exponent, eta = arguments  # fmt: skip
     state = (g_pose, g_velocity, sigma, factor, previous_command, clock[0] > 0, clock[1])
     out = feasible_row(
-        0, x, y, theta, right, left, x_d, y_d, theta_d, state, correction, kind, _NO_POSE, _NO_VELOCITY,
+        row, x, y, theta, right, left, x_d, y_d, theta_d, state, correction, kind, _NO_POSE, _NO_VELOCITY,
         _unpacked(constants), law, alpha, beta, exponent, eta,
     )  # fmt: skip
     clock[0] = 1.0
