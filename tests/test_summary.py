@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import ddmr_mj as dd
+from ddmr_mj.core import closed_loop
 from ddmr_mj.core.metrics import convergence_time, indices
 from ddmr_mj.core.summary import INDEX_NAMES, SIGNALS, summarize
 from ddmr_mj.mj.batch import RolloutPlant
@@ -134,11 +135,12 @@ class _Opaque:
 
 
 @pytest.mark.parametrize("cascade_name, nthread", [("paper", 0), ("paper", 2), ("feasible", 2)])
-def test_the_batched_mujoco_plants_compiled_loops_give_the_step_by_step_numbers(cascade_name, nthread):
+def test_the_batched_mujoco_plants_compiled_loops_give_the_step_by_step_numbers(cascade_name, nthread, monkeypatch):
     """RolloutPlant runs a cascade with a compiled controller robot by robot, each loop compiled whole
-    (run_each); behind a wrapper the same cascade steps the batch through mujoco.rollout. Every summary
+    (each_robot); behind a wrapper the same cascade steps the batch through mujoco.rollout. Every summary
     figure and trace is the same, bit for bit, for robots that run to the end, one whose torque MuJoCo
-    refuses (a start 1e9 m away, under the paper's cascade) and one MuJoCo resets (1e9 N m on a wheel at step 3); only the reason
+    refuses (a start 1e9 m away, under the paper's cascade) and one MuJoCo resets (1e9 N m on a wheel at
+    step 300, in the third of the stretches the robots run between records); only the reason
     of the reset is worded apart (the compiled loop reads MuJoCo's warning, rollout hides it)."""
     from ddmr_mj.core.feasible import FEASIBLE_LAWS, ReferenceFunction, TractionLimits
 
@@ -146,7 +148,8 @@ def test_the_batched_mujoco_plants_compiled_loops_give_the_step_by_step_numbers(
     reference = dd.sample_reference("circle", duration=0.4, timestep=robot.timestep)
     starts = np.array([(1.0, -1.0, 0.3, 0.0, 0.0), (0.0, 0.2, 0.0, 0.0, 0.0), (1e9, 0.0, 0.0, 0.0, 0.0)] * 2)[:4]
     disturbance = np.random.default_rng(3).normal(0, 0.2, (len(reference.time), 4, 2))
-    disturbance[3, 3, 0] = 1e9
+    disturbance[300, 3, 0] = 1e9
+    monkeypatch.setattr(closed_loop, "_STRETCH", 128)
 
     def cascade():
         if cascade_name == "paper":

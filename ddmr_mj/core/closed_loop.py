@@ -21,6 +21,7 @@ from ddmr_mj.core.single import LOG_COLUMNS, compiled_controller
 from ddmr_mj.core.traces import Traces, record_divergence
 
 _PROGRESS_EVERY = 500  # steps between progress callbacks
+_STRETCH = 1024  # steps each robot of a compiled batch runs between records (run_each_compiled)
 
 
 def start_array(starts) -> np.ndarray:
@@ -183,28 +184,33 @@ def run_each_compiled(
     plant, controller, reference: ReferenceSamples, starts: np.ndarray, disturbance: np.ndarray, torque_limit: float,
     record: Callable, record_contacts: Callable | None = None, progress: Callable[[int], None] | None = None,
 ) -> None:
-    """:func:`run_closed_loop` for a plant that runs each robot's loop compiled whole (``run_each``,
-    :meth:`ddmr_mj.mj.batch.RolloutPlant.run_each`) and a compiled controller of the cascade: the
-    robots run first, then ``record`` and ``record_contacts(k, slip, normal_force)`` get every
-    sample's numbers in the order and with the values :func:`run_closed_loop` gives them."""
+    """:func:`run_closed_loop` for a plant that runs each robot's loop compiled whole (``each_robot``,
+    :class:`ddmr_mj.mj.batch.EachRobot`) and a compiled controller of the cascade: the robots run
+    :data:`_STRETCH` steps at a time, then ``record`` and ``record_contacts(k, slip, normal_force)``
+    get those samples' numbers in the order and with the values :func:`run_closed_loop` gives them
+    (memory O(batch), as the loop's)."""
     steps, batch = len(reference.time), plant.batch_size
     plant.reset(starts[:, :3], apply_2x2(plant.params.inverse_kinematics, starts[:, 3:]))
     controller.reset()
-    logs = np.empty((batch, steps, len(LOG_COLUMNS)))
-    sensors = np.full((batch, steps, plant.model.nsensordata), np.nan)
     if disturbance.ndim == 2:
         disturbance = np.broadcast_to(disturbance[:, None, :], (steps, batch, 2))
-    plant.run_each(controller, reference.pose, reference.velocity, disturbance, torque_limit, logs, sensors)
-    rows = logs.transpose(1, 0, 2)  # (T, batch, 18)
-    slip, normal_force = plant.contacts_of(sensors.transpose(1, 0, 2)) if record_contacts else (None, None)
-    for k in range(steps):
-        row = rows[k]
-        command = OuterCommand(row[:, 10:12], row[:, 7:10], row[:, 12:14])
-        record(k, row[:, 0:3], row[:, 3:5], command, row[:, 14:16], row[:, 5:7], row[:, 16:18])
-        if record_contacts and k + 1 < steps:  # measured after the step (the state it started from)
-            record_contacts(k, slip[k], normal_force[k])
-        if progress and (k % _PROGRESS_EVERY == _PROGRESS_EVERY - 1 or k + 1 == steps):
-            progress(k % _PROGRESS_EVERY + 1)
+    robots = plant.each_robot(controller, reference.pose, reference.velocity, disturbance, torque_limit)
+    stretch = min(_STRETCH, steps)
+    logs, sensors = np.empty((batch, stretch, len(LOG_COLUMNS))), np.empty((batch, stretch, plant.model.nsensordata))
+    for begin in range(0, steps, stretch):
+        end = min(begin + stretch, steps)
+        robots.run(begin, end, logs[:, : end - begin], sensors[:, : end - begin])
+        rows = logs.transpose(1, 0, 2)  # (stretch, batch, 18)
+        slip, normal_force = plant.contacts_of(sensors.transpose(1, 0, 2)) if record_contacts else (None, None)
+        for k in range(begin, end):
+            row = rows[k - begin]
+            command = OuterCommand(row[:, 10:12], row[:, 7:10], row[:, 12:14])
+            record(k, row[:, 0:3], row[:, 3:5], command, row[:, 14:16], row[:, 5:7], row[:, 16:18])
+            if record_contacts and k + 1 < steps:  # measured after the step (the state it started from)
+                record_contacts(k, slip[k - begin], normal_force[k - begin])
+            if progress and (k % _PROGRESS_EVERY == _PROGRESS_EVERY - 1 or k + 1 == steps):
+                progress(k % _PROGRESS_EVERY + 1)
+    robots.finish()
 
 
 def _check_inputs(plant: Plant, reference: ReferenceSamples, starts, disturbance, torque_limit: float):

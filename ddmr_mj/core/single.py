@@ -41,7 +41,7 @@ LOG_COLUMNS += ("s1", "s2", "reference_r", "reference_l", "applied_r", "applied_
 
 class CompiledController(Protocol):
     """What the compiled loops run (:meth:`ddmr_mj.mj.plant.MujocoPlant.run_single`,
-    :meth:`ddmr_mj.mj.batch.RolloutPlant.run_each`): one cascade for a batch of robots, each robot's
+    :class:`ddmr_mj.mj.batch.EachRobot`): one cascade for a batch of robots, each robot's
     loop run on its own through :func:`controller_step` with :meth:`arguments` of its row."""
 
     def reset(self) -> None:

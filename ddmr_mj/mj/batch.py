@@ -54,7 +54,7 @@ _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _CONTROL = mujoco.mjtState.mjSTATE_CTRL.value | mujoco.mjtState.mjSTATE_QFRC_APPLIED.value
 _WARMSTART = mujoco.mjtDisableBit.mjDSBL_WARMSTART.value
 _RESET = "MuJoCo found a bad number in the state and reset it (rollout does not say which)"
-_NO_SNAPSHOTS = np.zeros((1, 1))  # run_each records none
+_NO_SNAPSHOTS = np.zeros((1, 1))  # EachRobot records none
 _CLOCK_START = 1000.0  # [s] MuJoCo's clock in the batch's states (the robots' physics do not read it)
 
 
@@ -283,71 +283,12 @@ class RolloutPlant:
             slip[..., j] = np.hypot(v[..., 0] - self._radius[j] * w[..., 1], v[..., 1] + self._radius[j] * w[..., 0])
         return slip, sensors[..., address["touch"]]
 
-    def run_each(self, controller, reference_pose, reference_velocity, disturbance, torque_limit, logs, sensor_logs) -> None:  # fmt: skip
-        """Each robot's closed loop on its own MjData, compiled whole (:mod:`ddmr_mj.mj.single`), from
-        the states of the last reset, on ``nthread`` threads: the numbers :meth:`step` gives a step at a
-        time (a robot's own MjData carries what rollout hands over, the whole physics state; the warm
-        start is off either way). A robot stops where MuJoCo resets it as unstable (dated and named as
-        :class:`~ddmr_mj.mj.plant.MujocoPlant` does, from its warning) or its torque is not a number.
-
-        Args:
-            controller: a :class:`~ddmr_mj.core.single.CompiledController` for the batch, reset.
-            reference_pose, reference_velocity: (T, 3) and (T, 2) reference samples.
-            disturbance: (T, batch, 2) wheel torque added at each sample [N m].
-            torque_limit: symmetric limit on the controller's torque [N m].
-            logs: (batch, T, 18) arrays filled with :data:`~ddmr_mj.core.single.LOG_COLUMNS`.
-            sensor_logs: (batch, T, nsensordata) NaN arrays, filled with each step's sensor data (the
-                state the step started from; NaN at the last sample and from a robot's stop on).
-        """
-        controller.prepare(np.column_stack([self.pose, self.wheel_speeds]))
-        steps, watched = logs.shape[1], np.array(_INSTABILITY_WARNINGS)
-        dofs = tuple(int(w.dof) for w in self.robot.wheels)
-        constants = (dofs, tuple(int(a) for a in self._ctrl_columns), tuple(self._signs.tolist()))
-        constants += (tuple(self._gears.tolist()), self.robot.base_qpos_address, *frame(self.robot), self.timestep)
-        begin, end = self._time, np.empty(self.batch_size)
-
-        def run(i: int) -> None:
-            model = self.models[i]
-            data = mujoco.MjData(model)
-            mujoco.mj_setState(model, data, self._state[i], _STATE)
-            guard, arguments = StepGuard(model, data), controller.arguments(i)
-            robot = (data.qpos, data.qvel, data.ctrl, data.qfrc_applied, data.warning.number) + constants
-            state = np.array([*self._position[i], self._yaw[i], begin, 0.0])
-            seen = np.zeros(len(watched), np.int32)
-            k = 0
-            while k < steps:
-                k, event = run_steps(
-                    k, steps, steps - 1, arguments, reference_pose, reference_velocity,
-                    disturbance[:, i], float(torque_limit), logs[i], _NO_SNAPSHOTS, 0, robot, seen, state,
-                    guard.arguments, data.sensordata, sensor_logs[i], watched,
-                )  # fmt: skip
-                if event == ENGINE_ERROR:
-                    raise engine_error(self.robot, guard.error())
-                if event == DONE:
-                    break
-                start = float(state[3])
-                if event == REFUSED_TORQUE:
-                    self.diverged_at[i], self.diverged_reason[i] = start + self.timestep, BAD_TORQUE
-                else:  # an instability warning: MuJoCo reset the data
-                    self.diverged_at[i], self.diverged_reason[i] = instability(data.warning.number, start, self.timestep)
-                state[3], state[4] = start + self.timestep, 1.0
-                sensor_logs[i, k:] = np.nan
-                k += 1
-            sensor_logs[i, -1] = np.nan
-            if state[4]:  # as step() leaves a diverged robot: at its start
-                self._state[i] = self._initial[i]
-            else:
-                mujoco.mj_getState(model, data, self._state[i], _STATE)
-            self._position[i], self._yaw[i], end[i] = state[:2], state[2], state[3]
-
-        if self.nthread > 1:
-            with ThreadPoolExecutor(self.nthread) as pool:
-                list(pool.map(run, range(self.batch_size)))
-        else:
-            for i in range(self.batch_size):
-                run(i)
-        controller.finish()
-        self._time, self._measured = float(end[0]), False
+    def each_robot(self, controller, reference_pose, reference_velocity, disturbance, torque_limit) -> EachRobot:
+        """Each robot's closed loop on its own MjData, compiled whole (:class:`EachRobot`), from the
+        states of the last reset; ``controller`` (a :class:`~ddmr_mj.core.single.CompiledController`
+        for the batch, reset), ``reference_pose``, ``reference_velocity`` (T, 3) and (T, 2),
+        ``disturbance`` (T, batch, 2) [N m], ``torque_limit`` [N m] as for :meth:`step`."""
+        return EachRobot(self, controller, reference_pose, reference_velocity, disturbance, torque_limit)
 
     def torque_limit(self) -> np.ndarray:
         """Actuator torque limit of each wheel [N m] (inf if unlimited), shape (2,)."""
@@ -362,3 +303,79 @@ class RolloutPlant:
     def snapshot(self) -> np.ndarray:
         """qpos of every robot of the batch, shape (batch, nq) (a diverged robot's: its start)."""
         return self._state[:, 1 : 1 + self._nq].copy()
+
+
+class EachRobot:
+    """The robots of a :class:`RolloutPlant` each run by their own compiled loop (:mod:`ddmr_mj.mj.single`)
+    on their own MjData, a stretch of steps at a time (:meth:`run`), on the plant's ``nthread`` threads.
+
+    The numbers are those :meth:`RolloutPlant.step` gives a step at a time: a robot's own MjData
+    carries what rollout hands over (the whole physics state; the warm start is off either way),
+    ``tests/test_summary.py``. A robot stops where MuJoCo resets it as unstable (dated and named as
+    :class:`~ddmr_mj.mj.plant.MujocoPlant` does, from its warning) or its torque is not a number.
+    """
+
+    def __init__(self, plant: RolloutPlant, controller, reference_pose, reference_velocity, disturbance, torque_limit):
+        self.plant, self.controller = plant, controller
+        self._inputs = (reference_pose, reference_velocity, disturbance, float(torque_limit))
+        self.steps = len(reference_pose)
+        controller.prepare(np.column_stack([plant.pose, plant.wheel_speeds]))
+        self._watched = np.array(_INSTABILITY_WARNINGS)
+        constants = (tuple(int(w.dof) for w in plant.robot.wheels), tuple(int(a) for a in plant._ctrl_columns))
+        constants += (tuple(plant._signs.tolist()), tuple(plant._gears.tolist()), plant.robot.base_qpos_address)
+        constants += (*frame(plant.robot), plant.timestep)
+        self._robots = []
+        for i, model in enumerate(plant.models):
+            data = mujoco.MjData(model)
+            mujoco.mj_setState(model, data, plant._state[i], _STATE)
+            robot = (data.qpos, data.qvel, data.ctrl, data.qfrc_applied, data.warning.number) + constants
+            state = np.array([*plant._position[i], plant._yaw[i], plant._time, 0.0])  # x, y, yaw, time, diverged
+            self._robots.append((model, data, StepGuard(model, data), controller.arguments(i), robot, state))
+
+    def run(self, begin: int, end: int, logs: np.ndarray, sensor_logs: np.ndarray) -> None:
+        """Steps ``begin`` to ``end`` of every robot: ``logs`` (batch, end - begin, 18) get
+        :data:`~ddmr_mj.core.single.LOG_COLUMNS`, ``sensor_logs`` (batch, end - begin, nsensordata)
+        each step's sensor data (the state the step started from; NaN at the last sample and from a
+        robot's stop on)."""
+        if self.plant.nthread > 1:
+            with ThreadPoolExecutor(self.plant.nthread) as pool:
+                list(pool.map(lambda i: self._run(i, begin, end, logs[i], sensor_logs[i]), range(len(self._robots))))
+        else:
+            for i in range(len(self._robots)):
+                self._run(i, begin, end, logs[i], sensor_logs[i])
+
+    def _run(self, i: int, begin: int, end: int, log: np.ndarray, sensors: np.ndarray) -> None:
+        plant, (reference_pose, reference_velocity, disturbance, limit) = self.plant, self._inputs
+        model, data, guard, arguments, robot, state = self._robots[i]
+        seen, k = np.zeros(len(self._watched), np.int32), begin
+        sensors[:] = np.nan  # what no step measures stays NaN: the last sample, and from a stop on
+        while k < end:
+            k, event = run_steps(
+                k, end, self.steps - 1, begin, arguments, reference_pose, reference_velocity, disturbance[:, i],
+                limit, log, _NO_SNAPSHOTS, 0, robot, seen, state, guard.arguments, data.sensordata, sensors,
+                self._watched,
+            )  # fmt: skip
+            if event == ENGINE_ERROR:
+                raise engine_error(plant.robot, guard.error())
+            if event == DONE:
+                break
+            start = float(state[3])
+            if event == REFUSED_TORQUE:
+                plant.diverged_at[i], plant.diverged_reason[i] = start + plant.timestep, BAD_TORQUE
+            else:  # an instability warning: MuJoCo reset the data
+                plant.diverged_at[i], plant.diverged_reason[i] = instability(data.warning.number, start, plant.timestep)
+            state[3], state[4] = start + plant.timestep, 1.0
+            sensors[k - begin] = np.nan  # the step that stopped it measured a reset state, or none
+            k += 1
+
+    def finish(self) -> None:
+        """Hand the robots' last states back to the plant (a diverged robot's: its start, as :meth:`RolloutPlant.step` leaves it)."""
+        plant = self.plant
+        for i, (model, data, _, _, _, state) in enumerate(self._robots):
+            if state[4]:
+                plant._state[i] = plant._initial[i]
+            else:
+                mujoco.mj_getState(model, data, plant._state[i], _STATE)
+            plant._position[i], plant._yaw[i] = state[:2], state[2]
+        plant._time, plant._measured = float(self._robots[0][5][3]), False
+        self.controller.finish()

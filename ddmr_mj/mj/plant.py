@@ -303,7 +303,7 @@ class MujocoPlant:
             seen = np.frombuffer(self._warning_bytes[0], dtype=np.int32)
             stop = min(steps, (k // chunk + 1) * chunk)
             k, event = run_steps(
-                k, stop, steps - 1, arguments, reference_pose, reference_velocity, disturbance,
+                k, stop, steps - 1, 0, arguments, reference_pose, reference_velocity, disturbance,
                 float(torque_limit), log, snapshots, snapshot_every, self._single_robot, seen, state,
                 self._guard.arguments, self.datas[0].sensordata, no_sensors, _ALL_WARNINGS,
             )  # fmt: skip

@@ -39,7 +39,7 @@ def limited(value: float, limit: float) -> float:
 
 
 @kernel
-def run_steps(begin, end, last, arguments, reference_pose, reference_velocity, disturbance, limit, log, snapshots, snapshot_every, robot, seen, state, guard, sensordata, sensor_log, watched):  # fmt: skip
+def run_steps(begin, end, last, offset, arguments, reference_pose, reference_velocity, disturbance, limit, log, snapshots, snapshot_every, robot, seen, state, guard, sensordata, sensor_log, watched):  # fmt: skip
     """Steps ``begin`` to ``end`` of a run whose last sample is ``last``; (next step, :data:`DONE`
     or why it stopped at the step it returns).
 
@@ -48,9 +48,10 @@ def run_steps(begin, end, last, arguments, reference_pose, reference_velocity, d
     and heading axis; the timestep [s]). ``seen``: the counts last recorded of the
     warnings ``watched`` (their indices). ``state`` (x,
     y [m] of P, unwrapped yaw [rad], plant time [s], 1 if diverged) is read and written back.
-    ``log`` (T, 18) gets :data:`~ddmr_mj.core.single.LOG_COLUMNS`; ``snapshots`` qpos every
-    ``snapshot_every`` steps (0: none); ``sensor_log`` (T, nsensordata, or no rows for none) the
-    live ``sensordata`` after each step: the sensors of the state the step started from.
+    ``log`` gets :data:`~ddmr_mj.core.single.LOG_COLUMNS` of step k in row k - ``offset``;
+    ``sensor_log`` (no rows for none) the live ``sensordata`` after each step, in the same row: the
+    sensors of the state the step started from; ``snapshots`` qpos every ``snapshot_every`` steps
+    (0: none), in row k // snapshot_every.
     """
     qpos, qvel, ctrl, applied, warnings, dofs, actuators, signs, gears, q, midpoint, heading, timestep = robot
     (dof_r, dof_l), (actuator_r, actuator_l), (sign_r, sign_l), (gear_r, gear_l) = dofs, actuators, signs, gears
@@ -66,7 +67,7 @@ def run_steps(begin, end, last, arguments, reference_pose, reference_velocity, d
             reference_velocity[k, 0], reference_velocity[k, 1], arguments,
         )  # fmt: skip
         applied_r, applied_l = limited(out[0], limit), limited(out[1], limit)
-        row = log[k]
+        row = log[k - offset]
         row[0], row[1], row[2], row[3], row[4] = sx, sy, st, right, left
         for j in range(11):
             row[5 + j] = out[j]
@@ -87,7 +88,7 @@ def run_steps(begin, end, last, arguments, reference_pose, reference_velocity, d
             stop, event = k, ENGINE_ERROR
             break
         if len(sensor_log):
-            sensor_log[k, :] = sensordata
+            sensor_log[k - offset, :] = sensordata
         if _moved(warnings, seen, watched):
             stop, event = k, WARNED
             break

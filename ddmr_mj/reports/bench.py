@@ -51,8 +51,9 @@ def circle_end_to_end_s(out: pathlib.Path) -> float:
 
 
 def sweep_over_rollout(config: BenchConfig, work: pathlib.Path) -> dict:
-    """``sweep_over_rollout_paper`` and ``_feasible``: the wall time of each cascade's sweep on the
-    MuJoCo robot, end to end (its process pool, files and all), over what open-loop
+    """``sweep_over_rollout_paper`` and ``_feasible``: the wall time of each cascade's sweep of
+    ``config.rollout_sweep_seeds`` seeds (10^7 robot-steps) on the MuJoCo robot, end to end (its
+    process pool, files and all), over what open-loop
     ``mujoco.rollout`` takes for the same robot-steps (its per-robot-step figure, all cores, in the
     same round); the median of ``config.sweep_rounds`` interleaved rounds."""
     import os
@@ -64,7 +65,7 @@ def sweep_over_rollout(config: BenchConfig, work: pathlib.Path) -> dict:
     ratios: dict[str, list[float]] = {}
     for round_index in range(config.sweep_rounds):
         for cascade in ("paper", "feasible"):
-            sweep = sweep_config(config, cascade, plants=("mujoco",))
+            sweep = sweep_config(config, cascade, plants=("mujoco",), seeds=config.rollout_sweep_seeds)
             begin = time.perf_counter()
             folder = work / f"sweep-{cascade}-{round_index}"
             _, ran = run_sweep(sweep, out=folder, execution=Execution(), progress=False)

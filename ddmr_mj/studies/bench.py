@@ -41,6 +41,7 @@ class BenchConfig:
     batch: int = 256  # robots of the closed-loop MuJoCo batch
     analytic_batch: int = 1024  # robots of the analytic batch
     sweep_seeds: int = 25  # the sweep: 25 seeds x 2 starts x 2 laws x 2 plants = 200 runs
+    rollout_sweep_seeds: int = 250  # each sweep over rollout: 250 seeds x 2 starts x 2 laws = 10^3 runs, 10^7 robot-steps
     sweep_duration: float = 10.0  # [s] of each sweep run
     rounds: int = 5  # rounds of every measurement; figures and ratios are medians over them
     sweep_rounds: int = 3  # rounds of the sweep-over-rollout figures (each: both cascades' MuJoCo sweeps)
@@ -171,14 +172,16 @@ def bench(config: BenchConfig = BenchConfig()) -> dict:
     return result
 
 
-def sweep_config(config: BenchConfig, cascade: str = "paper", plants: tuple[str, ...] = PLANTS) -> SweepConfig:
+def sweep_config(
+    config: BenchConfig, cascade: str = "paper", plants: tuple[str, ...] = PLANTS, seeds: int | None = None
+) -> SweepConfig:
     """The sweep ``sweep_runs_per_s`` times: the paper cascade under the motor limit (as printed,
     unlimited, the MuJoCo robot diverges within seconds, which would flatter the figure) over
     ``sweep_seeds`` seeds, both laws, both plants, from the paper's starts; or ``cascade`` on
-    ``plants`` (the sweep-over-rollout figures: each cascade on the MuJoCo robot alone), its runs
-    ``sweep_duration`` long."""
+    ``plants`` over ``seeds`` seeds (the sweep-over-rollout figures: each cascade on the MuJoCo robot
+    alone), its runs ``sweep_duration`` long."""
     return SweepConfig(
-        seeds=config.sweep_seeds,
+        seeds=config.sweep_seeds if seeds is None else seeds,
         cascades=(cascade,),
         paper_torque="motor",
         duration=config.sweep_duration,
