@@ -11,7 +11,14 @@ import numpy as np
 from ddmr_mj.reports.format import json_ready, write_json
 from ddmr_mj.reports.rundir import new_run_dir, write_config
 from ddmr_mj.reports.sweep import Execution, run_sweep
-from ddmr_mj.studies.bench import BenchConfig, bench, rollout_step_us, sweep_config, sweep_robot_steps
+from ddmr_mj.studies.bench import (
+    BenchConfig,
+    bench,
+    rollout_step_us,
+    sweep_config,
+    sweep_physics_over_rollout,
+    sweep_robot_steps,
+)
 
 
 def run_bench_experiment(config: BenchConfig, *, out, sweep: bool = True) -> tuple[pathlib.Path, dict]:
@@ -73,6 +80,9 @@ def sweep_over_rollout(config: BenchConfig, work: pathlib.Path) -> dict:
             floor = rollout_step_us(cold, config.batch, config.steps, os.cpu_count() or 1) * 1e-6
             ratios.setdefault(f"sweep_over_rollout_{cascade}", []).append(
                 elapsed / (floor * sweep_robot_steps(sweep, ran))
+            )
+            ratios.setdefault(f"sweep_physics_over_rollout_{cascade}", []).append(
+                sweep_physics_over_rollout(config, cascade)
             )
     result = {name: float(np.median(values)) for name, values in ratios.items()}
     result.update({name + "_rounds": [round(v, 3) for v in values] for name, values in ratios.items()})

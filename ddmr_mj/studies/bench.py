@@ -18,6 +18,7 @@ import numpy as np
 from mujoco import rollout
 
 from ddmr_mj.core.analytic import AnalyticPlant
+from ddmr_mj.core.arrays import apply_2x2
 from ddmr_mj.core.closed_loop import simulate
 from ddmr_mj.core.budget import sample_count
 from ddmr_mj.core.config import PAPER_STARTS, PLANTS, ExperimentConfig, SweepConfig
@@ -27,7 +28,7 @@ from ddmr_mj.core.feasible import FEASIBLE_LAWS
 from ddmr_mj.core.references import sample_reference
 from ddmr_mj.core.summary import summarize
 from ddmr_mj.mj.analysis import grip_torque, tyre_friction
-from ddmr_mj.mj.batch import RolloutPlant
+from ddmr_mj.mj.batch import _CONTROL, RolloutPlant
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.settings import ModelSettings
@@ -194,3 +195,33 @@ def sweep_robot_steps(config: SweepConfig, runs: int) -> int:
     """Robot-steps of ``runs`` runs of a one-cascade sweep ``config`` (each as long as its cascade's duration)."""
     duration = config.feasible.duration if config.cascades == ("feasible",) else config.duration
     return runs * sample_count(duration, load_robot(config.robot.model, wheels=config.robot.wheels).timestep)
+
+
+def sweep_physics_over_rollout(config: BenchConfig, cascade: str, runs: int = 16) -> float:
+    """How much more physics a sweep's runs make MuJoCo do than :func:`rollout_step_us`'s robots at
+    rest: open-loop ``mujoco.rollout`` of ``runs`` of the sweep-over-rollout sweep's own runs (their
+    starts, the torque their closed loop applied, their disturbances), over the same number of
+    robot-steps of robots at rest, one thread each, back to back. The closed loop's own cost is
+    the sweep's figure over this one."""
+    from ddmr_mj.core.sweep_plan import batch_tasks, plan_runs
+    from ddmr_mj.mj.batch import _CONTROL, RolloutPlant
+    from ddmr_mj.studies.sweep import batch_inputs
+
+    sweep = sweep_config(config, cascade, plants=("mujoco",), seeds=config.rollout_sweep_seeds)
+    task = batch_tasks(sweep, plan_runs(sweep), runs)[0]
+    point, setup, plant, starts, disturbance = batch_inputs(sweep, task.runs)
+    traces = summarize(plant, setup.make_cascade(), setup.reference, starts, disturbance,
+                       torque_limit=setup.torque_limit, record_traces=True).traces  # fmt: skip
+    replay = RolloutPlant(setup.robot, batch_size=len(task.runs), nthread=1)
+    replay.reset(starts[:, :3], apply_2x2(replay.params.inverse_kinematics, starts[:, 3:]))
+    steps = len(setup.reference.time) - 1
+    control = np.zeros((len(task.runs), steps, replay.model.nu + replay.model.nv))
+    control[:, :, replay._ctrl_columns] = traces.torque[:-1].transpose(1, 0, 2) * replay._signs / replay._gears
+    control[:, :, replay._force_columns] = disturbance[:-1].transpose(1, 0, 2) * replay._signs
+    with rollout.Rollout(nthread=1) as pool:
+        begin = time.perf_counter()
+        pool.rollout(replay.model, [mujoco.MjData(replay.model)], replay._state, control, control_spec=_CONTROL)
+        own = time.perf_counter() - begin
+    at_rest = rollout_step_us(setup.robot, len(task.runs), steps, 1) * 1e-6 * len(task.runs) * steps
+    replay.close()
+    return own / at_rest

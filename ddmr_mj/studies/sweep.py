@@ -220,18 +220,26 @@ def _failed_row(config: SweepConfig, run: RunSpec, error: Exception) -> dict:
     return row
 
 
-def _run_together(config: SweepConfig, runs, nthread: int) -> list[dict]:
+def batch_inputs(config: SweepConfig, runs, nthread: int = 1) -> tuple:
+    """(the sweep point, its :class:`_Setup`, the plant, the starts (B, 5), the disturbances (T, B, 2)
+    [N m]) of one batch of ``runs`` (of one batch key), as :func:`run_batch` runs it."""
     first = runs[0]
     point = sweep_point(config, first)
     setup, contact_terms = _setup(point, first)
     plant = _plant(point, setup, contact_terms, first, len(runs), nthread)
+    return point, setup, plant, np.array([run.start for run in runs]), _disturbances(point, setup, runs)
+
+
+def _run_together(config: SweepConfig, runs, nthread: int) -> list[dict]:
+    first = runs[0]
+    point, setup, plant, starts, disturbance = batch_inputs(config, runs, nthread)
     try:
         summary = summarize(
             plant,
             setup.make_cascade(),
             setup.reference,
-            np.array([run.start for run in runs]),
-            _disturbances(point, setup, runs),
+            starts,
+            disturbance,
             torque_limit=setup.torque_limit,
             grip_coefficient=setup.grip_coefficient,
             static_load=setup.static_load,
