@@ -22,6 +22,7 @@ from __future__ import annotations
 from typing import Protocol
 
 import numpy as np
+from numba.extending import overload
 
 from ddmr_mj.core.controllers import (
     Cascade,
@@ -62,7 +63,7 @@ class CompiledController(Protocol):
 # the copy it loads is another function).
 OUTER_ROWS = (paper_outer_row, corrected_outer_row)
 INNER_ROWS = (gftsmc_inner_row, smc_inner_row)
-_CASCADE, _FEASIBLE = 0, 1
+_CASCADE_ARGUMENTS = 7  # the length of cascade_step's arguments (feasible_step's: 15)
 
 
 @kernel
@@ -107,26 +108,24 @@ def cascade_step(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, argu
     return tau_r, tau_l, x_e, y_e, theta_e, v, omega, s1, s2, reference_r, reference_l
 
 
-@kernel
 def controller_step(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, arguments):
-    """The step of a compiled controller: ``arguments`` (which one, :func:`cascade_step`'s arguments,
-    :func:`~ddmr_mj.core.feasible.cascade.feasible_step`'s arguments; the other's are placeholders).
-    Returns (tau_r, tau_l, x_e, y_e, theta_e, v, omega, surface_1, surface_2, reference_r, reference_l)."""
-    which, cascade, feasible = arguments
-    if which == _CASCADE:
-        return cascade_step(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, cascade)
-    return feasible_step(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, feasible)
+    """The step of a compiled controller: :func:`cascade_step` for a cascade's ``arguments``,
+    :func:`~ddmr_mj.core.feasible.cascade.feasible_step` for a feasible cascade's (they differ in
+    length). Returns (tau_r, tau_l, x_e, y_e, theta_e, v, omega, surface_1, surface_2, reference_r,
+    reference_l). In compiled code the choice is made when the caller compiles (:func:`_choose`),
+    so that a loop compiles only the controller it runs."""
+    step = cascade_step if len(arguments) == _CASCADE_ARGUMENTS else feasible_step
+    return step(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, arguments)
 
 
-def _no_cascade() -> tuple:
-    """Placeholder :func:`cascade_step` arguments (of the types of real ones)."""
-    return (0, np.zeros(4), 0, np.zeros(9), (0.0, 0.0, 0.0, 0.0), 1.0, np.zeros(3))
+@overload(controller_step)
+def _choose(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, arguments):
+    step = cascade_step if len(arguments) == _CASCADE_ARGUMENTS else feasible_step
 
+    def chosen(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, arguments):
+        return step(x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, arguments)
 
-def _no_feasible() -> tuple:
-    """Placeholder :func:`~ddmr_mj.core.feasible.cascade.feasible_step` arguments (of the types of real ones)."""
-    rows, column = np.zeros((1, 3)), np.zeros(1)
-    return (np.zeros(1), rows, rows, column, column, rows, np.zeros(3), rows, 0, 0, 0, 0.0, 0.0, 0.0, 0.0)
+    return chosen
 
 
 class CascadeController:
@@ -140,7 +139,6 @@ class CascadeController:
             INNER_ROWS.index(inner.row_kernel), np.array(inner.gains, dtype=float),
             matrix_entries(cascade.params.inverse_kinematics), float(cascade.period),
         )  # fmt: skip
-        self._placeholder = _no_feasible()
 
     def reset(self) -> None:
         self.previous[:] = 0.0
@@ -149,7 +147,7 @@ class CascadeController:
         """Nothing to do before the first step."""
 
     def arguments(self, row: int) -> tuple:
-        return _CASCADE, self._laws + (self.previous[row],), self._placeholder
+        return self._laws + (self.previous[row],)
 
     def finish(self) -> None:
         """Nothing to write back."""
@@ -164,7 +162,6 @@ class FeasibleController:
     def __init__(self, cascade: FeasibleCascade, batch: int = 1):
         self.cascade = cascade
         self.clocks = np.zeros((batch, 3))  # per robot: (1 if there is a previous command, time [s], period [s])
-        self._placeholder = _no_cascade()
 
     def reset(self) -> None:
         self.cascade.reset()
@@ -178,12 +175,11 @@ class FeasibleController:
     def arguments(self, row: int) -> tuple:
         cascade, governor = self.cascade, self.cascade.governor
         laws, gains = cascade._inner_rows
-        feasible = (
+        return (
             cascade.constants, governor.pose, governor.velocity, governor.sigma, governor.factor,
             governor._previous_command, self.clocks[row], cascade._correction, governor.reference.row, row,
             int(laws[row]), *gains[row].tolist(),
         )  # fmt: skip
-        return _FEASIBLE, self._placeholder, feasible
 
     def finish(self) -> None:
         governor = self.cascade.governor
