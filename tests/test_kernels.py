@@ -2,6 +2,7 @@
 
 import math
 
+import numba
 import numpy as np
 import pytest
 
@@ -262,11 +263,21 @@ def test_a_feasible_cascade_alone_runs_its_float_path_with_the_batch_codes_bits(
     assert compiled_controller(FEASIBLE_LAWS[inner](robot.params, limits, python_sampled, robot.timestep)) is None
 
 
-def test_a_law_that_overrides_its_call_is_not_run_through_the_inherited_row_kernel(robot):
+class _OwnRows(OUTER_LAWS["paper"]):
+    """A user's outer law that changes the batch kernel its call runs, not the row kernel it inherits."""
+
+    _rows = staticmethod(lambda *args: OUTER_LAWS["paper"]._rows(*args) * 0.5)
+
+
+def test_a_law_that_overrides_its_call_is_not_run_through_the_inherited_row_kernel(robot, monkeypatch):
     inner = INNER_LAWS["gftsmc"](robot.params)
     own = dd.Cascade(robot.params, _OwnCall(), inner, period=robot.timestep)
+    own_rows = dd.Cascade(robot.params, _OwnRows(), inner, period=robot.timestep)
     shipped = dd.Cascade(robot.params, OUTER_LAWS["paper"](), inner, period=robot.timestep)
-    assert compiled_controller(own) is None and compiled_controller(shipped) is not None
+    assert compiled_controller(own) is None and compiled_controller(own_rows) is None
+    assert compiled_controller(shipped) is not None
+    monkeypatch.setattr(numba.config, "DISABLE_JIT", True)  # plain Python cannot call MuJoCo's C step
+    assert compiled_controller(shipped) is None
 
 
 def test_the_compiled_code_is_cached_by_the_package_sources_and_falls_back_where_it_cannot_be_written(

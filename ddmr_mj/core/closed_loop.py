@@ -182,11 +182,11 @@ def run_closed_loop(
 
 def run_each_compiled(
     plant, controller, reference: ReferenceSamples, starts: np.ndarray, disturbance: np.ndarray, torque_limit: float,
-    record: Callable, record_contacts: Callable | None = None, progress: Callable[[int], None] | None = None,
+    record: Callable, on_contacts: Callable | None = None, progress: Callable[[int], None] | None = None,
 ) -> None:
     """:func:`run_closed_loop` for a plant that runs each robot's loop compiled whole (``each_robot``,
     :class:`ddmr_mj.mj.batch.EachRobot`) and a compiled controller of the cascade: the robots run
-    :data:`_STRETCH` steps at a time, then ``record`` and ``record_contacts(k, slip, normal_force)``
+    :data:`_STRETCH` steps at a time, then ``record`` and ``on_contacts(k, slip, normal_force)``
     get those samples' numbers in the order and with the values :func:`run_closed_loop` gives them
     (memory O(batch), as the loop's)."""
     steps, batch = len(reference.time), plant.batch_size
@@ -197,20 +197,22 @@ def run_each_compiled(
     robots = plant.each_robot(controller, reference.pose, reference.velocity, disturbance, torque_limit)
     stretch = min(_STRETCH, steps)
     logs, sensors = np.empty((batch, stretch, len(LOG_COLUMNS))), np.empty((batch, stretch, plant.model.nsensordata))
-    for begin in range(0, steps, stretch):
-        end = min(begin + stretch, steps)
-        robots.run(begin, end, logs[:, : end - begin], sensors[:, : end - begin])
-        rows = logs.transpose(1, 0, 2)  # (stretch, batch, 18)
-        slip, normal_force = plant.contacts_of(sensors.transpose(1, 0, 2)) if record_contacts else (None, None)
-        for k in range(begin, end):
-            row = rows[k - begin]
-            command = OuterCommand(row[:, 10:12], row[:, 7:10], row[:, 12:14])
-            record(k, row[:, 0:3], row[:, 3:5], command, row[:, 14:16], row[:, 5:7], row[:, 16:18])
-            if record_contacts and k + 1 < steps:  # measured after the step (the state it started from)
-                record_contacts(k, slip[k - begin], normal_force[k - begin])
-            if progress and (k % _PROGRESS_EVERY == _PROGRESS_EVERY - 1 or k + 1 == steps):
-                progress(k % _PROGRESS_EVERY + 1)
-    robots.finish()
+    try:
+        for begin in range(0, steps, stretch):
+            end = min(begin + stretch, steps)
+            robots.run(begin, end, logs[:, : end - begin], sensors[:, : end - begin])
+            rows = logs.transpose(1, 0, 2)  # (stretch, batch, 18)
+            slip, normal_force = plant.contacts_of(sensors.transpose(1, 0, 2)) if on_contacts else (None, None)
+            for k in range(begin, end):
+                row = rows[k - begin]
+                command = OuterCommand(row[:, 10:12], row[:, 7:10], row[:, 12:14])
+                record(k, row[:, 0:3], row[:, 3:5], command, row[:, 14:16], row[:, 5:7], row[:, 16:18])
+                if on_contacts and k + 1 < steps:  # measured after the step (the state it started from)
+                    on_contacts(k, slip[k - begin], normal_force[k - begin])
+                if progress and (k % _PROGRESS_EVERY == _PROGRESS_EVERY - 1 or k + 1 == steps):
+                    progress(k % _PROGRESS_EVERY + 1)
+    finally:  # the robots' states and the controller's handed back, also after an exception
+        robots.finish()
 
 
 def _check_inputs(plant: Plant, reference: ReferenceSamples, starts, disturbance, torque_limit: float):

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
+import numba
 import numpy as np
 from numba.extending import overload
 
@@ -189,7 +190,10 @@ class FeasibleController:
 def compiled_controller(cascade, batch: int = 1) -> CascadeController | FeasibleController | None:
     """The compiled controller of ``cascade`` for ``batch`` robots, or ``None`` where it is neither a
     Cascade of the laws of :data:`OUTER_ROWS` and :data:`INNER_ROWS` nor a feasible cascade with a
-    compiled reference (a subclass may change what the call does: it runs its own code)."""
+    compiled reference (a subclass may change what the call does: it runs its own code); ``None`` for
+    every cascade where ``NUMBA_DISABLE_JIT=1`` (the loop calls MuJoCo's C step, which needs compiled code)."""
+    if numba.config.DISABLE_JIT:
+        return None
     if type(cascade) is FeasibleCascade:  # with a compiled reference (one sampled in Python takes the batch path)
         return FeasibleController(cascade, batch) if cascade.governor.reference.row >= 0 else None
     if type(cascade) is not Cascade:
@@ -201,10 +205,11 @@ def compiled_controller(cascade, batch: int = 1) -> CascadeController | Feasible
 
 def _runs_its_row_kernel(law, rows: tuple) -> bool:
     """Whether ``law``'s call is the one written beside its row kernel, one of ``rows`` (a subclass that
-    overrides ``__call__`` without a row kernel of its own runs its own code, on the batch path)."""
+    overrides ``__call__`` or the batch kernel ``_rows`` it runs, without a row kernel of its own,
+    runs its own code, on the batch path)."""
     for klass in type(law).__mro__:
         if "row_kernel" in vars(klass):
             return hasattr(law, "gains") and any(law.row_kernel is row for row in rows)
-        if "__call__" in vars(klass):
+        if "__call__" in vars(klass) or "_rows" in vars(klass):
             return False
     return False

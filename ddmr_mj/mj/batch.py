@@ -26,6 +26,10 @@ torque of that step.
 
 Each robot of a batch may have its own ``MjModel`` (same sizes: a robot whose masses, friction or
 solver settings differ), which is how a sweep over plant parameters shares one batch.
+
+A cascade with a compiled controller (:mod:`ddmr_mj.core.single`) needs no hand-over at all: each
+robot then runs its own compiled loop on its own ``MjData`` (:class:`EachRobot`), with the same
+numbers, its sensors logged after each step, and MuJoCo's instability warnings read as they come.
 """
 
 from __future__ import annotations

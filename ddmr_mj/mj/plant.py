@@ -294,33 +294,35 @@ class MujocoPlant:
         controller.prepare(np.array([self.single_state()]))
         arguments = controller.arguments(0)
         k = reported = 0
-        while k < steps:
-            if contacts is not None:
-                contacts[0][k], contacts[1][k] = self.wheel_slip(), self.wheel_normal_force()
-            if self._single_pose is None:
-                self._single_pose = self._pose_of_one()[0]
-            state[:] = (*self._single_pose, self._single_yaw, self._time, self.diverged_at[0] == self.diverged_at[0])
-            seen = np.frombuffer(self._warning_bytes[0], dtype=np.int32)
-            stop = min(steps, (k // chunk + 1) * chunk)
-            k, event = run_steps(
-                k, stop, steps - 1, 0, arguments, reference_pose, reference_velocity, disturbance,
-                float(torque_limit), log, snapshots, snapshot_every, self._single_robot, seen, state,
-                self._guard.arguments, self.datas[0].sensordata, no_sensors, _ALL_WARNINGS,
-            )  # fmt: skip
-            x, y, yaw, self._time = state[:4].tolist()
-            self._single_pose, self._single_yaw, self._yaw[0] = (x, y), yaw, yaw
-            if event == ENGINE_ERROR:
-                controller.finish()
-                raise engine_error(self.robot, self._guard.error())
-            if event == WARNED:
-                self._finish_single_step()
-            elif event == REFUSED_TORQUE:
-                self.single_step(float(log[k, 16]), float(log[k, 17]), *disturbance[k].tolist())
-            k += event != DONE
-            if progress and (k % _PROGRESS_EVERY == 0 or k == steps) and k > reported:
-                progress(k - reported)
-                reported = k
-        controller.finish()
+        try:
+            while k < steps:
+                if contacts is not None:
+                    contacts[0][k], contacts[1][k] = self.wheel_slip(), self.wheel_normal_force()
+                if self._single_pose is None:
+                    self._single_pose = self._pose_of_one()[0]
+                diverged = self.diverged_at[0] == self.diverged_at[0]
+                state[:] = (*self._single_pose, self._single_yaw, self._time, diverged)
+                seen = np.frombuffer(self._warning_bytes[0], dtype=np.int32)
+                stop = min(steps, (k // chunk + 1) * chunk)
+                k, event = run_steps(
+                    k, stop, steps - 1, 0, arguments, reference_pose, reference_velocity, disturbance,
+                    float(torque_limit), log, snapshots, snapshot_every, self._single_robot, seen, state,
+                    self._guard.arguments, self.datas[0].sensordata, no_sensors, _ALL_WARNINGS,
+                )  # fmt: skip
+                x, y, yaw, self._time = state[:4].tolist()
+                self._single_pose, self._single_yaw, self._yaw[0] = (x, y), yaw, yaw
+                if event == ENGINE_ERROR:
+                    raise engine_error(self.robot, self._guard.error())
+                if event == WARNED:
+                    self._finish_single_step()
+                elif event == REFUSED_TORQUE:
+                    self.single_step(float(log[k, 16]), float(log[k, 17]), *disturbance[k].tolist())
+                k += event != DONE
+                if progress and (k % _PROGRESS_EVERY == 0 or k == steps) and k > reported:
+                    progress(k - reported)
+                    reported = k
+        finally:  # the controller's state handed back, also when the run stops with an exception
+            controller.finish()
 
     def snapshot(self) -> np.ndarray:
         """qpos of every robot of the batch, shape (batch, nq): enough to render a frame."""

@@ -3,9 +3,10 @@
 :meth:`~ddmr_mj.mj.plant.MujocoPlant.run_single` calls :func:`run_steps` for a stretch of steps; it
 returns to Python only for what needs Python: a MuJoCo warning to record (or the reset that comes
 with one), a torque MuJoCo would not apply, an engine error, the contact measurements, progress.
-Each step is the arithmetic of the plant's ``single_state`` and ``single_step`` and of the loop in
-:func:`ddmr_mj.core.closed_loop.simulate`, operation for operation, with ``mj_step`` itself called
-through :class:`~ddmr_mj.mj.native.StepGuard`: the same bits as the step-by-step loop.
+Each step is the arithmetic of the plant's ``single_state`` and ``single_step`` and of the batch
+loop (:func:`ddmr_mj.core.closed_loop.run_closed_loop`), operation for operation, with ``mj_step``
+itself called through :class:`~ddmr_mj.mj.native.StepGuard`: the same bits as the batch code
+(``tests/test_single.py``, ``tests/test_summary.py``).
 
 The controller is :func:`~ddmr_mj.core.single.controller_step` with the ``arguments`` of a
 :class:`~ddmr_mj.core.single.CompiledController`'s robot, its state in their arrays.
@@ -15,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from ddmr_mj.core.kernels import NAN, kernel
+from ddmr_mj.core.kernels import NAN, clip, kernel
 from ddmr_mj.core.plant import MAX_VALUE
 from ddmr_mj.core.single import controller_step
 from ddmr_mj.mj.native import guarded_step
@@ -26,16 +27,6 @@ DONE = 0  # every step to ``end`` taken
 WARNED = 1  # MuJoCo's warning counters moved in step k's mj_step: the plant records them and finishes the step
 REFUSED_TORQUE = 2  # step k's torque is not a number MuJoCo would apply: the plant marks the robot diverged
 ENGINE_ERROR = 3  # mj_step raised an engine error in step k (StepGuard.error has MuJoCo's message)
-
-
-@kernel
-def limited(value: float, limit: float) -> float:
-    """``min(max(value, -limit), limit)`` with Python's semantics (a NaN stays NaN)."""
-    if -limit > value:
-        value = -limit
-    if limit < value:
-        value = limit
-    return value
 
 
 @kernel
@@ -66,7 +57,7 @@ def run_steps(begin, end, last, offset, arguments, reference_pose, reference_vel
             sx, sy, st, right, left, reference_pose[k, 0], reference_pose[k, 1], reference_pose[k, 2],
             reference_velocity[k, 0], reference_velocity[k, 1], arguments,
         )  # fmt: skip
-        applied_r, applied_l = limited(out[0], limit), limited(out[1], limit)
+        applied_r, applied_l = clip(out[0], -limit, limit), clip(out[1], -limit, limit)  # np.clip's numbers
         row = log[k - offset]
         row[0], row[1], row[2], row[3], row[4] = sx, sy, st, right, left
         for j in range(11):

@@ -209,7 +209,7 @@ def sweep_physics_over_rollout(config: BenchConfig, cascade: str, runs: int = 16
 
     sweep = sweep_config(config, cascade, plants=("mujoco",), seeds=config.rollout_sweep_seeds)
     task = batch_tasks(sweep, plan_runs(sweep), runs)[0]
-    point, setup, plant, starts, disturbance = batch_inputs(sweep, task.runs)
+    _, setup, plant, starts, disturbance = batch_inputs(sweep, task.runs)
     traces = summarize(plant, setup.make_cascade(), setup.reference, starts, disturbance,
                        torque_limit=setup.torque_limit, record_traces=True).traces  # fmt: skip
     replay = RolloutPlant(setup.robot, batch_size=len(task.runs), nthread=1)
@@ -218,10 +218,12 @@ def sweep_physics_over_rollout(config: BenchConfig, cascade: str, runs: int = 16
     control = np.zeros((len(task.runs), steps, replay.model.nu + replay.model.nv))
     control[:, :, replay._ctrl_columns] = traces.torque[:-1].transpose(1, 0, 2) * replay._signs / replay._gears
     control[:, :, replay._force_columns] = disturbance[:-1].transpose(1, 0, 2) * replay._signs
-    with rollout.Rollout(nthread=1) as pool:
-        begin = time.perf_counter()
-        pool.rollout(replay.model, [mujoco.MjData(replay.model)], replay._state, control, control_spec=_CONTROL)
-        own = time.perf_counter() - begin
+    try:
+        with rollout.Rollout(nthread=1) as pool:
+            begin = time.perf_counter()
+            pool.rollout(replay.model, [mujoco.MjData(replay.model)], replay._state, control, control_spec=_CONTROL)
+            own = time.perf_counter() - begin
+    finally:
+        replay.close()
     at_rest = rollout_step_us(setup.robot, len(task.runs), steps, 1) * 1e-6 * len(task.runs) * steps
-    replay.close()
     return own / at_rest
