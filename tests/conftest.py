@@ -36,3 +36,23 @@ def edited_scene(tmp_path):
         return path
 
     return make
+
+
+class OpaqueCascade:
+    """A cascade behind a wrapper: simulate() and summarize() cannot see its laws and run the
+    step-by-step batch code, the reference the compiled loops are held to."""
+
+    def __init__(self, cascade):
+        self.cascade = cascade
+
+    def reset(self):
+        self.cascade.reset()
+
+    def __call__(self, *args):
+        return self.cascade(*args)
+
+
+@pytest.fixture
+def opaque():
+    """:class:`OpaqueCascade`, to wrap a cascade with."""
+    return OpaqueCascade

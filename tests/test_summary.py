@@ -121,21 +121,10 @@ def test_a_robots_summary_does_not_depend_on_its_batch():
             assert getattr(single, name)[0] == getattr(batch, name)[i], name
 
 
-class _Opaque:
-    """The same cascade behind a wrapper: summarize() cannot see its laws and steps the plant a step at a time."""
-
-    def __init__(self, cascade):
-        self.cascade = cascade
-
-    def reset(self):
-        self.cascade.reset()
-
-    def __call__(self, *args):
-        return self.cascade(*args)
-
-
 @pytest.mark.parametrize("cascade_name, nthread", [("paper", 0), ("paper", 2), ("feasible", 2)])
-def test_the_batched_mujoco_plants_compiled_loops_give_the_step_by_step_numbers(cascade_name, nthread, monkeypatch):
+def test_the_batched_mujoco_plants_compiled_loops_give_the_step_by_step_numbers(
+    cascade_name, nthread, monkeypatch, opaque
+):
     """RolloutPlant runs a cascade with a compiled controller robot by robot, each loop compiled whole
     (each_robot); behind a wrapper the same cascade steps the batch through mujoco.rollout. Every summary
     figure and trace is the same, bit for bit, for robots that run to the end, one whose torque MuJoCo
@@ -163,7 +152,7 @@ def test_the_batched_mujoco_plants_compiled_loops_give_the_step_by_step_numbers(
         summarize(RolloutPlant(robot, batch_size=4, nthread=nthread), wrap(cascade()), reference, starts, disturbance,
                   grip_coefficient=np.full(2, robot.params.wheel_radius), measure_contacts=True,
                   record_traces=True)  # fmt: skip
-        for wrap in (lambda c: c, _Opaque)
+        for wrap in (lambda c: c, opaque)
     ]
     compiled, stepped = runs
     assert np.isnan(compiled.diverged_at[:2]).all() and np.isfinite(compiled.diverged_at[3])
