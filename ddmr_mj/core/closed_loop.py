@@ -20,7 +20,7 @@ from ddmr_mj.core.references import ReferenceSamples
 from ddmr_mj.core.single import LOG_COLUMNS, compiled_controller
 from ddmr_mj.core.traces import Traces, record_divergence
 
-_PROGRESS_EVERY = 500  # steps between progress callbacks
+PROGRESS_EVERY = 500  # steps between progress callbacks (also of MujocoPlant.run_single)
 _STRETCH = 1024  # steps each robot of a compiled batch runs between records (run_each_compiled)
 
 
@@ -176,8 +176,8 @@ def run_closed_loop(
             plant.step(torque, disturbance[k])
             if record_contacts and after_step:
                 record_contacts(k)
-        if progress and (k % _PROGRESS_EVERY == _PROGRESS_EVERY - 1 or k + 1 == steps):
-            progress(k % _PROGRESS_EVERY + 1)
+        if progress and (k % PROGRESS_EVERY == PROGRESS_EVERY - 1 or k + 1 == steps):
+            progress(k % PROGRESS_EVERY + 1)
 
 
 def run_each_compiled(
@@ -209,8 +209,8 @@ def run_each_compiled(
                 record(k, row[:, 0:3], row[:, 3:5], command, row[:, 14:16], row[:, 5:7], row[:, 16:18])
                 if on_contacts and k + 1 < steps:  # measured after the step (the state it started from)
                     on_contacts(k, slip[k - begin], normal_force[k - begin])
-                if progress and (k % _PROGRESS_EVERY == _PROGRESS_EVERY - 1 or k + 1 == steps):
-                    progress(k % _PROGRESS_EVERY + 1)
+                if progress and (k % PROGRESS_EVERY == PROGRESS_EVERY - 1 or k + 1 == steps):
+                    progress(k % PROGRESS_EVERY + 1)
     finally:  # the robots' states and the controller's handed back, also after an exception
         robots.finish()
 

@@ -48,7 +48,7 @@ from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.plant import BAD_TORQUE, MAX_VALUE, as_batch, mark_diverged, torque_input
 from ddmr_mj.mj.native import StepGuard
-from ddmr_mj.mj.plant import _INSTABILITY_WARNINGS, engine_error, instability
+from ddmr_mj.mj.plant import INSTABILITY_WARNINGS, engine_error, instability
 from ddmr_mj.mj.pose import axle_position, frame, place_robot, position_and_heading, unwrap_yaw
 from ddmr_mj.mj.robot import RobotModel
 from ddmr_mj.mj.settings import CONTACT_SENSORS, SENSOR_SIDES, contact_sensor_name
@@ -324,7 +324,7 @@ class EachRobot:
         self._inputs = (reference_pose, reference_velocity, disturbance, float(torque_limit))
         self.steps = len(reference_pose)
         controller.prepare(np.column_stack([plant.pose, plant.wheel_speeds]))
-        self._watched = np.array(_INSTABILITY_WARNINGS)
+        self._watched = np.array(INSTABILITY_WARNINGS)
         constants = (tuple(int(w.dof) for w in plant.robot.wheels), tuple(int(a) for a in plant._ctrl_columns))
         constants += (tuple(plant._signs.tolist()), tuple(plant._gears.tolist()), plant.robot.base_qpos_address)
         constants += (*frame(plant.robot), plant.timestep)

@@ -12,6 +12,7 @@ import math
 import mujoco
 import numpy as np
 
+from ddmr_mj.core.closed_loop import PROGRESS_EVERY
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.plant import BAD_TORQUE, MAX_VALUE, as_batch, mark_diverged, torque_input
@@ -20,9 +21,8 @@ from ddmr_mj.mj.pose import axle_position, frame, place_robot, pose_of_qpos, pos
 from ddmr_mj.mj.robot import RobotModel
 from ddmr_mj.mj.single import DONE, ENGINE_ERROR, REFUSED_TORQUE, WARNED, run_steps
 
-_PROGRESS_EVERY = 500  # steps between progress calls of run_single
 
-_INSTABILITY_WARNINGS = tuple(
+INSTABILITY_WARNINGS = tuple(
     int(w)
     for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
 )
@@ -37,7 +37,7 @@ _ALL_WARNINGS = np.arange(len(WARNING_NAMES))  # run_single returns to Python on
 
 def unstable(warning_counts: np.ndarray) -> bool:
     """Whether MuJoCo flagged (and reset) an unstable state: its bad qpos, qvel or qacc counters."""
-    bad_qpos, bad_qvel, bad_qacc = _INSTABILITY_WARNINGS
+    bad_qpos, bad_qvel, bad_qacc = INSTABILITY_WARNINGS
     return bool(warning_counts[bad_qpos] or warning_counts[bad_qvel] or warning_counts[bad_qacc])
 
 
@@ -48,8 +48,8 @@ def instability(warning_counts: np.ndarray, start: float, timestep: float) -> tu
     the run diverged at ``start``. A bad acceleration is found from a state that still is one: the
     run diverged at ``start + timestep``.
     """
-    names = [WARNING_NAMES[w] for w in _INSTABILITY_WARNINGS if warning_counts[w]]
-    bad_qpos, bad_qvel, _ = _INSTABILITY_WARNINGS
+    names = [WARNING_NAMES[w] for w in INSTABILITY_WARNINGS if warning_counts[w]]
+    bad_qpos, bad_qvel, _ = INSTABILITY_WARNINGS
     at = start if warning_counts[bad_qpos] or warning_counts[bad_qvel] else start + timestep
     return at, f"MuJoCo found a bad number in the state ({', '.join(names)}) and reset it"
 
@@ -288,7 +288,7 @@ class MujocoPlant:
         """
         if self._guard is None:
             self._guard = StepGuard(self.model, self.datas[0])
-        steps, chunk = len(log), 1 if contacts is not None else _PROGRESS_EVERY
+        steps, chunk = len(log), 1 if contacts is not None else PROGRESS_EVERY
         snapshots = np.zeros((1, self.model.nq)) if snapshots is None else snapshots
         state, no_sensors = np.empty(5), np.empty((0, self.model.nsensordata))
         controller.prepare(np.array([self.single_state()]))
@@ -318,7 +318,7 @@ class MujocoPlant:
                 elif event == REFUSED_TORQUE:
                     self.single_step(float(log[k, 16]), float(log[k, 17]), *disturbance[k].tolist())
                 k += event != DONE
-                if progress and (k % _PROGRESS_EVERY == 0 or k == steps) and k > reported:
+                if progress and (k % PROGRESS_EVERY == 0 or k == steps) and k > reported:
                     progress(k - reported)
                     reported = k
         finally:  # the controller's state handed back, also when the run stops with an exception
