@@ -21,6 +21,14 @@ if settings is not None:
     settings.load_profile("ci")
 
 
+@pytest.fixture(scope="session")
+def robot():
+    """The shipped robot (models/ddmr), loaded once per test process; tests read it, never change it."""
+    from ddmr_mj.mj.loading import load_robot
+
+    return load_robot()
+
+
 @pytest.fixture
 def edited_scene(tmp_path):
     """A function that writes a copy of an MJCF scene edited through ``mujoco.MjSpec``; returns its path."""

@@ -84,11 +84,6 @@ def test_minimum_maximum_and_clip_decide_ties_and_nan_as_numpy_does_on_arrays():
         assert (np.isnan(value) and np.isnan(expected)) or _bits(value) == _bits(expected), (x, low, high)
 
 
-@pytest.fixture(scope="module")
-def robot():
-    return dd.load_robot()
-
-
 def _alone_and_batched(law, *arrays):
     """``law`` on the whole batch, and on each row alone, stacked."""
     batch = law(*arrays)
@@ -157,6 +152,23 @@ def test_the_governor_moves_as_it_does_when_python_samples_the_reference(robot, 
     assert np.array_equal(runs[0], runs[1])
 
 
+def test_the_join_planned_once_per_distinct_start_is_each_starts_own(robot):
+    """A batch that repeats starts (a sweep's: a few starts under many disturbances) plans each
+    distinct start once; row by row, its joins are those each start plans alone."""
+    pose, velocity = RNG.normal(0, 1, (3, 3)), RNG.normal(0, 0.2, (3, 2))
+    order = [0, 1, 0, 2, 1, 0]
+    limits, function, _ = _limits_and_reference(robot, "circle")
+    batch = FeasibleGovernor(limits, function, robot.timestep)
+    batch.start(pose[order], velocity[order])
+    alone = []
+    for i in order:
+        governor = FeasibleGovernor(limits, function, robot.timestep)
+        governor.start(pose[i : i + 1], velocity[i : i + 1])
+        alone.append(governor.sigma)
+    assert len(set(np.concatenate(alone))) == 3  # three starts, three joins: a mix-up would show
+    assert np.array_equal(batch.sigma, np.concatenate(alone))
+
+
 def _closed_forms(name, time, speed, turn_rate, start):
     """The shipped references written out in NumPy: an independent check of reference_row."""
     x0, y0, theta0 = start
@@ -220,7 +232,7 @@ def test_every_feasible_cascade_runs_a_robot_alone_as_in_a_batch(robot):
     reference = dd.sample_reference("circle", duration=0.5, timestep=robot.timestep, start=(2.0, 1.0, 0.5))
     starts = np.array([[1.0, 1.0, 0.0, 0.0, 0.0], [2.5, 0.5, 1.0, 0.1, 0.0], [2.0, 1.0, 0.5, 0.0, 0.0]])
     for name in FEASIBLE_LAWS:
-        def run(rows):
+        def run(rows, name=name):
             cascade = FEASIBLE_LAWS[name](robot.params, limits, function, robot.timestep)
             plant = dd.AnalyticPlant(robot.params, timestep=robot.timestep, batch_size=len(starts[rows]))
             return dd.simulate(plant, cascade, reference, starts[rows], torque_limit=limits.motor_torque)

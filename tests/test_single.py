@@ -9,11 +9,6 @@ from ddmr_mj.core.controllers import InnerLawConfig
 from ddmr_mj.core.single import compiled_controller
 
 
-@pytest.fixture(scope="module")
-def robot():
-    return dd.load_robot()
-
-
 @pytest.mark.parametrize("coriolis", ["derived", "eq10", "eq33"])
 @pytest.mark.parametrize("inner", ["gftsmc", "smc"])
 @pytest.mark.parametrize("outer", ["paper", "corrected"])

@@ -19,11 +19,6 @@ STARTS = np.array([(1.0, -1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0, 0.0), (2.0, 
 FIELDS = ("pose", "wheel_speeds", "torque", "torque_command", "error", "command", "wheel_reference", "slip")
 
 
-@pytest.fixture(scope="module")
-def robot():
-    return dd.load_robot()
-
-
 def _plant(robot, name, batch):
     if name == "mujoco":
         return dd.MujocoPlant(robot, batch_size=batch)

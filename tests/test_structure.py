@@ -5,13 +5,7 @@ import pytest
 
 from ddmr_mj.core.analytic import coriolis_torque
 from ddmr_mj.mj.analysis import rolling_jacobian, wheel_space_dynamics
-from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.plant import MujocoPlant
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_robot()
 
 
 def test_projected_inertia_and_coriolis_equal_the_derived_model(robot):

@@ -10,8 +10,8 @@ import numpy as np
 
 from ddmr_mj.core import kernels
 from ddmr_mj.core.controllers import posture_error
-from ddmr_mj.core.feasible.limits import _positive, acceleration_scale_row, max_yaw_rate
 from ddmr_mj.core.feasible.laws import BoundedKinematicGFTSMC, bounded_outer_row
+from ddmr_mj.core.feasible.limits import _positive, acceleration_scale_row, max_yaw_rate
 from ddmr_mj.core.kernels import kernel
 from ddmr_mj.core.metrics import wrap_angle
 from ddmr_mj.core.references import reference_row
@@ -203,8 +203,18 @@ class FeasibleGovernor:
         """Re-planned approach: the join time sigma_0 whose coarse simulation (period ``plan_period``)
         of this governor reaches the paper's reference soonest; candidates: the nearest point and
         other candidates spread over one period (at most T/3 apart), or for a line over
-        [-T/2, d/v_n + v_n/a_g + T] ahead of the nearest point (see the class docstring)."""
-        ref, batch = self.reference, len(self.pose)
+        [-T/2, d/v_n + v_n/a_g + T] ahead of the nearest point (see the class docstring).
+
+        A robot's plan is a function of its start (pose and velocity) alone, so it is simulated once
+        per distinct start: a sweep's batch holds a few starts, each under many disturbances."""
+        starts = np.column_stack([self.pose, self.velocity])
+        _, first, inverse = np.unique(starts, axis=0, return_index=True, return_inverse=True)
+        return self._planned_join_of(first, count, plan_period, horizon)[inverse.reshape(-1)]
+
+    def _planned_join_of(self, robots, count, plan_period, horizon):
+        """:meth:`_planned_join` of the robots at indices ``robots``."""
+        ref, batch = self.reference, len(robots)
+        pose, velocity, sigma, factor = self.pose[robots], self.velocity[robots], self.sigma[robots], self.factor[robots]
         t_scale, v_n = self.time_scale, max(ref.max_speed, 1e-6)
         if math.isfinite(ref.period):
             # one period, candidates at most T/3 apart (at most 48)
@@ -217,18 +227,18 @@ class FeasibleGovernor:
             if self.plan_window is not None:
                 lo, hi = np.full(batch, self.plan_window[0]), np.full(batch, self.plan_window[1])
             else:
-                near, _, _ = ref.samples(self.sigma)
-                distance = np.hypot(near[:, 0] - self.pose[:, 0], near[:, 1] - self.pose[:, 1])
+                near, _, _ = ref.samples(sigma)
+                distance = np.hypot(near[:, 0] - pose[:, 0], near[:, 1] - pose[:, 1])
                 a_g = self.share * self.limits.max_acceleration
                 lo = np.full(batch, -0.5 * t_scale)
                 hi = distance / v_n + v_n / a_g + t_scale
             offsets = lo[:, None] + (hi - lo)[:, None] * np.arange(count)[None, :] / max(count - 1, 1)
-        sigma0 = (self.sigma[:, None] + offsets).ravel()
+        sigma0 = (sigma[:, None] + offsets).ravel()
         steps = int(round(horizon / plan_period))
-        pose, velocity = np.repeat(self.pose, count, axis=0), np.repeat(self.velocity, count, axis=0)
+        pose, velocity = np.repeat(pose, count, axis=0), np.repeat(velocity, count, axis=0)
         if ref.row >= 0:  # the whole coarse simulation in one compiled call
             last_bad = _planned_join_rows(
-                pose, velocity, sigma0.copy(), np.repeat(self.factor, count), count, steps, float(plan_period),
+                pose, velocity, sigma0.copy(), np.repeat(factor, count), count, steps, float(plan_period),
                 self.law.gains, self.row_constants, ref.row, ref.terms,
             )  # fmt: skip
         else:
