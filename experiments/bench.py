@@ -11,8 +11,10 @@ batch of 256 on mujoco.rollout, all cores, per robot-step), analytic_step_us (th
 batch of 1024, per robot-step), the ratios closed_loop_over_raw, feasible_over_raw and
 batch_over_rollout, sweep_runs_per_s (a 200-run sweep of 10 s runs, end to end), and
 sweep_over_rollout_paper / sweep_over_rollout_feasible (each cascade's 1000-run MuJoCo sweep, 10^7
-robot-steps, end to end, over open-loop rollout of as many robot-steps; 3 interleaved rounds: about
-6 of the bench's 8 minutes), and circle_end_to_end_s
+robot-steps, end to end, over open-loop rollout of as many robot-steps at rest), sweep_over_replay_*
+(the same sweep over open-loop rollout of its own robot-steps: 64 of its runs replayed from their
+recorded torques) and sweep_physics_over_rollout_* (the second floor over the first; 3 interleaved
+rounds: about 7 of the bench's 9 minutes), and circle_end_to_end_s
 (python -m experiments.circle --renderer egl in a process of its own, video included). Not a
 test: the figures depend on the machine; the ratios less so.
 """

@@ -14,9 +14,10 @@ from ddmr_mj.reports.sweep import Execution, run_sweep
 from ddmr_mj.studies.bench import (
     BenchConfig,
     bench,
+    replay_step_us,
     rollout_step_us,
     sweep_config,
-    sweep_physics_over_rollout,
+    sweep_replay,
     sweep_robot_steps,
 )
 
@@ -58,32 +59,42 @@ def circle_end_to_end_s(out: pathlib.Path) -> float:
 
 
 def sweep_over_rollout(config: BenchConfig, work: pathlib.Path) -> dict:
-    """``sweep_over_rollout_paper`` and ``_feasible``: the wall time of each cascade's sweep of
-    ``config.rollout_sweep_seeds`` seeds (10^7 robot-steps) on the MuJoCo robot, end to end (its
-    process pool, files and all), over what open-loop
-    ``mujoco.rollout`` takes for the same robot-steps (its per-robot-step figure, all cores, in the
-    same round); the median of ``config.sweep_rounds`` interleaved rounds."""
+    """Each cascade's sweep of ``config.rollout_sweep_seeds`` seeds (10^7 robot-steps) on the MuJoCo
+    robot, end to end (its process pool, files and all), against two floors of open-loop
+    ``mujoco.rollout`` on all cores, each measured in the same round as the sweep:
+
+    * ``sweep_over_rollout_<cascade>``: the sweep's wall time over rollout of as many robot-steps of
+      the robots at rest (:func:`~ddmr_mj.studies.bench.rollout_step_us`);
+    * ``sweep_over_replay_<cascade>``: over rollout of the same robot-steps, the sweep's own
+      motion: 64 of its runs replayed open loop from their recorded torques and disturbances
+      (:func:`~ddmr_mj.studies.bench.sweep_replay`), per robot-step. What the closed loop costs
+      beyond its physics;
+    * ``sweep_physics_over_rollout_<cascade>``: the second floor over the first, what the sweep's
+      motion costs MuJoCo beyond robots at rest.
+
+    Each the median of ``config.sweep_rounds`` interleaved rounds, with its rounds."""
     import os
 
     from ddmr_mj.mj.loading import load_robot
     from ddmr_mj.mj.settings import ModelSettings
 
     cold = load_robot(settings=ModelSettings(warmstart=False, contact_sensors=True))
+    threads = os.cpu_count() or 1
+    replays = {cascade: sweep_replay(config, cascade, Execution().batch_size) for cascade in ("paper", "feasible")}
     ratios: dict[str, list[float]] = {}
     for round_index in range(config.sweep_rounds):
-        for cascade in ("paper", "feasible"):
+        for cascade, replay in replays.items():
             sweep = sweep_config(config, cascade, plants=("mujoco",), seeds=config.rollout_sweep_seeds)
             begin = time.perf_counter()
-            folder = work / f"sweep-{cascade}-{round_index}"
-            _, ran = run_sweep(sweep, out=folder, execution=Execution(), progress=False)
+            _, ran = run_sweep(sweep, out=work / f"sweep-{cascade}-{round_index}", execution=Execution(), progress=False)
             elapsed = time.perf_counter() - begin
-            floor = rollout_step_us(cold, config.batch, config.steps, os.cpu_count() or 1) * 1e-6
-            ratios.setdefault(f"sweep_over_rollout_{cascade}", []).append(
-                elapsed / (floor * sweep_robot_steps(sweep, ran))
-            )
-            ratios.setdefault(f"sweep_physics_over_rollout_{cascade}", []).append(
-                sweep_physics_over_rollout(config, cascade)
-            )
+            at_rest = rollout_step_us(cold, config.batch, config.steps, threads) * 1e-6
+            own = replay_step_us(replay, threads) * 1e-6
+            robot_steps = sweep_robot_steps(sweep, ran)
+            for name, value in (("over_rollout", elapsed / (at_rest * robot_steps)),
+                                ("over_replay", elapsed / (own * robot_steps)),
+                                ("physics_over_rollout", own / at_rest)):  # fmt: skip
+                ratios.setdefault(f"sweep_{name}_{cascade}", []).append(value)
     result = {name: float(np.median(values)) for name, values in ratios.items()}
     result.update({name + "_rounds": [round(v, 3) for v in values] for name, values in ratios.items()})
     return result

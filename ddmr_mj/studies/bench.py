@@ -18,12 +18,12 @@ import numpy as np
 from mujoco import rollout
 
 from ddmr_mj.core.analytic import AnalyticPlant
-from ddmr_mj.core.arrays import apply_2x2
-from ddmr_mj.core.closed_loop import simulate
 from ddmr_mj.core.budget import sample_count
+from ddmr_mj.core.closed_loop import simulate
 from ddmr_mj.core.config import PAPER_STARTS, PLANTS, ExperimentConfig, SweepConfig
 from ddmr_mj.core.controllers import Cascade
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples
+from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.feasible import FEASIBLE_LAWS
 from ddmr_mj.core.references import sample_reference
 from ddmr_mj.core.summary import summarize
@@ -31,6 +31,7 @@ from ddmr_mj.mj.analysis import grip_torque, tyre_friction
 from ddmr_mj.mj.batch import _CONTROL, RolloutPlant
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.plant import MujocoPlant
+from ddmr_mj.mj.pose import position_and_heading
 from ddmr_mj.mj.settings import ModelSettings
 from ddmr_mj.studies.circle import robot_settings, torque_limits
 from ddmr_mj.studies.feasible import feasible_reference, traction_limits
@@ -197,33 +198,60 @@ def sweep_robot_steps(config: SweepConfig, runs: int) -> int:
     return runs * sample_count(duration, load_robot(config.robot.model, wheels=config.robot.wheels).timestep)
 
 
-def sweep_physics_over_rollout(config: BenchConfig, cascade: str, runs: int = 16) -> float:
-    """How much more physics a sweep's runs make MuJoCo do than :func:`rollout_step_us`'s robots at
-    rest: open-loop ``mujoco.rollout`` of ``runs`` of the sweep-over-rollout sweep's own runs (their
-    starts, the torque their closed loop applied, their disturbances), over the same number of
-    robot-steps of robots at rest, one thread each, back to back. The closed loop's own cost is
-    the sweep's figure over this one."""
+@dataclasses.dataclass(frozen=True)
+class SweepReplay:
+    """What makes open-loop ``mujoco.rollout`` repeat sampled runs of a sweep, robot-step for
+    robot-step: each run's cold model, its start state and, at every step, the torque its closed loop
+    applied and its disturbance (:func:`sweep_replay`)."""
+
+    models: list  # one cold MjModel per run
+    states: np.ndarray  # (runs, nstate): the start states, mjSTATE_FULLPHYSICS
+    control: np.ndarray  # (runs, steps, nu + nv): ctrl and qfrc_applied of each step
+
+
+def sweep_replay(config: BenchConfig, cascade: str, batch_size: int, per_task: int = 8) -> SweepReplay:
+    """The replay of the first ``per_task`` runs of each batch of the sweep-over-rollout sweep of
+    ``cascade`` (its batches of ``batch_size`` runs; at 128, 64 runs of its 1000), their closed loops
+    run once here with traces. Raises where the replay does not end where the closed loop did."""
     from ddmr_mj.core.sweep_plan import batch_tasks, plan_runs
-    from ddmr_mj.mj.batch import _CONTROL, RolloutPlant
     from ddmr_mj.studies.sweep import batch_inputs
 
     sweep = sweep_config(config, cascade, plants=("mujoco",), seeds=config.rollout_sweep_seeds)
-    task = batch_tasks(sweep, plan_runs(sweep), runs)[0]
-    _, setup, plant, starts, disturbance = batch_inputs(sweep, task.runs)
-    traces = summarize(plant, setup.make_cascade(), setup.reference, starts, disturbance,
-                       torque_limit=setup.torque_limit, record_traces=True).traces  # fmt: skip
-    replay = RolloutPlant(setup.robot, batch_size=len(task.runs), nthread=1)
-    replay.reset(starts[:, :3], apply_2x2(replay.params.inverse_kinematics, starts[:, 3:]))
-    steps = len(setup.reference.time) - 1
-    control = np.zeros((len(task.runs), steps, replay.model.nu + replay.model.nv))
-    control[:, :, replay._ctrl_columns] = traces.torque[:-1].transpose(1, 0, 2) * replay._signs / replay._gears
-    control[:, :, replay._force_columns] = disturbance[:-1].transpose(1, 0, 2) * replay._signs
-    try:
-        with rollout.Rollout(nthread=1) as pool:
-            begin = time.perf_counter()
-            pool.rollout(replay.model, [mujoco.MjData(replay.model)], replay._state, control, control_spec=_CONTROL)
-            own = time.perf_counter() - begin
-    finally:
-        replay.close()
-    at_rest = rollout_step_us(setup.robot, len(task.runs), steps, 1) * 1e-6 * len(task.runs) * steps
-    return own / at_rest
+    models, states, controls = [], [], []
+    for task in batch_tasks(sweep, plan_runs(sweep), batch_size):
+        _, setup, plant, starts, disturbance = batch_inputs(sweep, task.runs[:per_task], nthread=os.cpu_count() or 1)
+        try:
+            traces = summarize(plant, setup.make_cascade(), setup.reference, starts, disturbance,
+                               torque_limit=setup.torque_limit, record_traces=True).traces  # fmt: skip
+        finally:
+            plant.close()
+        control = np.zeros((plant.batch_size, len(traces.time) - 1, plant.model.nu + plant.model.nv))
+        control[:, :, plant._ctrl_columns] = traces.torque[:-1].transpose(1, 0, 2) * plant._signs / plant._gears
+        control[:, :, plant._force_columns] = disturbance[:-1].transpose(1, 0, 2) * plant._signs
+        if not np.all(np.isfinite(control)):
+            raise DdmrError(f"a {cascade} run to replay diverged: its robot-steps are not the sweep's")
+        replay = SweepReplay(plant.models, plant._initial.copy(), control)
+        last = _replayed(replay, 1)[:, -1]
+        position, _ = position_and_heading(plant.robot, last[:, 1 : 1 + plant.model.nq])
+        if not np.array_equal(position, traces.pose[-1, :, :2]):
+            raise DdmrError(f"the open-loop replay of the {cascade} runs does not end where their closed loops did")
+        models += replay.models
+        states.append(replay.states)
+        controls.append(replay.control)
+    return SweepReplay(models, np.concatenate(states), np.concatenate(controls))
+
+
+def _replayed(replay: SweepReplay, nthread: int) -> np.ndarray:
+    """The states (runs, steps, nstate) of ``replay`` rolled out on ``nthread`` threads."""
+    with rollout.Rollout(nthread=nthread) as pool:
+        states, _ = pool.rollout(replay.models, [mujoco.MjData(replay.models[0]) for _ in range(max(nthread, 1))],
+                                 replay.states, replay.control, control_spec=_CONTROL)  # fmt: skip
+    return states
+
+
+def replay_step_us(replay: SweepReplay, nthread: int) -> float:
+    """Open-loop ``mujoco.rollout`` of ``replay`` on ``nthread`` threads, per robot-step [us]."""
+    _replayed(SweepReplay(replay.models, replay.states, replay.control[:, :10]), nthread)  # warm-up
+    begin = time.perf_counter()
+    _replayed(replay, nthread)
+    return (time.perf_counter() - begin) / replay.control.shape[0] / replay.control.shape[1] * 1e6
