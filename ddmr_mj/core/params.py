@@ -22,7 +22,6 @@ import math
 import numpy as np
 
 from ddmr_mj.core.arrays import apply_2x2  # noqa: F401  (re-exported: the laws import it from here)
-
 from ddmr_mj.core.errors import DdmrError
 
 

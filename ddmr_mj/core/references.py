@@ -14,9 +14,9 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ddmr_mj.core import kernels
 from ddmr_mj.core.budget import check_samples, sample_count
 from ddmr_mj.core.errors import DdmrError
-from ddmr_mj.core import kernels
 from ddmr_mj.core.kernels import kernel
 from ddmr_mj.core.registry import Registry
 from ddmr_mj.core.schema import setting

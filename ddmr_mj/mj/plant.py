@@ -21,7 +21,6 @@ from ddmr_mj.mj.pose import axle_position, frame, place_robot, pose_of_qpos, pos
 from ddmr_mj.mj.robot import RobotModel
 from ddmr_mj.mj.single import DONE, ENGINE_ERROR, REFUSED_TORQUE, WARNED, run_steps
 
-
 INSTABILITY_WARNINGS = tuple(
     int(w)
     for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)

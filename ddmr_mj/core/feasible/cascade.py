@@ -9,7 +9,6 @@ import numpy as np
 from ddmr_mj.core import kernels
 from ddmr_mj.core.baselines import KanayamaComputedTorque
 from ddmr_mj.core.controllers import OuterCommand
-from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.feasible.governor import _NO_POSE, _NO_VELOCITY, FeasibleGovernor, _governor_row
 from ddmr_mj.core.feasible.laws import (
     BOUNDED_INNER_LAWS,
