@@ -95,12 +95,12 @@ def run_circle_experiment(
     ):
         write_config(run.work, "circle", config)
         with _progress(total_steps(config, robot.timestep), progress) as update:
-            # the feasible runs come first: their video renders in a second process while the rest runs
+            # the feasible runs come first: their video renders in worker processes while the rest runs
             result = run_circle(
                 config, progress=update, snapshot_every=stride, after_feasible=video and video.start_feasible
             )
         if video is not None and result.feasible is None:
-            video.start(result.reference, result.timestep, *_paper_actors(result, video_setting, stride))
+            video.start(result.reference, result.timestep, *_paper_tiles(result, video_setting, stride))
         circle.write_report(run.work, result, video=video and video.path.name, command=command)
         if video is not None:
             video.wait()
@@ -110,58 +110,64 @@ def run_circle_experiment(
 
 
 class _VideoJob:
-    """The circle video, rendered and written by a worker process while this one goes on.
+    """The circle video, rendered in parts by worker processes while this one goes on, then joined.
 
-    The worker gets plain arrays (the actors' qpos, the reference, the legend) and loads the robot
-    again from its file (a GL context does not cross processes); MuJoCo's backend is the one the
-    command line chose (``MUJOCO_GL`` is inherited).
+    Each worker gets plain arrays (the tiles' actors and errors, the reference, the legend) and
+    loads the robot again from its file (a GL context does not cross processes); MuJoCo's backend
+    is the one the command line chose (``MUJOCO_GL`` is inherited).
     """
 
     def __init__(self, pool, config: ExperimentConfig, path: pathlib.Path, stride: int, size):
         self.pool, self.config, self.path, self.stride, self.size = pool, config, path, stride, size
-        self.future = None
+        self.futures, self.parts = [], 1
 
     def start_feasible(self, feasible, robot, start_rows) -> None:
         """Start the video of the feasible runs (``run_circle``'s ``after_feasible``)."""
-        actors, legend = _feasible_actors(feasible, robot, start_rows, self.config.feasible.laws, self.stride)
-        self.start(feasible.reference, robot.timestep, actors, legend)
+        tiles = _feasible_tiles(feasible, robot, start_rows, self.config.feasible.laws, self.stride)
+        self.start(feasible.reference, robot.timestep, tiles, _legend(start_rows, ghosts=True))
 
-    def start(self, reference, timestep: float, actors, legend) -> None:
-        """Start rendering ``actors`` over ``reference`` (samples every ``timestep`` [s])."""
-        from ddmr_mj.reports.video import VideoRequest, render_video
+    def start(self, reference, timestep: float, tiles, legend) -> None:
+        """Start rendering ``tiles`` over ``reference`` (samples every ``timestep`` [s])."""
+        from ddmr_mj.reports.video import VideoRequest, render_video, video_parts
 
         request = VideoRequest(
             self.config.robot.model,
             self.config.robot.wheels,
             robot_settings(self.config),
-            actors,
+            tiles,
             legend,
-            np.arange(len(actors[0].qpos)) * self.stride * timestep,
+            np.arange(len(tiles[0].actors[0].qpos)) * self.stride * timestep,
             reference.pose[:, :2],
             self.size,
             1.0 / (self.stride * timestep),
             self.path,
         )
-        self.future = self.pool.submit(render_video, request)
+        self.parts = video_parts(request)
+        self.futures = [self.pool.submit(render_video, request, part, self.parts) for part in range(self.parts)]
 
     def wait(self) -> None:
-        if self.future is not None:
-            self.future.result()
+        """Wait for the video's parts and join them into its file."""
+        from ddmr_mj.reports.video import join_video
+
+        if self.futures:
+            for future in self.futures:
+                future.result()
+            join_video(self.path, self.parts)
 
 
 @contextlib.contextmanager
 def _video_job(config: ExperimentConfig, path: pathlib.Path, stride: int | None, size):
-    """A :class:`_VideoJob` on one spawned worker (none without a renderer); stopped or failed, the
-    worker is terminated (:func:`ddmr_mj.workers.executor`)."""
+    """A :class:`_VideoJob` on :data:`~ddmr_mj.reports.video.VIDEO_PARTS` spawned workers (none
+    without a renderer); stopped or failed, the workers are terminated (:func:`ddmr_mj.workers.executor`)."""
     if stride is None:
         yield None
         return
+    from ddmr_mj.reports.video import VIDEO_PARTS, prepare_worker
     from ddmr_mj.workers import executor
 
-    from ddmr_mj.reports.video import prepare_worker
-
-    with executor("process", workers=1) as pool:
-        pool.submit(prepare_worker)  # the worker imports while the first runs go on
+    with executor("process", workers=VIDEO_PARTS) as pool:
+        for _ in range(VIDEO_PARTS):
+            pool.submit(prepare_worker)  # the workers import while the first runs go on
         yield _VideoJob(pool, config, path, stride, size)
 
 
@@ -197,46 +203,63 @@ def _colour(index: int) -> tuple[float, float, float, float]:
     return VIDEO_COLOURS[index % len(VIDEO_COLOURS)]
 
 
-def _feasible_actors(feasible, robot, start_rows, laws, stride: int):
-    """The first feasible cascade from every start, the others from the first start: MuJoCo solid, analytic ghost."""
-    from ddmr_mj.mj.render import Actor, qpos_from_poses
+def _legend(start_rows, *, ghosts: bool) -> list[tuple[str, tuple[float, ...]]]:
+    """The video's key: a colour per start (the same in every tile), the ghost and the reference."""
+    from ddmr_mj.mj.render import GHOST_RGBA
 
-    actors, ghosts, legend = [], [], []
-    timestep = robot.timestep
+    legend = [(f"MuJoCo from {pose(start)}", _colour(i)) for i, start in enumerate(start_rows)]
+    if ghosts:
+        legend.append(("pale ghost: the analytic plant", (*GHOST_RGBA[:3], 1.0)))
+    legend.append(("white line: the reference", (1.0, 1.0, 1.0, 1.0)))
+    return legend + [("cm: each MuJoCo robot's distance from it", (0.6, 0.6, 0.6, 1.0))]
+
+
+def _position_errors(pose: np.ndarray, reference_pose: np.ndarray) -> np.ndarray:
+    """Distance [m] of each robot's P (frames, robots, 3) from the reference's (frames, 3)."""
+    return np.hypot(pose[..., 0] - reference_pose[:, None, 0], pose[..., 1] - reference_pose[:, None, 1])
+
+
+def _feasible_tiles(feasible, robot, start_rows, laws, stride: int):
+    """A tile per feasible cascade: its MuJoCo robot from every start, solid, each with its analytic ghost."""
+    from ddmr_mj.mj.render import Actor, qpos_from_poses
+    from ddmr_mj.reports.video import VideoTile
+
+    tiles = []
     for law in laws:
         solid = feasible.run(plant="mujoco", law=law).traces
         ghost = feasible.run(plant="analytic", law=law).traces
-        angles = np.cumsum(np.nan_to_num(ghost.wheel_speeds), axis=0)[::stride] * timestep
+        angles = np.cumsum(np.nan_to_num(ghost.wheel_speeds), axis=0)[::stride] * robot.timestep
         frames = len(solid.snapshots)
-        frame_times = np.arange(frames) * stride * timestep
-        for i, start in enumerate(start_rows):
-            if law != laws[0] and i > 0:
-                continue
-            colour = _colour(len(actors))
-            actors.append(
-                Actor(solid.snapshots[:, i], colour, frame_times < np.nan_to_num(solid.diverged_at[i], nan=np.inf))
-            )
+        frame_times = np.arange(frames) * stride * robot.timestep
+        actors, ghosts = [], []
+        for i in range(len(start_rows)):
+            visible = frame_times < np.nan_to_num(solid.diverged_at[i], nan=np.inf)
+            actors.append(Actor(solid.snapshots[:, i], _colour(i), visible))
             qpos = qpos_from_poses(robot, ghost.pose[::stride, i][:frames], angles[:frames, i])
-            ghosts.append(Actor(qpos, colour, np.isfinite(ghost.pose[::stride, i, 0][:frames]), ghost=True))
-            legend.append((f"{LAW_NAMES[law]}, start {pose(start)}", colour))
-    legend.append(("translucent: the analytic plant, same law and start", (0.8, 0.8, 0.8, 1.0)))
-    return actors + ghosts, legend
+            ghosts.append(Actor(qpos, _colour(i), np.isfinite(ghost.pose[::stride, i, 0][:frames]), ghost=True))
+        errors = _position_errors(solid.pose[::stride][:frames], feasible.reference.pose[::stride][:frames])
+        colours = [_colour(i) for i in range(len(start_rows))]
+        tiles.append(VideoTile(LAW_NAMES[law], actors + ghosts, colours, errors))
+    return tiles
 
 
-def _paper_actors(result: CircleResult, setting: str, stride: int):
+def _paper_tiles(result: CircleResult, setting: str, stride: int):
+    """One tile: the paper cascade's MuJoCo robot from every start under torque ``setting``."""
     from ddmr_mj.mj.render import Actor
+    from ddmr_mj.reports.video import VideoTile
 
     config = result.config
     shown = result.run(plant="mujoco", torque_setting=setting, outer=config.outer_laws[0], inner=config.inner_laws[0])
-    frame_times = np.arange(len(shown.traces.snapshots)) * stride * result.timestep
-    actors, legend = [], []
-    for i, start in enumerate(result.start_rows):
-        visible = frame_times < np.nan_to_num(shown.diverged_at[i], nan=np.inf)
-        actors.append(Actor(shown.traces.snapshots[:, i], _colour(i), visible))
-        legend.append(
-            (f"paper cascade, {config.inner_laws[0].upper()}, {setting} torque, start {pose(start)}", _colour(i))
-        )
-    return actors, legend
+    frames = len(shown.traces.snapshots)
+    frame_times = np.arange(frames) * stride * result.timestep
+    actors = [
+        Actor(shown.traces.snapshots[:, i], _colour(i), frame_times < np.nan_to_num(shown.diverged_at[i], nan=np.inf))
+        for i in range(len(result.start_rows))
+    ]
+    errors = _position_errors(shown.traces.pose[::stride][:frames], result.reference.pose[::stride][:frames])
+    colours = [_colour(i) for i in range(len(result.start_rows))]
+    title = f"paper cascade, {config.inner_laws[0].upper()}, {setting} torque"
+    return [VideoTile(title, actors, colours, errors)], _legend(result.start_rows, ghosts=False)
 
 
 def run_validation_experiment(config: ValidationConfig, *, out) -> tuple[pathlib.Path, dict]:
