@@ -147,7 +147,9 @@ def _files(folder):
 
 
 def _without_command(markdown: bytes) -> list[bytes]:
-    return [line for line in markdown.splitlines() if not line.startswith(b"Reproduce with `python -m experiments.circle")]
+    return [
+        line for line in markdown.splitlines() if not line.startswith(b"Reproduce with `python -m experiments.circle")
+    ]
 
 
 def test_runs_never_overwrite_and_a_failed_run_leaves_nothing(tmp_path):

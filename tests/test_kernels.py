@@ -23,7 +23,12 @@ from ddmr_mj.core.stacked import StackedCascade
 RNG = np.random.default_rng(7)
 # ordinary values, tiny ones (the fractional powers near zero), large ones, and the special cases
 VALUES = np.concatenate(
-    [RNG.normal(0, 3, 4000), RNG.normal(0, 1e-4, 1000), RNG.uniform(-50, 50, 1000), [0.0, -0.0, np.nan, np.inf, -np.inf]]
+    [
+        RNG.normal(0, 3, 4000),
+        RNG.normal(0, 1e-4, 1000),
+        RNG.uniform(-50, 50, 1000),
+        [0.0, -0.0, np.nan, np.inf, -np.inf],
+    ]
 )
 
 
@@ -109,7 +114,9 @@ def test_every_outer_law_gives_a_row_the_same_bits_alone_and_in_a_batch():
 
 def test_every_inner_law_gives_a_row_the_same_bits_alone_and_in_a_batch(robot):
     speeds, references, accelerations = _rows(6, 2, 5.0), _rows(6, 2, 5.0), _rows(6, 2, 50.0)
-    laws = [INNER_LAWS[name](robot.params, InnerLawConfig(coriolis=c)) for name in INNER_LAWS for c in ("derived", "eq33")]
+    laws = [
+        INNER_LAWS[name](robot.params, InnerLawConfig(coriolis=c)) for name in INNER_LAWS for c in ("derived", "eq33")
+    ]
     laws += [BOUNDED_INNER_LAWS[name](robot.params, 1.0, robot.timestep) for name in BOUNDED_INNER_LAWS]
     for law in laws:
         batch, alone = _alone_and_batched(law, speeds, references, accelerations)
@@ -232,6 +239,7 @@ def test_every_feasible_cascade_runs_a_robot_alone_as_in_a_batch(robot):
     reference = dd.sample_reference("circle", duration=0.5, timestep=robot.timestep, start=(2.0, 1.0, 0.5))
     starts = np.array([[1.0, 1.0, 0.0, 0.0, 0.0], [2.5, 0.5, 1.0, 0.1, 0.0], [2.0, 1.0, 0.5, 0.0, 0.0]])
     for name in FEASIBLE_LAWS:
+
         def run(rows, name=name):
             cascade = FEASIBLE_LAWS[name](robot.params, limits, function, robot.timestep)
             plant = dd.AnalyticPlant(robot.params, timestep=robot.timestep, batch_size=len(starts[rows]))

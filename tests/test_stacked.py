@@ -49,7 +49,12 @@ def test_stacked_paper_cascades_equal_separate_runs(robot, plant_name):
     mujoco = plant_name == "mujoco"
     options = dict(torque_limit=1.0, measure_contacts=mujoco)
     batch = dd.simulate(
-        _plant(robot, plant_name, stacked.batch_size), stacked, reference, np.tile(STARTS, (3, 1)), disturbance, **options
+        _plant(robot, plant_name, stacked.batch_size),
+        stacked,
+        reference,
+        np.tile(STARTS, (3, 1)),
+        disturbance,
+        **options,
     )
     for pair, block in zip(pairs, split_traces(batch, stacked.sizes)):
         alone = dd.simulate(

@@ -149,9 +149,16 @@ def test_the_batched_mujoco_plants_compiled_loops_give_the_step_by_step_numbers(
         return FEASIBLE_LAWS["gftsmc"](robot.params, limits, function, robot.timestep)
 
     runs = [
-        summarize(RolloutPlant(robot, batch_size=4, nthread=nthread), wrap(cascade()), reference, starts, disturbance,
-                  grip_coefficient=np.full(2, robot.params.wheel_radius), measure_contacts=True,
-                  record_traces=True)  # fmt: skip
+        summarize(
+            RolloutPlant(robot, batch_size=4, nthread=nthread),
+            wrap(cascade()),
+            reference,
+            starts,
+            disturbance,
+            grip_coefficient=np.full(2, robot.params.wheel_radius),
+            measure_contacts=True,
+            record_traces=True,
+        )  # fmt: skip
         for wrap in (lambda c: c, opaque)
     ]
     compiled, stepped = runs

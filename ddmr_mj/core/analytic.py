@@ -175,8 +175,9 @@ class AnalyticPlant:
         self._dry_friction = (
             DryFriction(params.inverse_wheel_space_inertia, self._friction_rows, self._disks) if rows else None
         )
-        params_terms = kernels.matrix_entries(params.forward_kinematics), kernels.matrix_entries(
-            params.inverse_wheel_space_inertia
+        params_terms = (
+            kernels.matrix_entries(params.forward_kinematics),
+            kernels.matrix_entries(params.inverse_wheel_space_inertia),
         )
         coefficient = params.coriolis_coefficient if self.coriolis == "derived" else params.paper_coriolis_coefficient
         damping = (math.nan, math.nan) if self._damping is None else tuple(float(d) for d in self._damping)

@@ -181,8 +181,15 @@ def run_closed_loop(
 
 
 def run_each_compiled(
-    plant, controller, reference: ReferenceSamples, starts: np.ndarray, disturbance: np.ndarray, torque_limit: float,
-    record: Callable, on_contacts: Callable | None = None, progress: Callable[[int], None] | None = None,
+    plant,
+    controller,
+    reference: ReferenceSamples,
+    starts: np.ndarray,
+    disturbance: np.ndarray,
+    torque_limit: float,
+    record: Callable,
+    on_contacts: Callable | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> None:
     """:func:`run_closed_loop` for a plant that runs each robot's loop compiled whole (``each_robot``,
     :class:`ddmr_mj.mj.batch.EachRobot`) and a compiled controller of the cascade: the robots run

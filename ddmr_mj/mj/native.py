@@ -34,7 +34,9 @@ from ddmr_mj.core.kernels import kernel
 def _library() -> ctypes.CDLL:
     """The ``libmujoco`` shipped inside the ``mujoco`` package (already loaded by its bindings)."""
     folder = pathlib.Path(mujoco.__file__).parent
-    found = [path for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll") for path in sorted(folder.glob(pattern))]
+    found = [
+        path for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll") for path in sorted(folder.glob(pattern))
+    ]
     if not found:
         raise DdmrError(f"MuJoCo's C library is not in {folder}: the compiled closed loop needs it")
     library = ctypes.CDLL(str(found[0]))

@@ -86,7 +86,9 @@ def sweep_over_rollout(config: BenchConfig, work: pathlib.Path) -> dict:
         for cascade, replay in replays.items():
             sweep = sweep_config(config, cascade, plants=("mujoco",), seeds=config.rollout_sweep_seeds)
             begin = time.perf_counter()
-            _, ran = run_sweep(sweep, out=work / f"sweep-{cascade}-{round_index}", execution=Execution(), progress=False)
+            _, ran = run_sweep(
+                sweep, out=work / f"sweep-{cascade}-{round_index}", execution=Execution(), progress=False
+            )
             elapsed = time.perf_counter() - begin
             at_rest = rollout_step_us(cold, config.batch, config.steps, threads) * 1e-6
             own = replay_step_us(replay, threads) * 1e-6

@@ -43,7 +43,9 @@ class BenchConfig:
     batch: int = 256  # robots of the closed-loop MuJoCo batch
     analytic_batch: int = 1024  # robots of the analytic batch
     sweep_seeds: int = 25  # the sweep: 25 seeds x 2 starts x 2 laws x 2 plants = 200 runs
-    rollout_sweep_seeds: int = 250  # each sweep over rollout: 250 seeds x 2 starts x 2 laws = 10^3 runs, 10^7 robot-steps
+    rollout_sweep_seeds: int = (
+        250  # each sweep over rollout: 250 seeds x 2 starts x 2 laws = 10^3 runs, 10^7 robot-steps
+    )
     sweep_duration: float = 10.0  # [s] of each sweep run
     rounds: int = 5  # rounds of every measurement; figures and ratios are medians over them
     sweep_rounds: int = 3  # rounds of the sweep-over-rollout figures (each: both cascades' MuJoCo sweeps)

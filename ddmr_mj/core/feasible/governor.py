@@ -214,7 +214,12 @@ class FeasibleGovernor:
     def _planned_join_of(self, robots, count, plan_period, horizon):
         """:meth:`_planned_join` of the robots at indices ``robots``."""
         ref, batch = self.reference, len(robots)
-        pose, velocity, sigma, factor = self.pose[robots], self.velocity[robots], self.sigma[robots], self.factor[robots]
+        pose, velocity, sigma, factor = (
+            self.pose[robots],
+            self.velocity[robots],
+            self.sigma[robots],
+            self.factor[robots],
+        )
         t_scale, v_n = self.time_scale, max(ref.max_speed, 1e-6)
         if math.isfinite(ref.period):
             # one period, candidates at most T/3 apart (at most 48)

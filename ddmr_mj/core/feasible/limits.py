@@ -219,6 +219,13 @@ def _acceleration_scales(velocity, acceleration, budget, kinematics, inertia, co
     out = np.empty(len(velocity))
     for i in range(len(velocity)):
         out[i] = acceleration_scale_row(
-            velocity[i, 0], velocity[i, 1], acceleration[i, 0], acceleration[i, 1], budget, kinematics, inertia, coefficient
+            velocity[i, 0],
+            velocity[i, 1],
+            acceleration[i, 0],
+            acceleration[i, 1],
+            budget,
+            kinematics,
+            inertia,
+            coefficient,
         )
     return out

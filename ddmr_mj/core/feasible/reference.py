@@ -39,7 +39,9 @@ class ReferenceFunction:
         self.terms = (self.speed, self.turn_rate) + tuple(float(v) for v in self.start)
         self.period = float(period(self.speed, self.turn_rate))
         if not self.period > 0:
-            raise DdmrError(f"the period of reference {name!r} must be positive (inf if it never repeats), got {self.period}")
+            raise DdmrError(
+                f"the period of reference {name!r} must be positive (inf if it never repeats), got {self.period}"
+            )
         probe = self.samples(np.linspace(0.0, self.period if math.isfinite(self.period) else 10.0, 4001))
         self.max_speed = float(np.max(np.abs(probe[1][:, 0])))
         self.max_turn_rate = float(np.max(np.abs(probe[1][:, 1])))
@@ -53,7 +55,11 @@ class ReferenceFunction:
         h, n = 1e-4, len(sigma)
         # one call for the three sample sets (a reference is sampled element by element)
         both = self._sample(
-            self.name, np.concatenate([sigma, sigma + h, sigma - h]), speed=self.speed, turn_rate=self.turn_rate, start=self.start
+            self.name,
+            np.concatenate([sigma, sigma + h, sigma - h]),
+            speed=self.speed,
+            turn_rate=self.turn_rate,
+            start=self.start,
         )
         velocity = both.velocity
         return both.pose[:n], velocity[:n], (velocity[n : 2 * n] - velocity[2 * n :]) / (2 * h)
