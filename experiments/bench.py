@@ -24,11 +24,14 @@ from __future__ import annotations
 import json
 import sys
 
+from ddmr_mj.app.registry import EXPERIMENTS
 from ddmr_mj.cli import ArgumentParser, run_main, select_renderer
+
+EXPERIMENT = EXPERIMENTS["bench"]
 
 
 def main(argv=None) -> None:
-    parser = ArgumentParser(prog="python -m experiments.bench", description=__doc__.split("\n")[0])
+    parser = ArgumentParser(prog=EXPERIMENT.command, description=__doc__.split("\n")[0])
     parser.add_argument("--out", default="runs", help="folder that receives the new run folder (default: runs)")
     parser.add_argument(
         "--no-sweep", action="store_true", help="skip the end-to-end figures (the sweeps and the circle experiment)"
@@ -36,9 +39,8 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     select_renderer("none")
     from ddmr_mj.reports.bench import run_bench_experiment
-    from ddmr_mj.studies.bench import BenchConfig
 
-    folder, result = run_bench_experiment(BenchConfig(), out=args.out, sweep=not args.no_sweep)
+    folder, result = run_bench_experiment(EXPERIMENT.config_class(), out=args.out, sweep=not args.no_sweep)
     print(f"run folder: {folder}")
     print(json.dumps(result))
 

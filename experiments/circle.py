@@ -11,12 +11,15 @@ from __future__ import annotations
 import shlex
 import sys
 
+from ddmr_mj.app.registry import EXPERIMENTS
 from ddmr_mj.cli import RENDERERS, config_from_args, config_parser, run_main, select_renderer
-from ddmr_mj.core.config import TORQUE_SETTINGS, ExperimentConfig
+from ddmr_mj.core.config import TORQUE_SETTINGS
+
+EXPERIMENT = EXPERIMENTS["circle"]
 
 
 def parser():
-    p = config_parser("python -m experiments.circle", __doc__.split("\n")[0], ExperimentConfig)
+    p = config_parser(EXPERIMENT.command, __doc__.split("\n")[0], EXPERIMENT.config_class)
     video = p.add_argument_group("video")
     video.add_argument("--renderer", default="egl", help=f"MuJoCo GL backend: {', '.join(RENDERERS)} (default: egl)")
     video.add_argument("--fps", type=float, default=25.0, help="frames per simulated second, at least 25 (default: 25)")
@@ -35,10 +38,10 @@ def parser():
 def main(argv=None) -> None:
     args = parser().parse_args(argv)
     select_renderer(args.renderer)  # before mujoco is imported
-    from ddmr_mj.reports.experiments import run_circle_experiment
+    from ddmr_mj.app.runners import run_circle_experiment
 
-    config = config_from_args(args, ExperimentConfig, "circle")
-    command = "python -m experiments.circle " + shlex.join(argv if argv is not None else sys.argv[1:])
+    config = config_from_args(args, EXPERIMENT.config_class, EXPERIMENT.name)
+    command = EXPERIMENT.command + " " + shlex.join(argv if argv is not None else sys.argv[1:])
     folder = run_circle_experiment(
         config,
         out=args.out,

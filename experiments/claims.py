@@ -9,15 +9,17 @@ from __future__ import annotations
 
 import sys
 
+from ddmr_mj.app.registry import EXPERIMENTS
 from ddmr_mj.cli import config_from_args, config_parser, run_main
-from ddmr_mj.core.config import ExperimentConfig
+
+EXPERIMENT = EXPERIMENTS["claims"]
 
 
 def main(argv=None) -> None:
-    args = config_parser("python -m experiments.claims", __doc__.split("\n")[0], ExperimentConfig).parse_args(argv)
-    from ddmr_mj.reports.experiments import run_claims_experiment
+    args = config_parser(EXPERIMENT.command, __doc__.split("\n")[0], EXPERIMENT.config_class).parse_args(argv)
+    from ddmr_mj.app.runners import run_claims_experiment
 
-    folder = run_claims_experiment(config_from_args(args, ExperimentConfig, "claims"), out=args.out)
+    folder = run_claims_experiment(config_from_args(args, EXPERIMENT.config_class, EXPERIMENT.name), out=args.out)
     print(f"report: {folder / 'claims.md'}")
 
 

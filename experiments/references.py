@@ -11,18 +11,20 @@ from __future__ import annotations
 
 import sys
 
+from ddmr_mj.app.registry import EXPERIMENTS
 from ddmr_mj.cli import config_from_args, config_parser, run_main, select_renderer
-from ddmr_mj.core.config import ReferencesConfig
+
+EXPERIMENT = EXPERIMENTS["references"]
 
 
 def main(argv=None) -> None:
-    p = config_parser("python -m experiments.references", __doc__.split("\n")[0], ReferencesConfig)
+    p = config_parser(EXPERIMENT.command, __doc__.split("\n")[0], EXPERIMENT.config_class)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = p.parse_args(argv)
     select_renderer("none")
-    from ddmr_mj.reports.experiments import run_references_experiment
+    from ddmr_mj.app.runners import run_references_experiment
 
-    config = config_from_args(args, ReferencesConfig, "references")
+    config = config_from_args(args, EXPERIMENT.config_class, EXPERIMENT.name)
     folder = run_references_experiment(config, out=args.out, progress=not args.no_progress)
     print(f"report: {folder / 'references.md'}")
 

@@ -10,15 +10,17 @@ from __future__ import annotations
 
 import sys
 
+from ddmr_mj.app.registry import EXPERIMENTS
 from ddmr_mj.cli import config_from_args, config_parser, run_main
-from ddmr_mj.core.config import SmcStepConfig
+
+EXPERIMENT = EXPERIMENTS["smc_step"]
 
 
 def main(argv=None) -> None:
-    args = config_parser("python -m experiments.smc_step", __doc__.split("\n")[0], SmcStepConfig).parse_args(argv)
-    from ddmr_mj.reports.experiments import run_smc_step_experiment
+    args = config_parser(EXPERIMENT.command, __doc__.split("\n")[0], EXPERIMENT.config_class).parse_args(argv)
+    from ddmr_mj.app.runners import run_smc_step_experiment
 
-    folder = run_smc_step_experiment(config_from_args(args, SmcStepConfig, "smc_step"), out=args.out)
+    folder = run_smc_step_experiment(config_from_args(args, EXPERIMENT.config_class, EXPERIMENT.name), out=args.out)
     print(f"report: {folder / 'smc_step.md'}")
 
 

@@ -14,14 +14,16 @@ from __future__ import annotations
 import pathlib
 import sys
 
+from ddmr_mj.app.registry import EXPERIMENTS
 from ddmr_mj.cli import config_from_args, config_parser, run_main, select_renderer
-from ddmr_mj.core.config import SweepConfig
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.schema import leaves
 
+EXPERIMENT = EXPERIMENTS["sweep"]
+
 
 def main(argv=None) -> None:
-    p = config_parser("python -m experiments.sweep", __doc__.split("\n")[0], SweepConfig)
+    p = config_parser(EXPERIMENT.command, __doc__.split("\n")[0], EXPERIMENT.config_class)
     run = p.add_argument_group("execution (changes no number)")
     run.add_argument("--resume", default=None, help="go on with this sweep folder (its configuration; no config flags)")
     run.add_argument("--executor", default="process", help="serial, process (default) or dask")
@@ -36,11 +38,11 @@ def main(argv=None) -> None:
 
     config = None
     if args.resume is not None:
-        given = [leaf.path for leaf in leaves(SweepConfig) if getattr(args, leaf.path) is not None]
+        given = [leaf.path for leaf in leaves(EXPERIMENT.config_class) if getattr(args, leaf.path) is not None]
         if given or args.config:
             raise DdmrError("--resume takes the folder's own configuration: give no configuration flags with it")
     else:
-        config = config_from_args(args, SweepConfig, "sweep")
+        config = config_from_args(args, EXPERIMENT.config_class, EXPERIMENT.name)
     execution = Execution(
         executor=args.executor,
         workers=args.workers,

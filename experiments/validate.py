@@ -9,15 +9,19 @@ from __future__ import annotations
 
 import sys
 
+from ddmr_mj.app.registry import EXPERIMENTS
 from ddmr_mj.cli import config_from_args, config_parser, run_main
-from ddmr_mj.core.config import ValidationConfig
+
+EXPERIMENT = EXPERIMENTS["validate"]
 
 
 def main(argv=None) -> None:
-    args = config_parser("python -m experiments.validate", __doc__.split("\n")[0], ValidationConfig).parse_args(argv)
-    from ddmr_mj.reports.experiments import run_validation_experiment
+    args = config_parser(EXPERIMENT.command, __doc__.split("\n")[0], EXPERIMENT.config_class).parse_args(argv)
+    from ddmr_mj.app.runners import run_validation_experiment
 
-    folder, payload = run_validation_experiment(config_from_args(args, ValidationConfig, "validate"), out=args.out)
+    folder, payload = run_validation_experiment(
+        config_from_args(args, EXPERIMENT.config_class, EXPERIMENT.name), out=args.out
+    )
     worst = max(row["position_gap_fraction"] for row in payload["profiles"].values())
     print(f"worst open-loop gap {worst * 100:.3f} % of path length; report: {folder / 'validation.md'}")
 

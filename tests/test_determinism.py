@@ -25,6 +25,7 @@ RUNS = {
     "grid": ["--references", "circle", "--distances", "1", "--bearings", "1", "--heading-errors", "0",
              "--feasible.duration", "0.5", "--converge-by", "0.5", "--no-progress"],
     "sweep": ["--seeds", "2", "--cascades", "paper", "--duration", "0.3", "--executor", "serial", "--no-progress"],
+    "claims": ["--duration", "0.1"],
 }  # fmt: skip
 
 

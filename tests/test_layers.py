@@ -10,9 +10,10 @@ WRITERS = ("write_text", "write_bytes", "savefig", "savez", "savez_compressed", 
 
 # layer -> (top-level modules it may not import, ddmr_mj subpackages it may not import)
 RULES = {
-    "core": ({"mujoco", "matplotlib", "mediapy", "tqdm"}, {"mj", "studies", "reports", "cli"}),
-    "mj": ({"matplotlib", "mediapy", "tqdm"}, {"studies", "reports", "cli"}),
-    "studies": ({"matplotlib", "mediapy", "tqdm"}, {"reports", "cli"}),
+    "core": ({"mujoco", "matplotlib", "mediapy", "tqdm"}, {"mj", "studies", "reports", "app", "cli"}),
+    "mj": ({"matplotlib", "mediapy", "tqdm"}, {"studies", "reports", "app", "cli"}),
+    "studies": ({"matplotlib", "mediapy", "tqdm"}, {"reports", "app", "cli"}),
+    "reports": (set(), {"app", "cli"}),
 }
 
 
@@ -64,6 +65,7 @@ def test_every_layer_keeps_to_its_imports():
         ("mj", "import matplotlib.pyplot as plt\n", "imports matplotlib.pyplot"),
         ("studies", "from ddmr_mj.reports.format import write_json\n", "imports ddmr_mj.reports.format"),
         ("studies", "def f(path):\n    path.write_text('x')\n", "writes a file"),
+        ("reports", "from ddmr_mj.app.runners import run_grid_experiment\n", "imports ddmr_mj.app.runners"),
     ],
 )
 def test_the_rule_would_catch_a_layer_that_breaks_it(tmp_path, layer, source, expected):
@@ -76,11 +78,14 @@ def test_the_rule_would_catch_a_layer_that_breaks_it(tmp_path, layer, source, ex
 
 
 def test_importing_the_package_does_not_import_mujoco():
-    """So that a command line can still choose the GL backend (MUJOCO_GL) after ``import ddmr_mj``."""
+    """So that a command line can still choose the GL backend (MUJOCO_GL) after ``import ddmr_mj``
+    and its experiment's entry in the registry."""
     import subprocess
     import sys
 
-    script = "import sys, ddmr_mj, ddmr_mj.cli, ddmr_mj.core.config; print('mujoco' in sys.modules)"
+    script = (
+        "import sys, ddmr_mj, ddmr_mj.cli, ddmr_mj.core.config, ddmr_mj.app.registry; print('mujoco' in sys.modules)"
+    )
     assert (
         subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout.strip()
         == "False"
