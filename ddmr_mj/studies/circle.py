@@ -26,10 +26,10 @@ from ddmr_mj.core.stacked import StackedCascade, split_traces
 from ddmr_mj.core.traces import Traces, divergence, robot_warnings
 from ddmr_mj.mj.analysis import extended_terms, grip_torque, tyre_friction
 from ddmr_mj.mj.loading import load_robot
-from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.robot import RobotModel
 from ddmr_mj.mj.settings import ModelSettings
 from ddmr_mj.studies.feasible import FeasibleResult, feasible_steps, per_run_progress, run_feasible, traction_limits
+from ddmr_mj.studies.plants import make_plant
 
 # Table 2 and Table 3 of the paper (its "GFTSMC-GTFSMC" and "GFTSMC-SMC" columns): ITSE, IAE, ITAE.
 PAPER_TABLE2 = {
@@ -181,7 +181,8 @@ def run_circle(
     params, timestep = robot.params, robot.timestep
     nominal = None
     if "gftsmc" in config.inner_laws:
-        # Eq. (35) is a statement about the paper's law on the undisturbed loop: check it on one.
+        # Eq. (35) is a statement about the paper's law on the undisturbed loop of the paper's own
+        # (ideal) model: checked on that one, not on the extended model make_plant builds.
         plant = AnalyticPlant(params, timestep=timestep, batch_size=len(starts), coriolis=config.analytic_coriolis)
         nominal = simulate(
             plant, make_cascade(config, params, "paper", "gftsmc", timestep), reference, starts, progress=progress
@@ -213,25 +214,15 @@ def _paper_runs(config, robots, limits, reference, starts, disturbance, progress
     the runs come out in the order setting, outer law, inner law, plant.
     """
     params, timestep = robots["unlimited"].params, robots["unlimited"].timestep
-    scrub, castors = contact_terms
     pairs = [(outer, inner) for outer in config.outer_laws for inner in config.inner_laws]
     done = {}
     for setting, limit in limits.items():
         for plant_name in PLANTS:
             is_mujoco = plant_name == "mujoco"
             batch = len(pairs) * len(starts)
-            if is_mujoco:
-                plant = MujocoPlant(robots[setting], batch_size=batch)
-            else:
-                plant = AnalyticPlant(
-                    params,
-                    timestep=timestep,
-                    batch_size=batch,
-                    coriolis=config.analytic_coriolis,
-                    joint_terms=robots[setting].joint_terms,  # extended model: the file's joint terms
-                    scrub=scrub,  # its tyres' scrub
-                    castors=castors,  # and its castor's drag
-                )
+            plant = make_plant(
+                plant_name, robots[setting], batch, coriolis=config.analytic_coriolis, contact_terms=contact_terms
+            )
             cascade = StackedCascade(
                 [make_cascade(config, params, outer, inner, timestep) for outer, inner in pairs],
                 [len(starts)] * len(pairs),

@@ -14,7 +14,6 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ddmr_mj.core.analytic import AnalyticPlant
 from ddmr_mj.core.budget import sample_count
 from ddmr_mj.core.closed_loop import simulate
 from ddmr_mj.core.config import PLANTS, ExperimentConfig
@@ -25,8 +24,8 @@ from ddmr_mj.core.references import REFERENCES, ReferenceConfig, ReferenceSample
 from ddmr_mj.core.stacked import split_traces
 from ddmr_mj.core.traces import divergence, robot_warnings
 from ddmr_mj.mj.analysis import extended_terms
-from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.robot import RobotModel
+from ddmr_mj.studies.plants import make_plant
 
 # Shares of the motor torque and of the lateral grip the slowed reference may need: the governor's
 # own (FeasibleGovernor's defaults), so that the reference it follows is within its budget.
@@ -95,19 +94,7 @@ def run_feasible(
         # Every law on one plant as one batch (each law on its own rows): one plant step a sample for all.
         batch = len(laws) * len(initial)
         is_mujoco = plant_name == "mujoco"
-        plant = (
-            MujocoPlant(robot, batch_size=batch)
-            if is_mujoco
-            else AnalyticPlant(
-                robot.params,
-                timestep=timestep,
-                batch_size=batch,
-                coriolis=config.analytic_coriolis,
-                joint_terms=robot.joint_terms,  # the extended model: the robot file's damping, friction, limits
-                scrub=scrub,
-                castors=castors,
-            )
-        )
+        plant = make_plant(plant_name, robot, batch, coriolis=config.analytic_coriolis, contact_terms=(scrub, castors))
         cascade, order = stacked_feasible(laws, robot.params, limits, function, timestep, len(initial))
         traces = simulate(
             plant,

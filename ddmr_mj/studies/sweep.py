@@ -16,7 +16,6 @@ import math
 
 import numpy as np
 
-from ddmr_mj.core.analytic import AnalyticPlant
 from ddmr_mj.core.config import SweepConfig
 from ddmr_mj.core.controllers import Cascade
 from ddmr_mj.core.disturbance import disturbance_samples, for_robot
@@ -27,11 +26,11 @@ from ddmr_mj.core.schema import from_dict, with_overrides
 from ddmr_mj.core.summary import INDEX_NAMES, SIGNALS, RunSummaries, summarize
 from ddmr_mj.core.sweep_plan import BatchTask, RunSpec, controller_params, parse_model_error, seed_sequences
 from ddmr_mj.mj.analysis import extended_terms, grip_torque, settled, tyre_friction, wheel_contacts
-from ddmr_mj.mj.batch import RolloutPlant
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.settings import ModelSettings
 from ddmr_mj.studies.circle import torque_limits
 from ddmr_mj.studies.feasible import SLIP_GRACE, feasible_reference, traction_limits
+from ddmr_mj.studies.plants import make_plant
 
 
 def index_column(signal: str, name: str) -> str:
@@ -148,19 +147,10 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
 
 
 def _plant(config: SweepConfig, setup: _Setup, contact_terms, run: RunSpec, batch: int, nthread: int):
-    robot = setup.robot
-    if run.plant == "mujoco":
-        return RolloutPlant(robot, batch_size=batch, nthread=nthread)
-    scrub, castors = contact_terms
-    return AnalyticPlant(
-        robot.params,
-        timestep=robot.timestep,
-        batch_size=batch,
-        coriolis=config.analytic_coriolis,
-        joint_terms=robot.joint_terms,
-        scrub=scrub,
-        castors=castors,
-    )
+    return make_plant(
+        run.plant, setup.robot, batch, coriolis=config.analytic_coriolis, contact_terms=contact_terms,
+        rollout=True, nthread=nthread,
+    )  # fmt: skip
 
 
 def _disturbances(config: SweepConfig, setup: _Setup, runs) -> np.ndarray:
