@@ -17,7 +17,7 @@ from ddmr_mj.core.castor import CastorDrag
 from ddmr_mj.core.config import MIN_TIMESTEP
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.scrub import TyreScrub
-from ddmr_mj.mj.extraction import subtree
+from ddmr_mj.mj.bodies import subtree
 from ddmr_mj.mj.plant import MujocoPlant, engine_error
 from ddmr_mj.mj.robot import RobotModel
 

@@ -10,7 +10,7 @@ loss, other joints) is listed as one sentence each, with its size.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
@@ -19,61 +19,42 @@ from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.joint_terms import WheelJointTerms
 from ddmr_mj.core.params import RobotParams
 from ddmr_mj.mj.adapter import tendon_joints
-
-if TYPE_CHECKING:
-    from ddmr_mj.mj.robot import RobotModel
+from ddmr_mj.mj.bodies import Wheel, composite, subtree
 
 _UP = np.array([0.0, 0.0, 1.0])
 
 
-def ancestors(model: mujoco.MjModel, body_id: int) -> list[int]:
-    chain = []
-    while body_id != 0:
-        chain.append(body_id)
-        body_id = int(model.body_parentid[body_id])
-    return chain
-
-
-def subtree(model: mujoco.MjModel, root: int) -> list[int]:
-    return [b for b in range(model.nbody) if root in ancestors(model, b)]
-
-
-def composite(model, data, bodies):
-    """Mass [kg], COM (world) [m] and inertia about the COM (world axes) [kg m^2] of ``bodies``."""
-    mass = sum(model.body_mass[b] for b in bodies)
-    if mass <= 0:
-        return 0.0, np.zeros(3), np.zeros((3, 3))
-    com = sum(model.body_mass[b] * data.xipos[b] for b in bodies) / mass
-    inertia = np.zeros((3, 3))
-    for b in bodies:
-        rotation = data.ximat[b].reshape(3, 3)
-        offset = data.xipos[b] - com
-        inertia += rotation @ np.diag(model.body_inertia[b]) @ rotation.T
-        inertia += model.body_mass[b] * (offset @ offset * np.eye(3) - np.outer(offset, offset))
-    return float(mass), com, inertia
-
-
-def read_params(robot: RobotModel, data: mujoco.MjData, base_rotation, base_position, half_track: float):
-    """(:class:`RobotParams`, assumptions broken) of ``robot`` in the home pose held by ``data``."""
-    model = robot.model
-    wheel_subtrees = {w.body_id: subtree(model, w.body_id) for w in robot.wheels}
+def read_params(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    base_body_id: int,
+    wheels: Sequence[Wheel],
+    heading: np.ndarray,
+    axle_midpoint: np.ndarray,
+    base_rotation: np.ndarray,
+    base_position: np.ndarray,
+    half_track: float,
+):
+    """(:class:`RobotParams`, assumptions broken) of the robot on base body ``base_body_id`` with
+    ``wheels`` (right, left), in the home pose held by ``data``: ``heading`` and ``axle_midpoint``
+    in the base frame, the base's ``base_rotation`` (3, 3) and ``base_position`` [m] in the world,
+    the ``half_track`` [m]."""
+    wheel_subtrees = {w.body_id: subtree(model, w.body_id) for w in wheels}
     excluded = {b for tree in wheel_subtrees.values() for b in tree}
-    chassis_bodies = [b for b in subtree(model, robot.base_body_id) if b not in excluded]
+    chassis_bodies = [b for b in subtree(model, base_body_id) if b not in excluded]
     chassis_mass, chassis_com, chassis_inertia = composite(model, data, chassis_bodies)
     if chassis_mass <= 0:
         raise DdmrError("robot chassis has no mass")
-    heading_world = base_rotation @ robot.heading
-    offset = chassis_com - (base_position + base_rotation @ robot.axle_midpoint)
+    heading_world = base_rotation @ heading
+    offset = chassis_com - (base_position + base_rotation @ axle_midpoint)
     assumptions = []
     lateral = float(offset @ np.cross(_UP, heading_world))
     if abs(lateral) > 1e-6:
         assumptions.append(f"chassis COM is {lateral * 1e3:+.2f} mm off the symmetry axis (both models assume 0)")
-    wheels = [
-        _wheel_properties(model, data, wheel, wheel_subtrees[wheel.body_id], assumptions) for wheel in robot.wheels
-    ]
-    assumptions += _unequal_wheels(wheels)
-    assumptions += _contact_assumptions(robot, chassis_bodies)
-    (m_r, iw_r, im_r, r_r, arm_r), (m_l, iw_l, im_l, r_l, arm_l) = wheels
+    properties = [_wheel_properties(model, data, wheel, wheel_subtrees[wheel.body_id], assumptions) for wheel in wheels]
+    assumptions += _unequal_wheels(properties)
+    assumptions += _contact_assumptions(model, wheels, base_body_id, chassis_bodies)
+    (m_r, iw_r, im_r, r_r, arm_r), (m_l, iw_l, im_l, r_l, arm_l) = properties
     params = RobotParams(
         chassis_mass=chassis_mass,
         wheel_mass=0.5 * (m_r + m_l),
@@ -140,10 +121,12 @@ def _unequal_wheels(wheels) -> list[str]:
     return notes
 
 
-def _contact_assumptions(robot: RobotModel, chassis_bodies) -> list[str]:
+def _contact_assumptions(
+    model: mujoco.MjModel, wheels: Sequence[Wheel], base_body_id: int, chassis_bodies
+) -> list[str]:
     """Cylinder tyres, chassis bodies on their own joints, castors with friction."""
-    model, notes = robot.model, []
-    for wheel in robot.wheels:
+    notes = []
+    for wheel in wheels:
         for geom in wheel.collision_geoms:
             if model.geom_type[geom] != mujoco.mjtGeom.mjGEOM_SPHERE:
                 kind = mujoco.mjtGeom(model.geom_type[geom]).name.removeprefix("mjGEOM_").lower()
@@ -153,7 +136,7 @@ def _contact_assumptions(robot: RobotModel, chassis_bodies) -> list[str]:
                 )
                 break
     for body in chassis_bodies:
-        if body != robot.base_body_id and model.body_jntnum[body]:
+        if body != base_body_id and model.body_jntnum[body]:
             notes.append(
                 f"body {model.body(body).name!r} moves on its own joint; counted as rigid chassis mass by both models"
             )
@@ -166,8 +149,8 @@ def _contact_assumptions(robot: RobotModel, chassis_bodies) -> list[str]:
     return notes
 
 
-def read_joint_terms(robot: RobotModel) -> tuple[WheelJointTerms, tuple[str, ...]]:
-    """(the wheels' :class:`WheelJointTerms`, what the extended model cannot represent) of ``robot``.
+def read_joint_terms(model: mujoco.MjModel, wheels: Sequence[Wheel]) -> tuple[WheelJointTerms, tuple[str, ...]]:
+    """(the :class:`WheelJointTerms` of ``wheels`` (right, left), what the extended model cannot represent).
 
     The applied joint torque of a motor is gear x gain x ctrl; ``ctrlrange`` (where
     ``ctrllimited``), ``forcerange`` (where ``forcelimited``, on gain x ctrl) and the joint's
@@ -176,9 +159,9 @@ def read_joint_terms(robot: RobotModel) -> tuple[WheelJointTerms, tuple[str, ...
     the robot forward). Tendon damping or friction on a tendon that couples the wheels is reported,
     not modelled.
     """
-    model = robot.model
+    right, left = wheels
     ranges, notes = [], []
-    for wheel in robot.wheels:
+    for wheel in wheels:
         actuator = wheel.actuator_id
         scale = float(model.actuator_gear[actuator, 0] * model.actuator_gainprm[actuator, 0])  # joint torque per ctrl
         lower, upper = -np.inf, np.inf
@@ -196,7 +179,7 @@ def read_joint_terms(robot: RobotModel) -> tuple[WheelJointTerms, tuple[str, ...
                 f"wheel joint {wheel.joint_name!r}: its actuator's ctrlrange, forcerange and actuatorfrcrange leave no torque"
             )
         ranges.append((float(lower), float(upper)))
-    wheel_joints = {w.joint_id for w in robot.wheels}
+    wheel_joints = {w.joint_id for w in wheels}
     for tendon in range(model.ntendon):
         if tendon_joints(model, tendon) & wheel_joints and (
             model.tendon_damping[tendon] > 0 or model.tendon_frictionloss[tendon] > 0
@@ -209,7 +192,7 @@ def read_joint_terms(robot: RobotModel) -> tuple[WheelJointTerms, tuple[str, ...
     # MuJoCo's soft friction-loss constraint: velocity only, so its impedance is dmin and its
     # reference acceleration -b v, b = 2 / (dmax timeconst), or -solref[1] / dmax in direct form
     # (engine_core_constraint.c). Both wheels take the right one's; a difference is reported.
-    solref, solimp = model.dof_solref[robot.right.dof], model.dof_solimp[robot.right.dof]
+    solref, solimp = model.dof_solref[right.dof], model.dof_solimp[right.dof]
     dmax = max(float(solimp[1]), 1e-15)
     if solref[1] > 0:
         timeconst = float(solref[0])
@@ -218,12 +201,11 @@ def read_joint_terms(robot: RobotModel) -> tuple[WheelJointTerms, tuple[str, ...
         rate = 2.0 / (dmax * timeconst)
     else:
         rate = -float(solref[1]) / dmax
-    left = robot.left.dof
-    if not (np.allclose(model.dof_solref[left], solref) and np.allclose(model.dof_solimp[left], solimp)):
+    if not (np.allclose(model.dof_solref[left.dof], solref) and np.allclose(model.dof_solimp[left.dof], solimp)):
         notes.append("the wheel joints' friction-loss solref/solimp differ; the extended model uses the right one's")
     terms = WheelJointTerms(
-        damping=tuple(float(model.dof_damping[w.dof]) for w in robot.wheels),
-        frictionloss=tuple(float(model.dof_frictionloss[w.dof]) for w in robot.wheels),
+        damping=tuple(float(model.dof_damping[w.dof]) for w in wheels),
+        frictionloss=tuple(float(model.dof_frictionloss[w.dof]) for w in wheels),
         torque_range=tuple(ranges),
         friction_impedance=float(solimp[0]),
         friction_damping_rate=rate,

@@ -19,23 +19,10 @@ import numpy as np
 
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.mj import adapter
-from ddmr_mj.mj.extraction import ancestors, composite, read_joint_terms, read_params, subtree
+from ddmr_mj.mj.bodies import Wheel, ancestors, composite, subtree
+from ddmr_mj.mj.extraction import read_joint_terms, read_params
 
 _UP = np.array([0.0, 0.0, 1.0])
-
-
-@dataclasses.dataclass(frozen=True)
-class Wheel:
-    """One resolved driven wheel."""
-
-    joint_name: str
-    joint_id: int
-    body_id: int
-    dof: int
-    actuator_id: int
-    sign: float  # +1 when positive joint rotation drives the robot forward
-    collision_geoms: tuple[int, ...]
-    radius: float  # [m]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -97,8 +84,11 @@ class RobotModel:
         self.ground_height = min(data.xanchor[w.joint_id][2] - w.radius for w in self.wheels)  # floor level [m]
         _refuse_extra_driven_wheels(self, data)
         self.other_joints = tuple(adapter.other_joints(model, base_joint, set(joints)))
-        self.params, self.assumptions = read_params(self, data, base_rotation, base_position, axle.half_track)
-        self.joint_terms, uncovered = read_joint_terms(self)
+        self.params, self.assumptions = read_params(
+            model, data, self.base_body_id, self.wheels, self.heading, self.axle_midpoint,
+            base_rotation, base_position, axle.half_track,
+        )  # fmt: skip
+        self.joint_terms, uncovered = read_joint_terms(model, self.wheels)
         self.assumptions += uncovered
         robot_com = composite(model, data, subtree(model, self.base_body_id))[1]
         self.com_height = float(robot_com[2] - self.ground_height)  # [m] above the floor
