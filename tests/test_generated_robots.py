@@ -4,10 +4,10 @@ Property-based (hypothesis): :func:`designs` draws physical robots in every form
 may take (COM ahead of or behind the axle, castors in front, behind or both, sphere or cylinder
 tyres, torque motors, velocity or position servos, a tendon drive or no actuators, the chassis
 and wheels split over several bodies, any frames and names, exact or 6-digit numbers);
-:mod:`ddmr_mj.mj.generated` writes each one, and the tests check that ``load_robot`` takes it,
+:mod:`robot_generator` (test support, ``tests/robot_generator.py``) writes each one, and the tests check that ``load_robot`` takes it,
 reads back the parameters it was built with, ends with one torque motor per wheel and, for
 point-contact tyres, that the open-loop validation meets the 0.5 % bar. Broken robots (every
-one of :data:`ddmr_mj.mj.generated.DEFECTS`) must each get their own one-line ``DdmrError``.
+one of :data:`robot_generator.DEFECTS`) must each get their own one-line ``DdmrError``.
 
 The number of examples comes from the hypothesis profile (``tests/conftest.py``): ``ci`` by
 default (the same examples every run, about 20 s), ``campaign`` for a long random run (10 600
@@ -61,15 +61,15 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+import robot_generator as generated  # test support beside this file (tests/ is on sys.path)
 from hypothesis import assume, given, note, settings
 from hypothesis import strategies as st
+from robot_generator import DEFECTS, DiffDriveDesign, RobotNames
 
 from ddmr_mj.core.analytic import AnalyticPlant
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.open_loop import PROFILES, default_torque_scale, run_open_loop
-from ddmr_mj.mj import generated
 from ddmr_mj.mj.adapter import actuated_joints
-from ddmr_mj.mj.generated import DEFECTS, DiffDriveDesign, RobotNames
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.studies.validation import castor_first, validate
 

@@ -13,7 +13,7 @@ def write_claims_report(folder: pathlib.Path, claims: dict) -> dict:
     lines = [
         "# The paper read against its own tables",
         "",
-        "Each section backs one entry of `docs/paper-notes.md` (notes 27-33).",
+        "Each section backs one entry of `docs/paper-notes.md` (notes 29-34).",
         "",
     ]
     lines += _kanayama(claims)

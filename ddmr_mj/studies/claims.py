@@ -1,4 +1,4 @@
-"""The paper read against its own tables: the measurements behind docs/paper-notes.md, notes 27-33.
+"""The paper read against its own tables: the measurements behind docs/paper-notes.md, notes 29-34.
 
 Each function runs one reading and returns plain numbers (``python -m experiments.claims`` writes
 them). The *perfect inner loop* is the kinematic unicycle driven exactly by the outer law's
