@@ -66,7 +66,7 @@ def sample_reference(
         name: one of :data:`REFERENCES`, or a :class:`ReferenceConfig` (which then gives speed,
             turn rate and start).
         speed: v_d [m/s] (circle, line; the figure-eight's speed at its start).
-        turn_rate: |omega_d| of the circles [rad/s]; radius = speed / turn_rate.
+        turn_rate: the magnitude of omega_d of the circles [rad/s]; radius = speed / turn_rate.
         start: reference pose at t = 0 (x [m], y [m], theta [rad]).
     """
     config = (
@@ -204,6 +204,7 @@ def _never(speed: float, turn_rate: float) -> float:
     return math.inf
 
 
+#: The shipped references by name (each with its sampler and its period).
 REFERENCES = Registry(
     "reference",
     {

@@ -35,7 +35,7 @@ def label_frames(
     frames: list[np.ndarray], times: np.ndarray, legend: list[tuple[str, tuple[float, ...]]], tiles: list[VideoTile]
 ) -> list[np.ndarray]:
     """Each frame with its text: in each tile's top left its title and each MuJoCo robot's current
-    position error in its colour; ``t = ... s`` and ``legend`` (text, rgba) in the spare cell of the
+    position error in its colour; the time and ``legend`` (text, rgba) in the spare cell of the
     grid (:func:`~ddmr_mj.mj.render.tile_grid`), or for one tile at its bottom left.
 
     Each box, its heading and its colour keys are drawn once; a frame gets the boxes pasted and only
