@@ -2,9 +2,11 @@
 
 import dataclasses
 import json
+import pathlib
 
 import numpy as np
 import pytest
+from browser import assert_report_opens, screenshot  # test support (tests/ on sys.path)
 
 import ddmr_mj as dd
 from ddmr_mj.cli import run_main
@@ -15,6 +17,8 @@ from ddmr_mj.reports.circle import report_payload, write_report
 from ddmr_mj.reports.format import json_ready
 from ddmr_mj.studies.circle import run_circle
 from experiments.circle import main
+
+ARTIFACTS = pathlib.Path(__file__).resolve().parents[1] / "test-artifacts"  # kept after the run (not in git)
 
 # the seed acts from t = 0
 SHORT = ExperimentConfig(
@@ -130,6 +134,9 @@ def test_circle_cli_writes_video_and_reruns_from_its_config(tmp_path):
     frames = [np.frombuffer(f, np.uint8).reshape(meta["size"][1], meta["size"][0], 3).astype(int) for f in reader]
     assert meta["fps"] >= 25 and len(frames) >= 25
     assert np.abs(frames[-1] - frames[0]).mean() > 1.0  # the robots moved
+    # report.html: in a browser every figure resolves and the video plays; its screenshot is kept
+    assert_report_opens(run, videos=1)
+    screenshot(run, ARTIFACTS / "circle-report.png")
     saved = json.loads((run / "config.json").read_text())
     assert saved["experiment"] == "circle" and saved["config"]["seed"] == 3 and saved["provenance"]["mujoco"]
     # Rerun from its config: every file the same bytes (the video, figures, traces and JSON; the
@@ -137,8 +144,10 @@ def test_circle_cli_writes_video_and_reruns_from_its_config(tmp_path):
     again = _run(tmp_path / "b", "--config", str(run), *video)
     first, second = _files(run), _files(again)
     assert first.keys() == second.keys()
-    assert [name for name in first if name not in ("config.json", "report.md") and first[name] != second[name]] == []
+    quoting = ("config.json", "report.md", "report.html")  # the files that quote the command line
+    assert [name for name in first if name not in quoting and first[name] != second[name]] == []
     assert _without_command(first["report.md"]) == _without_command(second["report.md"])
+    assert _without_command(first["report.html"]) == _without_command(second["report.html"])
     assert b"Reproduce with `python -m experiments.circle --out" in first["report.md"]
 
 
@@ -146,10 +155,10 @@ def _files(folder):
     return {path.name: path.read_bytes() for path in sorted(folder.iterdir()) if path.is_file()}
 
 
-def _without_command(markdown: bytes) -> list[bytes]:
-    return [
-        line for line in markdown.splitlines() if not line.startswith(b"Reproduce with `python -m experiments.circle")
-    ]
+def _without_command(text: bytes) -> list[bytes]:
+    """Its lines but the one quoting the command line (report.md's, or report.html's paragraph)."""
+    quoted = (b"Reproduce with `python -m experiments.circle", b"<p>Reproduce with <code>python -m experiments.circle")
+    return [line for line in text.splitlines() if not line.startswith(quoted)]
 
 
 def test_runs_never_overwrite_and_a_failed_run_leaves_nothing(tmp_path):
@@ -233,7 +242,13 @@ def test_references_experiment_writes_its_report(tmp_path):
 
     references(["--out", str(tmp_path), "--no-progress", "--experiment.duration", "0.3"])
     (run,) = tmp_path.iterdir()
-    assert {p.name for p in run.iterdir()} == {"config.json", "references.md", "references.json", "references.png"}
+    assert {p.name for p in run.iterdir()} == {
+        "config.json",
+        "references.md",
+        "report.html",
+        "references.json",
+        "references.png",
+    }
     rows = json.loads((run / "references.json").read_text())["rows"]
     assert (
         {r["reference"] for r in rows}

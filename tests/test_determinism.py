@@ -13,8 +13,11 @@ import json
 import pathlib
 
 import pytest
+from browser import assert_report_opens  # test support beside this file (tests/ on sys.path)
 
 from ddmr_mj.cli import run_main
+
+HTML_REPORTS = ("validate", "references", "grid", "sweep")  # and the circle: tests/test_circle.py
 
 # The circle experiment's case is tests/test_circle.py::test_circle_cli_writes_video_and_reruns_from_its_config:
 # its --config rerun writes every file byte for byte again, its video included.
@@ -49,6 +52,8 @@ def test_the_same_command_writes_the_same_bytes(experiment, tmp_path, capsys):
     assert [name for name in a if a[name] != b[name]] == []
     if experiment in ("validate", "sweep"):  # the wall times were measured, and kept apart
         assert (first / "timings.json").is_file()
+    if experiment in HTML_REPORTS:  # the page to open: in a browser, every figure resolves
+        assert_report_opens(first)
 
 
 def test_an_older_folder_is_read_back_or_refused_naming_its_version(tmp_path, capsys):

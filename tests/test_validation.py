@@ -55,6 +55,7 @@ def test_validate_cli_writes_a_complete_run_folder(tmp_path):
         "config.json",
         "validation.json",
         "validation.md",
+        "report.html",
         "paths.png",
         "gaps.png",
         "timings.json",

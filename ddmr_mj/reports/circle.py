@@ -15,6 +15,7 @@ from ddmr_mj.core.schema import to_dict
 from ddmr_mj.reports.circle_figures import write_figures
 from ddmr_mj.reports.circle_text import markdown
 from ddmr_mj.reports.format import write_json, write_npz
+from ddmr_mj.reports.html import write_report_html
 from ddmr_mj.studies.circle import (
     CircleResult,
     claim_check,
@@ -97,5 +98,7 @@ def write_report(folder: pathlib.Path, result: CircleResult, *, video: str | Non
     write_json(folder / "report.json", payload)
     write_traces(folder / "traces.npz", result)
     figures = write_figures(folder, result)
-    (folder / "report.md").write_text(markdown(result, payload, figures, video=video, command=command))
+    text = markdown(result, payload, figures, video=video, command=command)
+    (folder / "report.md").write_text(text)
+    write_report_html(folder, text, title=f"circle experiment: {result.config.reference.name}", video=video)
     return payload

@@ -8,6 +8,7 @@ import pathlib
 from ddmr_mj.core.config import GridConfig
 from ddmr_mj.reports import plots
 from ddmr_mj.reports.format import number, table, write_json
+from ddmr_mj.reports.html import write_report_html
 from ddmr_mj.reports.incidents import incident_lines, incident_rows
 from ddmr_mj.studies.grid import GridResult, grid_rows
 
@@ -81,6 +82,7 @@ def write_grid_report(folder: pathlib.Path, config: GridConfig, results: list[Gr
         *incident_lines(payload["incidents"], runs),
     ]
     (folder / "grid.md").write_text("\n".join(lines))
+    write_report_html(folder, "\n".join(lines), title="grid of starts")
     return payload
 
 

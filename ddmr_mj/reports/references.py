@@ -6,6 +6,7 @@ import pathlib
 
 from ddmr_mj.reports import plots
 from ddmr_mj.reports.format import number, pose, table, write_json
+from ddmr_mj.reports.html import write_report_html
 from ddmr_mj.reports.incidents import incident_lines
 from ddmr_mj.studies.circle import CircleResult
 from ddmr_mj.studies.references import reference_rows
@@ -43,6 +44,7 @@ def write_references_report(folder: pathlib.Path, results: list[CircleResult]) -
         *incident_lines(rows),
     ]
     (folder / "references.md").write_text("\n".join(lines))
+    write_report_html(folder, "\n".join(lines), title="references experiment")
     return payload
 
 

@@ -30,6 +30,7 @@ from ddmr_mj.core.errors import DdmrError, Interrupted
 from ddmr_mj.core.schema import with_overrides
 from ddmr_mj.core.sweep_plan import batch_tasks, plan_runs, sweep_points
 from ddmr_mj.reports.format import write_json, write_npz
+from ddmr_mj.reports.html import write_report_html
 from ddmr_mj.reports.rundir import INCOMPLETE, finish_run_dir, read_config, reserve_run_dir, write_config
 from ddmr_mj.studies import sweep_stats
 from ddmr_mj.studies.sweep import COLUMNS, plant_settings
@@ -297,7 +298,9 @@ def write_report(folder: pathlib.Path, config: SweepConfig, rows: list[dict]) ->
     from ddmr_mj.reports import sweep_figures
 
     figures = sweep_figures.write_figures(folder, config, rows, ranking)
-    (folder / "sweep.md").write_text(_markdown(config, rows, laws, pairs, ranking, figures))
+    text = _markdown(config, rows, laws, pairs, ranking, figures)
+    (folder / "sweep.md").write_text(text)
+    write_report_html(folder, text, title="Monte Carlo sweep")
 
 
 def _ci(value: tuple[float, float, float], fmt: str = ".4g") -> str:

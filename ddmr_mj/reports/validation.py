@@ -7,6 +7,7 @@ import pathlib
 
 from ddmr_mj.reports import plots
 from ddmr_mj.reports.format import percent, write_json
+from ddmr_mj.reports.html import write_report_html
 from ddmr_mj.reports.incidents import incident_lines, incident_rows
 from ddmr_mj.studies.validation import Validation
 
@@ -52,7 +53,9 @@ def write_report(folder: pathlib.Path, result: Validation, structure: dict, stud
         "figures": figures,
     }
     write_json(folder / "validation.json", payload)
-    (folder / "validation.md").write_text(_markdown(payload))
+    text = _markdown(payload)
+    (folder / "validation.md").write_text(text)
+    write_report_html(folder, text, title="validation: MuJoCo against the Lagrange model")
     return payload
 
 
