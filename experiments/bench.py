@@ -38,7 +38,7 @@ def main(argv=None) -> None:
     )
     args = parser.parse_args(argv)
     select_renderer("none")
-    from ddmr_mj.reports.bench import run_bench_experiment
+    from ddmr_mj.app.bench import run_bench_experiment
 
     folder, result = run_bench_experiment(EXPERIMENT.config_class(), out=args.out, sweep=not args.no_sweep)
     print(f"run folder: {folder}")

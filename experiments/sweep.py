@@ -34,7 +34,7 @@ def main(argv=None) -> None:
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = p.parse_args(argv)
     select_renderer("none")
-    from ddmr_mj.reports.sweep import Execution, run_sweep
+    from ddmr_mj.app.sweep import Execution, run_sweep
 
     config = None
     if args.resume is not None:

@@ -13,12 +13,13 @@ import time
 import pyarrow.parquet as pq
 import pytest
 
+from ddmr_mj.app.sweep import Execution, run_sweep
 from ddmr_mj.cli import run_main
 from ddmr_mj.core.config import FeasibleConfig, SweepConfig
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.sweep_plan import batch_tasks, plan_runs
 from ddmr_mj.reports.rundir import INCOMPLETE
-from ddmr_mj.reports.sweep import Execution, read_rows, run_sweep
+from ddmr_mj.reports.sweep import read_rows
 from ddmr_mj.studies import sweep_stats
 from ddmr_mj.studies.sweep import run_batch
 

@@ -2,9 +2,9 @@
 
 An experiment is its command line (``experiments/<name>.py``, a thin CLI), its configuration class
 (every field a flag, :mod:`ddmr_mj.cli`), its study (:mod:`ddmr_mj.studies`), its report
-(:mod:`ddmr_mj.reports`) and its runner (:mod:`ddmr_mj.app.runners` and the sweep's and bench's
-own). The command lines take their configuration class from here, and ``tests/test_registry.py``
-holds the rest to it: the README's table of experiments, the catalogue of bad inputs, the
+(:mod:`ddmr_mj.reports`) and its runner (:mod:`ddmr_mj.app.runners`, :mod:`ddmr_mj.app.sweep`,
+:mod:`ddmr_mj.app.bench`). The command lines take their configuration class from here, and
+``tests/test_registry.py`` holds the rest to it: the README's table of experiments, the catalogue of bad inputs, the
 interruption and determinism tables and the ``experiments/`` modules each name exactly these.
 Adding an experiment is its own files plus one entry here.
 """

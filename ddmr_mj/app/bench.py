@@ -8,9 +8,9 @@ import time
 
 import numpy as np
 
+from ddmr_mj.app.sweep import Execution, run_sweep
 from ddmr_mj.reports.format import json_ready, write_json
 from ddmr_mj.reports.rundir import new_run_dir, write_config
-from ddmr_mj.reports.sweep import Execution, run_sweep
 from ddmr_mj.studies.bench import (
     BenchConfig,
     bench,
