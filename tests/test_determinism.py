@@ -1,8 +1,9 @@
 """The same command and seed give the same results files, byte for byte; wall times live in timings.json.
 
-Each experiment runs twice in this process with the same command line (the circle experiment:
-its CLI test's ``--config`` rerun), and every file of the two run folders but ``timings.json`` is
-compared byte for byte: the JSON reports, the Markdown,
+Each experiment runs in this process and is run again from its own folder's ``config.json``
+(``--config``, the rerun a reader of the results makes; the circle experiment's is its CLI test's,
+tests/test_circle.py), and every file of the two run folders but ``timings.json`` is compared byte
+for byte: the JSON reports, the Markdown,
 the figures (PNG), the traces (``.npz``), the video (``.mp4``) and the sweep's Parquet. The
 benchmark is left out: its results are timings. A ``--config`` rerun of an older version's
 folder is read back where it fits, refused with the version named where it does not.
@@ -44,9 +45,11 @@ def _files(folder: pathlib.Path) -> dict[str, bytes]:
 @pytest.mark.parametrize("experiment", list(RUNS))
 def test_the_same_command_writes_the_same_bytes(experiment, tmp_path, capsys):
     main = importlib.import_module(f"experiments.{experiment}").main
-    argv = ["--out", str(tmp_path), *RUNS[experiment]]
-    assert run_main(main, argv) == 0 and run_main(main, argv) == 0, capsys.readouterr().err
-    first, second = sorted(tmp_path.iterdir())
+    assert run_main(main, ["--out", str(tmp_path / "runs"), *RUNS[experiment]]) == 0, capsys.readouterr().err
+    (first,) = (tmp_path / "runs").iterdir()
+    again = ["--out", str(tmp_path / "again"), "--config", str(first / "config.json")]
+    assert run_main(main, again) == 0, capsys.readouterr().err
+    (second,) = (tmp_path / "again").iterdir()
     a, b = _files(first), _files(second)
     assert a.keys() == b.keys() and "config.json" in a
     assert [name for name in a if a[name] != b[name]] == []

@@ -1,11 +1,13 @@
 """A run stopped by Ctrl-C, SIGTERM or kill -9 leaves nothing a reader could take for a result.
 
 Each case waits until the run folder exists (the hidden ``.partial`` one) and sends a real signal
-at a moment during the computation: to a ``python -m experiments.<name>`` subprocess for kill -9
-(which only another process can send) and for the validate experiment's own cases, and for Ctrl-C
-and SIGTERM of every other experiment to this very process, running the experiment's ``main``
-through :func:`ddmr_mj.cli.run_main` as its command line does (the same handler, the same clean-up,
-without starting an interpreter for each case).
+at a moment during the computation. Ctrl-C and SIGTERM of every experiment go to this very
+process, running the experiment's ``main`` through :func:`ddmr_mj.cli.run_main` as its command
+line does (the same handler, the same clean-up, without starting an interpreter for each case);
+at the moment each is sent, the out folder is read as a kill -9 would leave it (only a hidden
+folder, marked unfinished or still empty). A few cases are real processes: the validate
+experiment's caught signals and kill -9, and kill -9 (which only another process can send) of the
+circle experiment (its video being written) and of the sweep (its workers and Parquet rows).
 """
 
 import importlib
@@ -34,8 +36,11 @@ def _wait_for_run_folder(process: subprocess.Popen, out: pathlib.Path) -> pathli
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("delay", [0.0, 1.0], ids=["as the folder appears", "during the runs"])
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["Ctrl-C", "SIGTERM"])
+@pytest.mark.parametrize(
+    "sig, delay",
+    [(signal.SIGINT, 0.0), (signal.SIGTERM, 1.0)],
+    ids=["Ctrl-C as the folder appears", "SIGTERM during the runs"],
+)
 def test_a_caught_signal_removes_the_unfinished_folder_and_says_so(tmp_path, sig, delay):
     process = _start(tmp_path)
     _wait_for_run_folder(process, tmp_path)
@@ -69,7 +74,7 @@ def test_kill_9_leaves_only_a_hidden_folder_marked_incomplete(tmp_path):
 # Every other experiment, each signal at one of two moments: as its run folder appears (the
 # configuration is being written and the computation starts) and a second later (mid-computation).
 EXPERIMENTS = {
-    "validate": ["--study", "false", "--duration", "10"],  # its own tests above, at both moments
+    "validate": ["--study", "false", "--duration", "10"],  # and as a real process, above
     "circle": ["--duration", "10", "--feasible.duration", "10", "--no-progress"],  # runs ~6 s: still running a second later
     "references": ["--experiment.duration", "2", "--no-progress"],
     "grid": ["--references", "circle", "--distances", "1", "--bearings", "2", "--heading-errors", "0",
@@ -82,15 +87,15 @@ EXPERIMENTS = {
 AT_ONCE, A_SECOND_LATER = "as its folder appears", "a second later"
 
 
-def _moments(experiment: str, index: int) -> list[tuple[int, str]]:
-    return [
-        (signal.SIGINT, AT_ONCE),
-        (signal.SIGTERM, A_SECOND_LATER),
-        (signal.SIGKILL, [AT_ONCE, A_SECOND_LATER][index % 2]),
-    ]
+KILLED = {"circle": A_SECOND_LATER, "sweep": AT_ONCE}  # kill -9 of a real process: a few kept
 
 
-CASES = [(e, sig, moment) for i, e in enumerate(EXPERIMENTS) if e != "validate" for sig, moment in _moments(e, i)]
+def _moments(experiment: str) -> list[tuple[int, str]]:
+    killed = [(signal.SIGKILL, KILLED[experiment])] if experiment in KILLED else []
+    return [(signal.SIGINT, AT_ONCE), (signal.SIGTERM, A_SECOND_LATER), *killed]
+
+
+CASES = [(e, sig, moment) for e in EXPERIMENTS for sig, moment in _moments(e)]
 
 
 def _start_experiment(experiment: str, out: pathlib.Path) -> subprocess.Popen:
@@ -126,13 +131,12 @@ def test_every_experiment_stopped_by_any_signal_leaves_no_result(tmp_path, capsy
         process.communicate(timeout=120)
         returncode, stderr = process.returncode, None
     else:
-        returncode, sent = _signal_in_process(experiment, tmp_path, sig, delay)
+        returncode, sent, on_disk = _signal_in_process(experiment, tmp_path, sig, delay)
         assert sent, f"{experiment} finished before the signal: lengthen it"
         stderr = capsys.readouterr().err
+        _assert_unfinished(on_disk)  # what a kill -9 at that moment would have left
     left = list(tmp_path.iterdir())
-    assert all(p.name.startswith(".") and p.name.endswith(".partial") for p in left), left  # no finished folder
-    for folder in left:  # what is left says it is unfinished: its marker, or (killed between the
-        assert (folder / INCOMPLETE).is_file() or not any(folder.iterdir())  # folder and its marker) empty
+    _assert_unfinished({folder: _state(folder) for folder in left})
     if sig == signal.SIGKILL:
         assert returncode == -signal.SIGKILL and len(left) <= 1
         return
@@ -146,15 +150,33 @@ def test_every_experiment_stopped_by_any_signal_leaves_no_result(tmp_path, capsy
         assert lines[-1].endswith(("the unfinished run folder was removed", "nothing was written"))
 
 
-def _signal_in_process(experiment: str, out: pathlib.Path, sig: int, delay: float) -> tuple[int, bool]:
-    """(exit status, whether the signal was sent while it ran) of ``experiments.<experiment>`` run
-    here through ``run_main``, sent ``sig`` by a watching thread ``delay`` s after its run folder appears.
+def _state(folder: pathlib.Path) -> str:
+    """``"marked"`` (its unfinished marker inside), ``"empty"``, or ``"unmarked"``."""
+    if (folder / INCOMPLETE).is_file():
+        return "marked"
+    return "unmarked" if any(folder.iterdir()) else "empty"
+
+
+def _assert_unfinished(on_disk: dict[pathlib.Path, str]) -> None:
+    """No finished folder; each one there says it is unfinished: its marker, or (stopped between
+    the folder and its marker) empty."""
+    assert all(p.name.startswith(".") and p.name.endswith(".partial") for p in on_disk), on_disk
+    assert all(state in ("marked", "empty") for state in on_disk.values()), on_disk
+
+
+def _signal_in_process(
+    experiment: str, out: pathlib.Path, sig: int, delay: float
+) -> tuple[int, bool, dict[pathlib.Path, str]]:
+    """(exit status, whether the signal was sent while it ran, the out folder's entries and their
+    :func:`_state` read just before the signal) of ``experiments.<experiment>`` run here through
+    ``run_main``, sent ``sig`` by a watching thread ``delay`` s after its run folder appears.
 
     A signal that comes too late (the run already over) finds a handler that ignores it, not
     pytest's, and the case then fails as the run's status says.
     """
     main = importlib.import_module(f"experiments.{experiment}").main
     finished, sent = threading.Event(), threading.Event()
+    on_disk: dict[pathlib.Path, str] = {}
 
     def watch():
         deadline = time.monotonic() + 120
@@ -163,6 +185,7 @@ def _signal_in_process(experiment: str, out: pathlib.Path, sig: int, delay: floa
                 if delay:
                     time.sleep(delay)
                 if not finished.is_set():
+                    on_disk.update({folder: _state(folder) for folder in out.iterdir()})
                     sent.set()
                     os.kill(os.getpid(), sig)
                 return
@@ -177,4 +200,4 @@ def _signal_in_process(experiment: str, out: pathlib.Path, sig: int, delay: floa
         finished.set()
         watcher.join()
         signal.signal(sig, outside)
-    return returncode, sent.is_set() and returncode == 128 + sig
+    return returncode, sent.is_set() and returncode == 128 + sig, on_disk
