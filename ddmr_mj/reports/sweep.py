@@ -14,7 +14,7 @@ import os
 import pathlib
 
 from ddmr_mj.core.config import SweepConfig
-from ddmr_mj.reports.format import write_json, write_npz
+from ddmr_mj.reports.format import table, write_json, write_npz
 from ddmr_mj.reports.html import write_report_html
 from ddmr_mj.studies import sweep_stats
 from ddmr_mj.studies.sweep import COLUMNS
@@ -41,9 +41,9 @@ def write_rows(path: pathlib.Path, rows: list[dict]) -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    table = pa.Table.from_pylist(rows, schema=_schema())
+    arrow_table = pa.Table.from_pylist(rows, schema=_schema())
     temporary = path.with_name(path.name + ".tmp")
-    pq.write_table(table, temporary)
+    pq.write_table(arrow_table, temporary)
     os.replace(temporary, path)
 
 
@@ -118,9 +118,23 @@ def _group_name(entry: dict) -> str:
 
 
 def _markdown(config: SweepConfig, rows, laws, pairs, ranking, figures) -> str:
+    sections = [
+        _header(config, rows),
+        _laws_section(laws),
+        _pairs_section(pairs) if pairs else [],
+        _ranking_section(ranking) if ranking else [],
+        _failed_section([row for row in rows if row["status"] != "ok"]),
+        ["", "## Figures", ""] + [f"![{caption}]({name})\n\n{caption}\n" for name, caption in figures],
+        ["", "Every row is in `runs.parquet` / `runs.csv`; `summary.json` holds these tables as numbers.", ""],
+    ]
+    return "\n".join(line for section in sections for line in section)
+
+
+def _header(config: SweepConfig, rows) -> list[str]:
     seeds, starts = config.seeds, len({row["start_index"] for row in rows})
     counts = sweep_stats.status_counts(rows)
-    lines = [
+    torque = "unlimited torque" if config.paper_torque == "unlimited" else "under the motor limit"
+    return [
         "# Sweep",
         "",
         f"{len(rows)} runs: {seeds} disturbance seeds x {starts} starts ({config.starts}) x "
@@ -132,93 +146,80 @@ def _markdown(config: SweepConfig, rows, laws, pairs, ranking, figures) -> str:
         + ".",
         "",
         f"Robot `{config.robot.model}`; paper cascade: outer law `{config.outer_law}` with the inner law, "
-        f"{'unlimited torque' if config.paper_torque == 'unlimited' else 'under the motor limit'}, {config.duration:g} s; feasible cascade: the traction-feasible one under the motor limit, "
+        f"{torque}, {config.duration:g} s; feasible cascade: the traction-feasible one under the motor limit, "
         f"{config.feasible.duration:g} s. Disturbance: {config.disturbance.describe()}; the same draw for every law "
         "and plant at one seed. Intervals are 95 % bootstrap intervals (BCa) that resample disturbance seeds, each "
         "with all its starts: they are conditional on the starts. Converged means within "
         f"{config.feasible.position_tolerance * 100:g} cm and {config.feasible.heading_tolerance:g} rad from some time "
         "to the end of the run; a failed run (diverged, raised) has not converged and is left out of the means.",
-        "",
-        "## Each law",
-        "",
-        "| group | law | runs | failed | converged | median time to converge, converged runs [s] | ITAE x | ITAE y | ITAE θ | IAE right wheel | peak torque [N m] | time over grip [s] | torque variation [N m] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for entry in laws:
-        m = entry["metrics"]
-        lines.append(
-            f"| {_group_name(entry)} | {entry['law']} | {entry['runs']} | {entry['failed']} | "
-            f"{_ci(entry['converged'], '.0%')} | {_ci(entry['median_converged_at'], '.3g')} | "
-            + " | ".join(
-                _ci(m[k])
-                for k in (
-                    "ITAE_x",
-                    "ITAE_y",
-                    "ITAE_theta",
-                    "IAE_right",
-                    "peak_torque",
-                    "time_over_grip",
-                    "torque_variation",
-                )
-            )
-            + " |"
-        )
-    if pairs:
-        lines += [
-            "",
-            "## GFTSMC against SMC, pair by pair",
-            "",
-            "The same start and the same disturbance seed. GFTSMC − SMC: the mean difference over the pairs in which "
-            "both ran to the end (negative: GFTSMC lower, i.e. better), with its interval. Wins: the share of all pairs "
-            "in which a law has the lower value; a run that failed, or never converged, loses to one that did not.",
-            "",
-            "| group | pairs | metric | pairs where both ran | GFTSMC − SMC | GFTSMC wins | SMC wins |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for entry in pairs:
-            for name, value in entry["metrics"].items():
-                lines.append(
-                    f"| {_group_name(entry)} | {entry['pairs']} | {sweep_stats.METRICS[name]} | {value['pairs']} | "
-                    f"{_ci(value['difference'])} | {value['first_wins']:.0%} | {value['second_wins']:.0%} |"
-                )
-    if ranking:
-        lines += [
-            "",
-            "## Sensitivity to the controller's model",
-            "",
-            "Each model error against the nominal model on the same runs (same cascade, plant, law, start and seed): "
-            "the relative change of the mean of ITAE(x_e) + ITAE(y_e) + ITAE(θ_e) over the pairs where both ran, "
-            "and the change in the shares that converge and that fail; largest change first.",
-            "",
-            "| model error | cascade | plant | law | pairs | ITAE change | converged change | failed change |",
-            "|---|---|---|---|---|---|---|---|",
-        ]
-        lines += [
-            f"| {e['model_error']} | {e['cascade']} | {e['plant']} | {e['law']} | {e['pairs']} | "
-            f"{_ci(e['itae_change'], '+.2%')} | {e['converged_change']:+.1%} | {e['failed_change']:+.1%} |"
-            for e in ranking
-        ]
-    failed = [row for row in rows if row["status"] != "ok"]
-    if failed:
-        lines += [
-            "",
-            "## Runs that failed",
-            "",
-            "| run | group | law | start | seed | status | reason |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for row in failed[:50]:
-            lines.append(
-                f"| {row['run_id']} | {_group_name(row)} | {row['law']} | {row['start_index']} | {row['seed_index']} | "
-                f"{row['status']} | {row['reason']} |"
-            )
-        if len(failed) > 50:
-            lines.append(f"| … | {len(failed) - 50} more in runs.csv | | | | | |")
-    lines += ["", "## Figures", ""]
-    lines += [f"![{caption}]({name})\n\n{caption}\n" for name, caption in figures]
-    lines += [
-        "",
-        "Every row is in `runs.parquet` / `runs.csv`; `summary.json` holds these tables as numbers.",
-        "",
+
+
+_LAW_METRICS = ("ITAE_x", "ITAE_y", "ITAE_theta", "IAE_right", "peak_torque", "time_over_grip", "torque_variation")
+
+
+def _laws_section(laws) -> list[str]:
+    header = ["group", "law", "runs", "failed", "converged", "median time to converge, converged runs [s]"]
+    header += ["ITAE x", "ITAE y", "ITAE θ", "IAE right wheel", "peak torque [N m]", "time over grip [s]"]
+    header += ["torque variation [N m]"]
+    rows = [
+        [_group_name(entry), entry["law"], entry["runs"], entry["failed"], _ci(entry["converged"], ".0%")]
+        + [_ci(entry["median_converged_at"], ".3g")]
+        + [_ci(entry["metrics"][name]) for name in _LAW_METRICS]
+        for entry in laws
     ]
-    return "\n".join(lines)
+    return ["", "## Each law", ""] + table(header, rows)
+
+
+def _pairs_section(pairs) -> list[str]:
+    header = ["group", "pairs", "metric", "pairs where both ran", "GFTSMC − SMC", "GFTSMC wins", "SMC wins"]
+    rows = [
+        [_group_name(entry), entry["pairs"], sweep_stats.METRICS[name], value["pairs"], _ci(value["difference"])]
+        + [f"{value['first_wins']:.0%}", f"{value['second_wins']:.0%}"]
+        for entry in pairs
+        for name, value in entry["metrics"].items()
+    ]
+    return [
+        "",
+        "## GFTSMC against SMC, pair by pair",
+        "",
+        "The same start and the same disturbance seed. GFTSMC − SMC: the mean difference over the pairs in which "
+        "both ran to the end (negative: GFTSMC lower, i.e. better), with its interval. Wins: the share of all pairs "
+        "in which a law has the lower value; a run that failed, or never converged, loses to one that did not.",
+        "",
+    ] + table(header, rows)
+
+
+def _ranking_section(ranking) -> list[str]:
+    header = ["model error", "cascade", "plant", "law", "pairs", "ITAE change", "converged change", "failed change"]
+    rows = [
+        [e["model_error"], e["cascade"], e["plant"], e["law"], e["pairs"], _ci(e["itae_change"], "+.2%")]
+        + [f"{e['converged_change']:+.1%}", f"{e['failed_change']:+.1%}"]
+        for e in ranking
+    ]
+    return [
+        "",
+        "## Sensitivity to the controller's model",
+        "",
+        "Each model error against the nominal model on the same runs (same cascade, plant, law, start and seed): "
+        "the relative change of the mean of ITAE(x_e) + ITAE(y_e) + ITAE(θ_e) over the pairs where both ran, "
+        "and the change in the shares that converge and that fail; largest change first.",
+        "",
+    ] + table(header, rows)
+
+
+_FAILED_SHOWN = 50
+
+
+def _failed_section(failed) -> list[str]:
+    if not failed:
+        return []
+    header = ["run", "group", "law", "start", "seed", "status", "reason"]
+    rows = [
+        [row["run_id"], _group_name(row), row["law"], row["start_index"], row["seed_index"], row["status"]]
+        + [row["reason"]]
+        for row in failed[:_FAILED_SHOWN]
+    ]
+    if len(failed) > _FAILED_SHOWN:
+        rows.append(["…", f"{len(failed) - _FAILED_SHOWN} more in runs.csv", "", "", "", "", ""])
+    return ["", "## Runs that failed", ""] + table(header, rows)
