@@ -14,9 +14,31 @@ from ddmr_mj.studies.grid import GridResult, grid_rows
 
 
 def write_grid_report(folder: pathlib.Path, config: GridConfig, results: list[GridResult]) -> dict:
-    rows = grid_rows(config, results)
-    payload = {
-        "rows": rows,
+    """grid.json, grid.md, report.html and a map per plant; returns the JSON payload."""
+    payload = _payload(config, results)
+    write_json(folder / "grid.json", payload)
+    pictures = {
+        plant: plots.grid_map(folder / f"grid_{plant}.png", results, config, plant).name
+        for plant in ("mujoco", "analytic")
+    }
+    runs = sum(len(r.feasible.runs) * len(r.starts) for r in results)
+    lines = [
+        *_introduction(config, results),
+        "",
+        *_rows_table(payload["rows"]),
+        "",
+        *[f"![{plant}]({name})" for plant, name in pictures.items()],
+        "",
+        *incident_lines(payload["incidents"], runs),
+    ]
+    (folder / "grid.md").write_text("\n".join(lines))
+    write_report_html(folder, "\n".join(lines), title="grid of starts")
+    return payload
+
+
+def _payload(config: GridConfig, results: list[GridResult]) -> dict:
+    return {
+        "rows": grid_rows(config, results),
         "starts": [
             {
                 "start": r.starts[i, :3],
@@ -30,39 +52,18 @@ def write_grid_report(folder: pathlib.Path, config: GridConfig, results: list[Gr
         "converged_at_s": {r.reference: r.converged_at for r in results},
         "disturbance_as_run": dataclasses.asdict(results[0].feasible.disturbance) if results else None,
         "disturbance_factor": results[0].feasible.disturbance_factor if results else None,
+        "incidents": [
+            row
+            for r in results
+            for run in r.feasible.runs
+            for row in incident_rows({"reference": r.reference, "law": run.law}, run.traces, run.plant, r.starts[:, :3])
+            if row["divergence"] or row["mujoco_warnings"]
+        ],
     }
-    payload["incidents"] = [
-        row
-        for r in results
-        for run in r.feasible.runs
-        for row in incident_rows({"reference": r.reference, "law": run.law}, run.traces, run.plant, r.starts[:, :3])
-        if row["divergence"] or row["mujoco_warnings"]
-    ]
-    runs = sum(len(r.feasible.runs) * len(r.starts) for r in results)
-    write_json(folder / "grid.json", payload)
-    pictures = {
-        plant: plots.grid_map(folder / f"grid_{plant}.png", results, config, plant).name
-        for plant in ("mujoco", "analytic")
-    }
-    body = [
-        [
-            r["reference"], r["plant"], f"{r['speed_factor']:.3g}", f"{r['converged']} / {r['starts']} ({100 * r['converged_fraction']:.1f} %)",
-            number(r["median_converged_at_s"], 3), number(r["max_converged_at_s"], 3),
-            f"{number(r['max_abs_torque_Nm'], 4)} / {number(r['motor_limit_Nm'], 4)}", number(r["max_slip_after_grace_m_s"], 3),
-        ]
-        for r in rows
-    ]  # fmt: skip
-    header = [
-        "reference",
-        "plant",
-        "speed factor",
-        "converged",
-        "median [s]",
-        "worst [s]",
-        "peak |tau| / motor limit [N m]",
-        "max slip [m/s]",
-    ]
-    lines = [
+
+
+def _introduction(config: GridConfig, results: list[GridResult]) -> list[str]:
+    return [
         f"# Grid of starts: feasible {config.feasible.laws[0].upper()} cascade on `{config.robot.model}`",
         "",
         f"{len(results[0].starts) if results else 0} starts at rest around the reference's start: distances "
@@ -74,16 +75,21 @@ def write_grid_report(folder: pathlib.Path, config: GridConfig, results: list[Gr
         "(computed, not chosen).",
         "",
         f"Disturbance: {_disturbance_words(config, results)}.",
-        "",
-        *table(header, body),
-        "",
-        *[f"![{plant}]({name})" for plant, name in pictures.items()],
-        "",
-        *incident_lines(payload["incidents"], runs),
     ]
-    (folder / "grid.md").write_text("\n".join(lines))
-    write_report_html(folder, "\n".join(lines), title="grid of starts")
-    return payload
+
+
+def _rows_table(rows: list[dict]) -> list[str]:
+    header = ["reference", "plant", "speed factor", "converged", "median [s]", "worst [s]"]
+    header += ["peak |tau| / motor limit [N m]", "max slip [m/s]"]
+    body = [
+        [
+            r["reference"], r["plant"], f"{r['speed_factor']:.3g}", f"{r['converged']} / {r['starts']} ({100 * r['converged_fraction']:.1f} %)",
+            number(r["median_converged_at_s"], 3), number(r["max_converged_at_s"], 3),
+            f"{number(r['max_abs_torque_Nm'], 4)} / {number(r['motor_limit_Nm'], 4)}", number(r["max_slip_after_grace_m_s"], 3),
+        ]
+        for r in rows
+    ]  # fmt: skip
+    return table(header, body)
 
 
 def _disturbance_words(config: GridConfig, results: list[GridResult]) -> str:
