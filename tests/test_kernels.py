@@ -13,6 +13,7 @@ from ddmr_mj.core.feasible import (
     BOUNDED_INNER_LAWS,
     FEASIBLE_LAWS,
     FeasibleGovernor,
+    GovernorSettings,
     ReferenceFunction,
     TractionLimits,
 )
@@ -142,7 +143,7 @@ def _limits_and_reference(robot, name="circle", *, compiled=True):
         period=dd.REFERENCES[name].period,
         row=dd.REFERENCES[name].row if compiled else -1,
     )
-    return limits, function, FeasibleGovernor(limits, function, robot.timestep, plan_candidates=0)
+    return limits, function, FeasibleGovernor(limits, function, robot.timestep, GovernorSettings(plan_candidates=0))
 
 
 @pytest.mark.parametrize("name", ["circle", "line", "figure8"])

@@ -7,8 +7,8 @@ import math
 import numpy as np
 
 from ddmr_mj.core import kernels
-from ddmr_mj.core.controllers import OuterCommand
 from ddmr_mj.core.kernels import kernel
+from ddmr_mj.core.outer import OuterCommand
 
 
 class KanayamaComputedTorque:

@@ -12,8 +12,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ddmr_mj.core.controllers import OuterCommand
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.outer import OuterCommand
 from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.plant import MAX_VALUE, Plant, as_batch
 from ddmr_mj.core.references import ReferenceSamples
@@ -84,17 +84,8 @@ def simulate(
     def record_contacts(k):
         traces.slip[k], traces.normal_force[k] = plant.wheel_slip(), plant.wheel_normal_force()
 
-    run_closed_loop(
-        plant,
-        cascade,
-        reference,
-        starts,
-        disturbance,
-        torque_limit,
-        record,
-        record_contacts if measure_contacts else None,
-        progress,
-    )
+    contacts = record_contacts if measure_contacts else None
+    run_closed_loop(plant, cascade, reference, starts, disturbance, torque_limit, record, contacts, progress)
     record_divergence(traces, plant)
     if snapshot_every:
         traces.snapshots = np.array(snapshots)

@@ -17,8 +17,8 @@ import dataclasses
 
 import numpy as np
 
-from ddmr_mj.core.controllers import OuterCommand
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.outer import OuterCommand
 from ddmr_mj.core.traces import Traces
 
 

@@ -29,7 +29,7 @@ from ddmr_mj.core.metrics import wrap_angle
 from ddmr_mj.core.plant import Plant
 from ddmr_mj.core.references import ReferenceSamples
 from ddmr_mj.core.single import compiled_controller
-from ddmr_mj.core.traces import record_divergence
+from ddmr_mj.core.traces import Traces, record_divergence
 
 SIGNALS = ("theta", "x", "y", "right", "left")
 INDEX_NAMES = ("ITSE", "IAE", "ITAE")
@@ -225,24 +225,10 @@ def summarize(
         measure_contacts,
     )
 
-    record, on_contacts = accumulator.record, accumulator.record_contacts
     traces = None
     if record_traces:
         traces = empty_traces(reference.time, plant.batch_size, disturbance, measure_contacts, None)
-
-        def record(k, pose, speeds, command, wheel_reference, torque_command, torque):
-            accumulator.record(k, pose, speeds, command, wheel_reference, torque_command, torque)
-            traces.pose[k], traces.wheel_speeds[k], traces.torque[k] = pose, speeds, torque
-            traces.error[k], traces.command[k], traces.outer_surface[k] = (
-                command.error,
-                command.velocity,
-                command.surface,
-            )
-            traces.wheel_reference[k], traces.torque_command[k] = wheel_reference, torque_command
-
-        def on_contacts(k, slip, normal_force):
-            accumulator.record_contacts(k, slip, normal_force)
-            traces.slip[k], traces.normal_force[k] = slip, normal_force
+    record, on_contacts = _recorders(accumulator, traces)
 
     def record_contacts(k):
         on_contacts(k, plant.wheel_slip(), plant.wheel_normal_force())
@@ -259,3 +245,21 @@ def summarize(
         record_divergence(traces, plant)
         result.traces = traces
     return result
+
+
+def _recorders(accumulator: _Accumulator, traces: Traces | None):
+    """(record of a step, record of its contacts) that feed the accumulator and, given, the traces."""
+    if traces is None:
+        return accumulator.record, accumulator.record_contacts
+
+    def record(k, pose, speeds, command, wheel_reference, torque_command, torque):
+        accumulator.record(k, pose, speeds, command, wheel_reference, torque_command, torque)
+        traces.pose[k], traces.wheel_speeds[k], traces.torque[k] = pose, speeds, torque
+        traces.error[k], traces.command[k], traces.outer_surface[k] = command.error, command.velocity, command.surface
+        traces.wheel_reference[k], traces.torque_command[k] = wheel_reference, torque_command
+
+    def record_contacts(k, slip, normal_force):
+        accumulator.record_contacts(k, slip, normal_force)
+        traces.slip[k], traces.normal_force[k] = slip, normal_force
+
+    return record, record_contacts

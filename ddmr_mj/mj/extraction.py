@@ -160,35 +160,7 @@ def read_joint_terms(model: mujoco.MjModel, wheels: Sequence[Wheel]) -> tuple[Wh
     not modelled.
     """
     right, left = wheels
-    ranges, notes = [], []
-    for wheel in wheels:
-        actuator = wheel.actuator_id
-        scale = float(model.actuator_gear[actuator, 0] * model.actuator_gainprm[actuator, 0])  # joint torque per ctrl
-        lower, upper = -np.inf, np.inf
-        if model.actuator_ctrllimited[actuator]:
-            lower, upper = _tighter((lower, upper), _scaled(model.actuator_ctrlrange[actuator], scale))
-        if model.actuator_forcelimited[actuator]:
-            gear = float(model.actuator_gear[actuator, 0])
-            lower, upper = _tighter((lower, upper), _scaled(model.actuator_forcerange[actuator], gear))
-        if model.jnt_actfrclimited[wheel.joint_id]:
-            lower, upper = _tighter((lower, upper), tuple(model.jnt_actfrcrange[wheel.joint_id]))
-        if wheel.sign < 0:
-            lower, upper = -upper, -lower
-        if not lower <= upper:
-            raise DdmrError(
-                f"wheel joint {wheel.joint_name!r}: its actuator's ctrlrange, forcerange and actuatorfrcrange leave no torque"
-            )
-        ranges.append((float(lower), float(upper)))
-    wheel_joints = {w.joint_id for w in wheels}
-    for tendon in range(model.ntendon):
-        if tendon_joints(model, tendon) & wheel_joints and (
-            model.tendon_damping[tendon] > 0 or model.tendon_frictionloss[tendon] > 0
-        ):
-            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TENDON, tendon) or f"#{tendon}"
-            notes.append(
-                f"tendon {name!r} couples the wheels with damping {model.tendon_damping[tendon]:g} and friction loss "
-                f"{model.tendon_frictionloss[tendon]:g} (neither model covers it)"
-            )
+    notes = _coupling_tendons(model, wheels)
     # MuJoCo's soft friction-loss constraint: velocity only, so its impedance is dmin and its
     # reference acceleration -b v, b = 2 / (dmax timeconst), or -solref[1] / dmax in direct form
     # (engine_core_constraint.c). Both wheels take the right one's; a difference is reported.
@@ -206,11 +178,48 @@ def read_joint_terms(model: mujoco.MjModel, wheels: Sequence[Wheel]) -> tuple[Wh
     terms = WheelJointTerms(
         damping=tuple(float(model.dof_damping[w.dof]) for w in wheels),
         frictionloss=tuple(float(model.dof_frictionloss[w.dof]) for w in wheels),
-        torque_range=tuple(ranges),
+        torque_range=tuple(_torque_range(model, wheel) for wheel in wheels),
         friction_impedance=float(solimp[0]),
         friction_damping_rate=rate,
     )
     return terms, tuple(notes)
+
+
+def _torque_range(model: mujoco.MjModel, wheel: Wheel) -> tuple[float, float]:
+    """The joint torque ``wheel``'s actuator can apply [N m], in the project's sign convention."""
+    actuator = wheel.actuator_id
+    scale = float(model.actuator_gear[actuator, 0] * model.actuator_gainprm[actuator, 0])  # joint torque per ctrl
+    lower, upper = -np.inf, np.inf
+    if model.actuator_ctrllimited[actuator]:
+        lower, upper = _tighter((lower, upper), _scaled(model.actuator_ctrlrange[actuator], scale))
+    if model.actuator_forcelimited[actuator]:
+        gear = float(model.actuator_gear[actuator, 0])
+        lower, upper = _tighter((lower, upper), _scaled(model.actuator_forcerange[actuator], gear))
+    if model.jnt_actfrclimited[wheel.joint_id]:
+        lower, upper = _tighter((lower, upper), tuple(model.jnt_actfrcrange[wheel.joint_id]))
+    if wheel.sign < 0:
+        lower, upper = -upper, -lower
+    if not lower <= upper:
+        raise DdmrError(
+            f"wheel joint {wheel.joint_name!r}: its actuator's ctrlrange, forcerange and actuatorfrcrange leave no torque"
+        )
+    return float(lower), float(upper)
+
+
+def _coupling_tendons(model: mujoco.MjModel, wheels: Sequence[Wheel]) -> list[str]:
+    """A note for each tendon with damping or friction loss that couples a wheel joint."""
+    wheel_joints = {w.joint_id for w in wheels}
+    notes = []
+    for tendon in range(model.ntendon):
+        if tendon_joints(model, tendon) & wheel_joints and (
+            model.tendon_damping[tendon] > 0 or model.tendon_frictionloss[tendon] > 0
+        ):
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TENDON, tendon) or f"#{tendon}"
+            notes.append(
+                f"tendon {name!r} couples the wheels with damping {model.tendon_damping[tendon]:g} and friction loss "
+                f"{model.tendon_frictionloss[tendon]:g} (neither model covers it)"
+            )
+    return notes
 
 
 def _scaled(bounds, scale: float) -> tuple[float, float]:

@@ -145,15 +145,7 @@ def run_circle(
     ``after_feasible(feasible, robot, start_rows)`` is called as soon as the feasible runs are done
     (the circle experiment starts rendering their video then, while the paper's runs go on).
     """
-    settings = robot_settings(config)
-    robot = load_robot(config.robot.model, wheels=config.robot.wheels, settings=settings)
-    limits = torque_limits(config, robot)
-    robots = {
-        name: load_robot(
-            config.robot.model, wheels=config.robot.wheels, settings=dataclasses.replace(settings, torque_limit=limit)
-        )
-        for name, limit in limits.items()
-    }
+    robot, limits, robots = _robots(config)
     reference = sample_reference(config.reference, duration=config.duration, timestep=robot.timestep)
     extended = extended_terms(robot, torque_range=False)  # (lines, tyre scrub, castor drags): no setting changes them
     disturbance, disturbance_factor = for_robot(config.disturbance, robot.params)
@@ -178,33 +170,37 @@ def run_circle(
             config, robots, limits, reference, starts, gaussian + uncertainty, progress, snapshot_every, extended[1:]
         )
     ]
-    params, timestep = robot.params, robot.timestep
-    nominal = None
-    if "gftsmc" in config.inner_laws:
-        # Eq. (35) is a statement about the paper's law on the undisturbed loop of the paper's own
-        # (ideal) model: checked on that one, not on the extended model make_plant builds.
-        plant = AnalyticPlant(params, timestep=timestep, batch_size=len(starts), coriolis=config.analytic_coriolis)
-        nominal = simulate(
-            plant, make_cascade(config, params, "paper", "gftsmc", timestep), reference, starts, progress=progress
-        )
+    nominal = _nominal_run(config, robot, reference, starts, progress) if "gftsmc" in config.inner_laws else None
     return CircleResult(
-        config,
-        robot,
-        timestep,
-        starts,
-        reference,
-        gaussian,
-        uncertainty,
-        runs,
-        nominal,
-        limits,
-        grip,
-        friction,
-        disturbance,
-        disturbance_factor,
-        extended[0],
-        feasible,
-    )
+        config, robot, robot.timestep, starts, reference, gaussian, uncertainty, runs, nominal, limits,
+        grip, friction, disturbance, disturbance_factor, extended[0], feasible,
+    )  # fmt: skip
+
+
+def _robots(config: ExperimentConfig) -> tuple[RobotModel, dict[str, float], dict[str, RobotModel]]:
+    """The robot as configured, its torque limit of each setting [N m], and the robot of each setting."""
+    settings = robot_settings(config)
+    robot = load_robot(config.robot.model, wheels=config.robot.wheels, settings=settings)
+    limits = torque_limits(config, robot)
+    robots = {
+        name: load_robot(
+            config.robot.model, wheels=config.robot.wheels, settings=dataclasses.replace(settings, torque_limit=limit)
+        )
+        for name, limit in limits.items()
+    }
+    return robot, limits, robots
+
+
+def _nominal_run(config: ExperimentConfig, robot: RobotModel, reference, starts, progress) -> Traces:
+    """The paper's GFTSMC cascade on the undisturbed ideal Lagrange model.
+
+    Eq. (35) is a statement about the paper's law on the undisturbed loop of the paper's own
+    (ideal) model: checked on that one, not on the extended model make_plant builds.
+    """
+    params, timestep = robot.params, robot.timestep
+    plant = AnalyticPlant(params, timestep=timestep, batch_size=len(starts), coriolis=config.analytic_coriolis)
+    cascade = make_cascade(config, params, "paper", "gftsmc", timestep)
+    return simulate(plant, cascade, reference, starts, progress=progress)
 
 
 def _paper_runs(config, robots, limits, reference, starts, disturbance, progress, snapshot_every, contact_terms):

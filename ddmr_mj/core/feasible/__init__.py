@@ -72,6 +72,7 @@ See ``docs/feasible-cascade.md`` for the argument and the assumptions.
 """
 
 from ddmr_mj.core.feasible.cascade import FEASIBLE_LAWS, FeasibleCascade, stacked_feasible
+from ddmr_mj.core.feasible.design import GovernorGains, GovernorSettings, governor_gains
 from ddmr_mj.core.feasible.governor import FeasibleGovernor
 from ddmr_mj.core.feasible.laws import (
     BOUNDED_INNER_LAWS,
@@ -92,10 +93,13 @@ __all__ = [
     "BoundedWheelSpeedSMC",
     "FeasibleCascade",
     "FeasibleGovernor",
+    "GovernorGains",
+    "GovernorSettings",
     "ReferenceFunction",
     "TractionLimits",
     "bounded_inner_torque",
     "bounded_sliding",
+    "governor_gains",
     "largest_step",
     "stacked_feasible",
 ]

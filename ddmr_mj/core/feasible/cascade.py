@@ -8,7 +8,6 @@ import numpy as np
 
 from ddmr_mj.core import kernels
 from ddmr_mj.core.baselines import KanayamaComputedTorque
-from ddmr_mj.core.controllers import OuterCommand
 from ddmr_mj.core.feasible.governor import _NO_POSE, _NO_VELOCITY, FeasibleGovernor, _governor_row
 from ddmr_mj.core.feasible.laws import (
     BOUNDED_INNER_LAWS,
@@ -19,6 +18,7 @@ from ddmr_mj.core.feasible.laws import (
 )
 from ddmr_mj.core.feasible.limits import _positive
 from ddmr_mj.core.kernels import kernel
+from ddmr_mj.core.outer import OuterCommand
 from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.references import reference_row
 from ddmr_mj.core.registry import Registry
@@ -36,7 +36,7 @@ class FeasibleCascade:
         period: control period [s].
         inner: "gftsmc" or "smc", or several of them: one per equal block of the batch's rows. The
             laws then share one governor, whose motion depends on nothing but the start.
-        governor: keyword arguments of :class:`FeasibleGovernor`.
+        governor: :class:`~ddmr_mj.core.feasible.design.GovernorSettings` (default: the design).
         tracking_time: time scale of the outer correction about the governor [s] (default 20 x the
             filter time); filter_time: T_f [s] (default 20 periods).
     """
@@ -55,13 +55,13 @@ class FeasibleCascade:
         lateral_exponent=1.0,
     ):
         self.params, self.limits, self.period = params, limits, _positive("period", period)
-        self.governor = FeasibleGovernor(limits, reference, period, **(governor or {}))
+        self.governor = FeasibleGovernor(limits, reference, period, governor)
         self.filter_time = 20 * period if filter_time is None else filter_time
         # 20 filter times: at 10 (0.2 s) the correction bounds (spare acceleration x t_track) were too
         # small for the disturbance on a line (heading error > 0.01 rad, 80 % of a line grid)
         t_track = 20 * self.filter_time if tracking_time is None else tracking_time
         # Correction bounds: what the torque left over by the governor can do in one tracking time.
-        spare = (1 - self.governor.share) * limits.motor_torque
+        spare = (1 - self.governor.settings.share) * limits.motor_torque
         dv = 0.5 * spare / limits.torque_per_acceleration * t_track
         dw = 0.5 * spare / limits.torque_per_yaw_acceleration * t_track
         length = dv * t_track

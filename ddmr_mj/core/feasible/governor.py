@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from typing import TYPE_CHECKING
@@ -9,11 +10,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ddmr_mj.core import kernels
-from ddmr_mj.core.controllers import posture_error
-from ddmr_mj.core.feasible.laws import BoundedKinematicGFTSMC, bounded_outer_row
+from ddmr_mj.core.feasible.design import GovernorSettings, governor_gains
+from ddmr_mj.core.feasible.laws import bounded_outer_row
 from ddmr_mj.core.feasible.limits import _positive, acceleration_scale_row, max_yaw_rate
 from ddmr_mj.core.kernels import kernel
 from ddmr_mj.core.metrics import wrap_angle
+from ddmr_mj.core.outer import posture_error
 from ddmr_mj.core.references import reference_row
 
 if TYPE_CHECKING:
@@ -49,25 +51,8 @@ class FeasibleGovernor:
 
     Args:
         limits: :class:`TractionLimits`; reference: :class:`ReferenceFunction`; period: control period [s].
-        share: fraction of the motor torque the governor's motion may need [-].
-        lateral_share: fraction of the lateral budget it may use [-].
-        catch_up: the largest speed factor s_max allowed by design [-]; the limits lower it to what
-            ``catch_up_share`` of the torque and ``catch_up_lateral_share`` of the lateral budget allow.
-        min_speed_factor: s_min [-].
-        catch_up_share: torque share the time-scaled reference may need at s_max (0.9; the virtual
-            robot itself stays within ``share``). With ``share`` it gave s_max = 1 on a reference
-            scaled to ``share`` (the figure-eight), so a lag could only be worked off by falling back
-            a whole period.
-        factor_rate: ds/dt bound [1/s]; default 0.5 share tau / (A v_n + B omega_n).
-        plan_candidates, plan_period, plan_horizon: join search: at least this many candidates, at
-            most T/3 apart over one period (at most 48); a line: ``plan_candidates`` over
-            [-T/2, d/v_n + v_n/a_g + T] ahead of the nearest point (d its distance), or ``plan_window``
-            (lo, hi) [s]; coarse step min(10 ms, T/100); horizon [s].
-        lateral_exponent: a of the law's lateral term (default e/(2-e), e = 3/5).
-        approach_angle: far from a line the law approaches it at this angle at v_d = v_n [rad]
-            (sets the lateral gain k = W g(sin angle)/v_n when larger than the critically damped one).
-        slow_lateral: weight of y_e in the slow-down measure E (0: only x_e and heading slow s down;
-            1, the old measure, dead-locks: s -> s_min makes v_d, hence the lateral approach, small).
+        settings: :class:`~ddmr_mj.core.feasible.design.GovernorSettings` (default: the design);
+            every gain is derived from them by :func:`~ddmr_mj.core.feasible.design.governor_gains`.
     """
 
     def __init__(
@@ -75,98 +60,13 @@ class FeasibleGovernor:
         limits: TractionLimits,
         reference: ReferenceFunction,
         period: float,
-        *,
-        share=0.7,
-        lateral_share=0.9,
-        catch_up_lateral_share=0.95,
-        catch_up=1.5,
-        min_speed_factor=0.25,
-        slow_error=None,
-        time_scale=None,
-        plan_candidates=12,
-        plan_period=None,
-        plan_horizon=20.0,
-        lateral_exponent=None,
-        catch_up_share=0.9,
-        factor_rate=None,
-        plan_window=None,
-        approach_angle=math.pi / 3,
-        slow_lateral=0.0,
+        settings: GovernorSettings | None = None,
     ):
-        """Derive every gain of the governor from the limits, in one place (so no robot is tuned by hand).
-
-        Longer than the project's usual functions for that reason: each line is one derived gain; the
-        keyword arguments exist only to study the design (their defaults are the design).
-        """
         self.limits, self.reference = limits, reference
         self.period = _positive("period", period)
-        self.share, self.lateral_share = share, lateral_share
-        a_g = share * limits.max_acceleration
-        alpha_g = share * limits.max_yaw_acceleration
-        # One time scale from the yaw budget: the bang-bang time to turn by pi/2 and stop (why: the
-        # yaw budget is the scarce one; turning is what the large-error transients need).
-        t_scale = 2.0 * math.sqrt((math.pi / 2) / alpha_g) if time_scale is None else time_scale
-        v_n = max(reference.max_speed, 1e-6)
-        self.time_scale = t_scale
-        self.velocity_time = t_scale / 4
-        turn = 2.0 / t_scale
-        speed = min(a_g * t_scale / 2, v_n)
-        length = speed * t_scale / 2
-        lateral = length * turn**2 / (4 * v_n**2)  # critically damped lateral mode on a line at v_n
-        if approach_angle is not None:
-            # far from a line (|y_e| >> l) the heading settles where W g(sin theta_e) = k v_d: the
-            # approach angle at v_d = v_n
-            e0 = 3 / 5
-            sa = math.sin(approach_angle)
-            lateral = max(lateral, turn * (sa + sa**e0) / 2 / v_n)
-        # Lateral exponent a = e/(2 - e) (e = q/p of the heading term): makes the lateral mode near the
-        # reference homogeneous of negative degree (finite-time), instead of the algebraically slow
-        # ydot ~ -y^(1/e) that a linear lateral term under a fractional heading term gives on a line.
-        e = 3 / 5
-        a = e / (2 - e) if lateral_exponent is None else lateral_exponent
-        self.law = BoundedKinematicGFTSMC(
-            speed_gain=speed, turn_gain=turn, lateral_gain=lateral, length=length, lateral_exponent=a
-        )
-        t = np.linspace(0.0, reference.period if math.isfinite(reference.period) else 10.0, 2001)
-        _, vel, acc = reference.samples(t)
-        self.catch_up_share = share if catch_up_share is None else catch_up_share
-        self.max_speed_factor = min(
-            catch_up, limits.reference_speed_factor(vel, acc, self.catch_up_share, catch_up_lateral_share, cap=catch_up)
-        )
-        self.min_speed_factor = min_speed_factor
-        self.phase_scale = t_scale
-        self.factor_time = t_scale / 4
-        # ds/dt bound: the ds/dt (v_d, omega_d) term of the time-scaled reference's acceleration may
-        # take half of the governor's torque share, A v_n dsdt + B omega_n dsdt <= share tau / 2.
-        self.factor_rate = (
-            0.5
-            * share
-            * limits.motor_torque
-            / (limits.torque_per_acceleration * v_n + limits.torque_per_yaw_acceleration * reference.max_turn_rate)
-            if factor_rate is None
-            else factor_rate
-        )
-        self.slow_error = length if slow_error is None else slow_error
-        self.slow_lateral = slow_lateral
-        # planning step: coarse, but at most T/100 (the small robots' T is 0.28-0.5 s)
-        plan_period = min(0.01, t_scale / 100) if plan_period is None else plan_period
-        self.plan = (plan_candidates, plan_period, plan_horizon)
-        self._kwargs = dict(
-            share=share,
-            lateral_share=lateral_share,
-            catch_up_lateral_share=catch_up_lateral_share,
-            catch_up=catch_up,
-            min_speed_factor=min_speed_factor,
-            slow_error=slow_error,
-            time_scale=time_scale,
-            plan_candidates=0,
-            lateral_exponent=lateral_exponent,
-            catch_up_share=catch_up_share,
-            factor_rate=factor_rate,
-            approach_angle=approach_angle,
-            slow_lateral=slow_lateral,
-        )
-        self.plan_window = plan_window
+        self.settings = GovernorSettings() if settings is None else settings
+        self.gains = governor_gains(limits, reference, self.settings)
+        self.law = self.gains.law
         self.reset()
 
     def reset(self) -> None:
@@ -187,17 +87,17 @@ class FeasibleGovernor:
             candidates = np.linspace(-6.0 / max(ref.max_speed, 1e-6), 6.0 / max(ref.max_speed, 1e-6), 1201)
         cp, _, _ = ref.samples(candidates)
         cost = np.hypot(cp[None, :, 0] - self.pose[:, None, 0], cp[None, :, 1] - self.pose[:, None, 1])
-        cost += self.slow_error * (1 - np.cos(cp[None, :, 2] - self.pose[:, None, 2]))
+        cost += self.gains.slow_error * (1 - np.cos(cp[None, :, 2] - self.pose[:, None, 2]))
         self.sigma = candidates[np.argmin(cost, axis=1)]
         # A robot already moving along the reference keeps its pace: the clock starts at the speed
         # factor its measured speed gives (s_min for a robot at rest).
         _, join_velocity, _ = ref.samples(self.sigma)
         pace = np.abs(self.velocity[:, 0]) / np.maximum(np.abs(join_velocity[:, 0]), 1e-9)
-        self.factor = np.clip(pace, self.min_speed_factor, 1.0)
+        self.factor = np.clip(pace, self.gains.min_speed_factor, 1.0)
         self.factor_rate_now = np.zeros(batch)
-        count, plan_period, horizon = self.plan
-        if count > 0:
-            self.sigma = self._planned_join(count, plan_period, horizon)
+        settings = self.settings
+        if settings.plan_candidates > 0:
+            self.sigma = self._planned_join(settings.plan_candidates, self.gains.plan_period, settings.plan_horizon)
 
     def _planned_join(self, count, plan_period, horizon):
         """Re-planned approach: the join time sigma_0 whose coarse simulation (period ``plan_period``)
@@ -220,7 +120,7 @@ class FeasibleGovernor:
             self.sigma[robots],
             self.factor[robots],
         )
-        t_scale, v_n = self.time_scale, max(ref.max_speed, 1e-6)
+        t_scale, v_n = self.gains.time_scale, max(ref.max_speed, 1e-6)
         if math.isfinite(ref.period):
             # one period, candidates at most T/3 apart (at most 48)
             count = int(min(48, max(count, math.ceil(3 * ref.period / t_scale))))
@@ -229,12 +129,13 @@ class FeasibleGovernor:
             # a line: the lag lost while approaching must be worked off, and catching up (s > 1) is
             # slower than falling back (s < 1); so join ahead of the nearest point, by up to the time
             # the approach takes: distance / v_n + the time to reach v_n + T (window [-T/2, that]).
-            if self.plan_window is not None:
-                lo, hi = np.full(batch, self.plan_window[0]), np.full(batch, self.plan_window[1])
+            window = self.settings.plan_window
+            if window is not None:
+                lo, hi = np.full(batch, window[0]), np.full(batch, window[1])
             else:
                 near, _, _ = ref.samples(sigma)
                 distance = np.hypot(near[:, 0] - pose[:, 0], near[:, 1] - pose[:, 1])
-                a_g = self.share * self.limits.max_acceleration
+                a_g = self.settings.share * self.limits.max_acceleration
                 lo = np.full(batch, -0.5 * t_scale)
                 hi = distance / v_n + v_n / a_g + t_scale
             offsets = lo[:, None] + (hi - lo)[:, None] * np.arange(count)[None, :] / max(count - 1, 1)
@@ -254,7 +155,7 @@ class FeasibleGovernor:
     def _planned_join_through(self, ref, pose, velocity, sigma0, plan_period, steps) -> np.ndarray:
         """The last time [s] each candidate of :meth:`_planned_join` is off the reference, for a
         reference without a compiled sampler: the same governor, stepped from Python."""
-        trial = FeasibleGovernor(self.limits, ref, plan_period, **self._kwargs)
+        trial = FeasibleGovernor(self.limits, ref, plan_period, dataclasses.replace(self.settings, plan_candidates=0))
         trial.start(pose, velocity)
         trial.sigma = sigma0.copy()  # the trial advances its clock in place
         last_bad = np.zeros(len(sigma0))
@@ -306,23 +207,23 @@ class FeasibleGovernor:
     @functools.cached_property
     def row_constants(self) -> tuple:
         """The governor's constants in the order :func:`_governor_row` reads them (set in __init__, never changed)."""
-        limits, ref = self.limits, self.reference
+        limits, ref, settings, gains = self.limits, self.reference, self.settings, self.gains
         return (
-            float(self.lateral_share),
+            float(settings.lateral_share),
             float(limits.lateral_acceleration),
             float(limits.max_turn_rate),
-            float(self.velocity_time),
-            float(self.share * limits.motor_torque),
+            float(gains.velocity_time),
+            float(settings.share * limits.motor_torque),
             kernels.matrix_entries(limits.params.inverse_kinematics),
             kernels.matrix_entries(limits.params.wheel_space_inertia),
             float(limits.params.coriolis_coefficient),
-            float(self.slow_lateral),
-            float(self.slow_error),
+            float(settings.slow_lateral),
+            float(gains.slow_error),
             float(ref.period),
-            float(self.min_speed_factor),
-            float(self.max_speed_factor),
-            float(self.factor_rate),
-            float(self.factor_time),
+            float(gains.min_speed_factor),
+            float(gains.max_speed_factor),
+            float(gains.factor_rate),
+            float(gains.factor_time),
         )
 
 

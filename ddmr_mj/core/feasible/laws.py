@@ -7,10 +7,10 @@ import math
 import numpy as np
 
 from ddmr_mj.core import kernels
-from ddmr_mj.core.controllers import OuterCommand
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.feasible.limits import _positive, largest_step
 from ddmr_mj.core.kernels import kernel
+from ddmr_mj.core.outer import OuterCommand
 from ddmr_mj.core.params import RobotParams
 from ddmr_mj.core.registry import Registry
 

@@ -1,0 +1,154 @@
+"""The governor's design: its settings, and every gain derived from them and the robot's limits.
+
+:class:`GovernorSettings` holds what a study may change (its defaults are the design);
+:func:`governor_gains` derives the rest in one place, so that no robot is tuned by hand.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ddmr_mj.core.feasible.laws import BoundedKinematicGFTSMC
+
+if TYPE_CHECKING:
+    from ddmr_mj.core.feasible.limits import TractionLimits
+    from ddmr_mj.core.feasible.reference import ReferenceFunction
+
+_HEADING_EXPONENT = 3 / 5  # e = q/p of the bounded law's heading term
+
+
+@dataclasses.dataclass(frozen=True)
+class GovernorSettings:
+    """The settings of :class:`~ddmr_mj.core.feasible.governor.FeasibleGovernor` (None: derived).
+
+    Attributes:
+        share: fraction of the motor torque the governor's motion may need [-].
+        lateral_share: fraction of the lateral budget it may use [-].
+        catch_up_lateral_share: fraction of the lateral budget the time-scaled reference may need
+            at s_max [-].
+        catch_up: the largest speed factor s_max allowed by design [-]; the limits lower it to what
+            ``catch_up_share`` of the torque and ``catch_up_lateral_share`` of the lateral budget allow.
+        min_speed_factor: s_min [-].
+        slow_error: E_0 of the slow-down factor exp(-E/E_0) [m]; default the law's length l.
+        time_scale: T [s]; default the bang-bang time to turn by pi/2 and stop on the yaw budget.
+        plan_candidates, plan_period, plan_horizon: join search: at least this many candidates, at
+            most T/3 apart over one period (at most 48); a line: ``plan_candidates`` over
+            [-T/2, d/v_n + v_n/a_g + T] ahead of the nearest point (d its distance), or ``plan_window``
+            (lo, hi) [s]; coarse step [s], default min(10 ms, T/100); horizon [s]. No candidates:
+            join at the nearest point.
+        lateral_exponent: a of the law's lateral term [-] (default e/(2-e), e = 3/5).
+        catch_up_share: torque share the time-scaled reference may need at s_max (0.9; the virtual
+            robot itself stays within ``share``). With ``share`` it gave s_max = 1 on a reference
+            scaled to ``share`` (the figure-eight), so a lag could only be worked off by falling back
+            a whole period.
+        factor_rate: ds/dt bound [1/s]; default 0.5 share tau / (A v_n + B omega_n).
+        approach_angle: far from a line the law approaches it at this angle at v_d = v_n [rad]
+            (sets the lateral gain k = W g(sin angle)/v_n when larger than the critically damped
+            one); None: the critically damped gain.
+        slow_lateral: weight of y_e in the slow-down measure E (0: only x_e and heading slow s down;
+            1, the old measure, dead-locks: s -> s_min makes v_d, hence the lateral approach, small).
+    """
+
+    share: float = 0.7
+    lateral_share: float = 0.9
+    catch_up_lateral_share: float = 0.95
+    catch_up: float = 1.5
+    min_speed_factor: float = 0.25
+    slow_error: float | None = None
+    time_scale: float | None = None
+    plan_candidates: int = 12
+    plan_period: float | None = None
+    plan_horizon: float = 20.0
+    plan_window: tuple[float, float] | None = None
+    lateral_exponent: float | None = None
+    catch_up_share: float = 0.9
+    factor_rate: float | None = None
+    approach_angle: float | None = math.pi / 3
+    slow_lateral: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class GovernorGains:
+    """What :func:`governor_gains` derives: the governor's constants.
+
+    Attributes:
+        law: the bounded outer law that steers the virtual robot.
+        time_scale: T [s]; velocity_time: T_v [s]; factor_time: T_s [s]; phase_scale: phi_0 [s].
+        min_speed_factor, max_speed_factor: s_min, s_max [-]; factor_rate: ds/dt bound [1/s].
+        slow_error: E_0 [m]; plan_period: the join search's coarse step [s].
+    """
+
+    law: BoundedKinematicGFTSMC
+    time_scale: float
+    velocity_time: float
+    factor_time: float
+    phase_scale: float
+    min_speed_factor: float
+    max_speed_factor: float
+    factor_rate: float
+    slow_error: float
+    plan_period: float
+
+
+def governor_gains(limits: TractionLimits, reference: ReferenceFunction, settings: GovernorSettings) -> GovernorGains:
+    """Every gain of the governor from the robot's limits, the reference and ``settings``."""
+    a_g = settings.share * limits.max_acceleration
+    alpha_g = settings.share * limits.max_yaw_acceleration
+    # One time scale from the yaw budget: the bang-bang time to turn by pi/2 and stop (why: the
+    # yaw budget is the scarce one; turning is what the large-error transients need).
+    t_scale = 2.0 * math.sqrt((math.pi / 2) / alpha_g) if settings.time_scale is None else settings.time_scale
+    v_n = max(reference.max_speed, 1e-6)
+    law = _bounded_law(t_scale, a_g, v_n, settings)
+    t = np.linspace(0.0, reference.period if math.isfinite(reference.period) else 10.0, 2001)
+    _, velocity, acceleration = reference.samples(t)
+    catch_up = settings.catch_up
+    reachable = limits.reference_speed_factor(
+        velocity, acceleration, settings.catch_up_share, settings.catch_up_lateral_share, cap=catch_up
+    )
+    factor_rate = settings.factor_rate
+    if factor_rate is None:
+        # ds/dt bound: the ds/dt (v_d, omega_d) term of the time-scaled reference's acceleration may
+        # take half of the governor's torque share, A v_n dsdt + B omega_n dsdt <= share tau / 2.
+        torque_per_rate = (
+            limits.torque_per_acceleration * v_n + limits.torque_per_yaw_acceleration * reference.max_turn_rate
+        )
+        factor_rate = 0.5 * settings.share * limits.motor_torque / torque_per_rate
+    return GovernorGains(
+        law=law,
+        time_scale=t_scale,
+        velocity_time=t_scale / 4,
+        factor_time=t_scale / 4,
+        phase_scale=t_scale,
+        min_speed_factor=settings.min_speed_factor,
+        max_speed_factor=min(catch_up, reachable),
+        factor_rate=factor_rate,
+        slow_error=law.length if settings.slow_error is None else settings.slow_error,
+        # planning step: coarse, but at most T/100 (the small robots' T is 0.28-0.5 s)
+        plan_period=min(0.01, t_scale / 100) if settings.plan_period is None else settings.plan_period,
+    )
+
+
+def _bounded_law(t_scale: float, a_g: float, v_n: float, settings: GovernorSettings) -> BoundedKinematicGFTSMC:
+    """The virtual robot's law: turn rate 2/T, speed a_g T/2 (at most v_n), critically damped on a line."""
+    turn = 2.0 / t_scale
+    speed = min(a_g * t_scale / 2, v_n)
+    length = speed * t_scale / 2
+    lateral = length * turn**2 / (4 * v_n**2)  # critically damped lateral mode on a line at v_n
+    if settings.approach_angle is not None:
+        # far from a line (|y_e| >> l) the heading settles where W g(sin theta_e) = k v_d: the
+        # approach angle at v_d = v_n
+        e0 = _HEADING_EXPONENT
+        sa = math.sin(settings.approach_angle)
+        lateral = max(lateral, turn * (sa + sa**e0) / 2 / v_n)
+    # Lateral exponent a = e/(2 - e) (e = q/p of the heading term): makes the lateral mode near the
+    # reference homogeneous of negative degree (finite-time), instead of the algebraically slow
+    # ydot ~ -y^(1/e) that a linear lateral term under a fractional heading term gives on a line.
+    e = _HEADING_EXPONENT
+    a = e / (2 - e) if settings.lateral_exponent is None else settings.lateral_exponent
+    return BoundedKinematicGFTSMC(
+        speed_gain=speed, turn_gain=turn, lateral_gain=lateral, length=length, lateral_exponent=a
+    )
