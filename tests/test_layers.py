@@ -90,3 +90,39 @@ def test_importing_the_package_does_not_import_mujoco():
         subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout.strip()
         == "False"
     )
+
+
+MODULE_LINES, FUNCTION_LINES = 400, 60
+LONG_MODULE_REASON = "Longer than"  # a module's docstring that says why it is longer than MODULE_LINES
+
+
+def oversized(package: pathlib.Path) -> list[str]:
+    """Every module over :data:`MODULE_LINES` lines whose docstring does not say why, and every
+    function over :data:`FUNCTION_LINES` lines (signature, docstring and body), under ``package``."""
+    found = []
+    for path in sorted(package.rglob("*.py")):
+        text, where = path.read_text(), path.relative_to(package.parent)
+        tree = ast.parse(text)
+        if len(text.splitlines()) > MODULE_LINES and LONG_MODULE_REASON not in (ast.get_docstring(tree) or ""):
+            found.append(f"{where}: {len(text.splitlines())} lines")
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                length = node.end_lineno - node.lineno + 1
+                if length > FUNCTION_LINES:
+                    found.append(f"{where}:{node.lineno} {node.name}: {length} lines")
+    return found
+
+
+def test_no_module_or_function_is_too_long_to_read():
+    assert oversized(PACKAGE) == []
+
+
+def test_the_length_rule_would_catch_a_long_module_and_a_long_function(tmp_path):
+    (tmp_path / "ddmr_mj").mkdir()
+    body = "".join(f"    x{i} = {i}\n" for i in range(FUNCTION_LINES))
+    (tmp_path / "ddmr_mj" / "long.py").write_text(f"def f():\n{body}" + "\n" * MODULE_LINES)
+    (tmp_path / "ddmr_mj" / "said.py").write_text(f'"""{LONG_MODULE_REASON} 400 lines: why."""\n' + "\n" * MODULE_LINES)
+    assert oversized(tmp_path / "ddmr_mj") == [
+        f"ddmr_mj/long.py: {FUNCTION_LINES + 1 + MODULE_LINES} lines",
+        f"ddmr_mj/long.py:1 f: {FUNCTION_LINES + 1} lines",
+    ]
