@@ -56,8 +56,8 @@ class OpaqueCascade:
     def reset(self):
         self.cascade.reset()
 
-    def __call__(self, *args):
-        return self.cascade(*args)
+    def __call__(self, obs):
+        return self.cascade(obs)
 
 
 @pytest.fixture

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from ddmr_mj.core.analytic import AnalyticPlant, coriolis_torque
+from ddmr_mj.core.contract import Observation
 from ddmr_mj.core.controllers import (
     INNER_LAWS,
     OUTER_LAWS,
@@ -140,28 +141,25 @@ def test_corrected_outer_law_lyapunov_function_never_grows(name):
     assert np.abs(errors[-1]).max() < 1e-2
 
 
+def _observation(pose, speeds, reference_pose, reference_velocity) -> Observation:
+    return Observation(0.0, pose, speeds, reference_pose, reference_velocity, np.zeros_like(reference_velocity), 1e-3)
+
+
 def test_cascade_on_a_batch_equals_single_runs():
     rng = np.random.default_rng(5)
     poses, speeds = rng.uniform(-1, 1, (4, 3)), rng.uniform(-20, 20, (4, 2))
     reference_pose, reference_velocity = rng.uniform(-1, 1, (4, 3)), rng.uniform(0, 2, (4, 2))
     for inner in (WheelSpeedGFTSMC(PARAMS), WheelSpeedSMC(PARAMS)):
         batch = Cascade(PARAMS, PaperKinematicGFTSMC(), inner, period=1e-3)
-        first, _, _ = batch(poses, speeds, reference_pose, reference_velocity)
-        second, _, _ = batch(poses + 0.01, speeds, reference_pose, reference_velocity)
+        first = batch(_observation(poses, speeds, reference_pose, reference_velocity)).torque
+        second = batch(_observation(poses + 0.01, speeds, reference_pose, reference_velocity)).torque
         for i in range(4):
             single = Cascade(PARAMS, PaperKinematicGFTSMC(), inner, period=1e-3)
-            np.testing.assert_array_equal(
-                single(poses[i : i + 1], speeds[i : i + 1], reference_pose[i : i + 1], reference_velocity[i : i + 1])[
-                    0
-                ][0],
-                first[i],
-            )
-            np.testing.assert_array_equal(
-                single(
-                    poses[i : i + 1] + 0.01, speeds[i : i + 1], reference_pose[i : i + 1], reference_velocity[i : i + 1]
-                )[0][0],
-                second[i],
-            )
+            row = slice(i, i + 1)
+            observed = _observation(poses[row], speeds[row], reference_pose[row], reference_velocity[row])
+            np.testing.assert_array_equal(single(observed).torque[0], first[i])
+            moved = _observation(poses[row] + 0.01, speeds[row], reference_pose[row], reference_velocity[row])
+            np.testing.assert_array_equal(single(moved).torque[0], second[i])
 
 
 @pytest.mark.parametrize("name", ["circle", "circle-cw", "line", "figure8"])

@@ -1,8 +1,6 @@
 """Divergence is a result, not a crash: a run that blows up stops with its time, plant, reason and
 last state, the runs beside it go on, and every MuJoCo warning is kept."""
 
-import types
-
 import numpy as np
 import pytest
 
@@ -80,9 +78,8 @@ def test_mujoco_instability_is_dated_explained_and_listed(robot):
     plant = MujocoPlant(robot, batch_size=2)
     reference = dd.sample_reference("circle", duration=0.02, timestep=plant.timestep)
 
-    def cascade(pose, speeds, reference_pose, reference_velocity):
-        zeros = np.zeros((2, 2))
-        return zeros, types.SimpleNamespace(error=np.zeros((2, 3)), velocity=zeros, surface=zeros), zeros
+    def cascade(obs):  # a controller that returns the bare torque: none
+        return np.zeros((2, 2))
 
     cascade.reset = lambda: None
     disturbance = np.zeros((len(reference.time), 2, 2))

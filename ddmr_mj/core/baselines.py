@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from ddmr_mj.core import kernels
+from ddmr_mj.core.contract import ControlStep, Observation
 from ddmr_mj.core.kernels import kernel
 from ddmr_mj.core.outer import OuterCommand
 
@@ -38,21 +39,21 @@ class KanayamaComputedTorque:
     def reset(self):
         self._previous, self._has_previous = None, False
 
-    def __call__(self, pose, wheel_speeds, reference_pose, reference_velocity):
+    def __call__(self, obs: Observation) -> ControlStep:
         if self._previous is None:
-            self._previous = np.zeros((len(pose), 2))
+            self._previous = np.zeros((len(obs.pose), 2))
         rows = _kanayama_rows(
-            kernels.rows_of(pose),
-            kernels.rows_of(wheel_speeds),
-            kernels.rows_of(reference_pose),
-            kernels.rows_of(reference_velocity),
+            kernels.rows_of(obs.pose),
+            kernels.rows_of(obs.wheel_speeds),
+            kernels.rows_of(obs.reference_pose),
+            kernels.rows_of(obs.reference_velocity),
             self._previous,
             self._has_previous,
             self.gains,
             *self._model_terms,
         )
         self._has_previous = True
-        return rows[:, 0:2], OuterCommand(rows[:, 2:4], rows[:, 6:9], rows[:, 9:11]), rows[:, 4:6]
+        return ControlStep(rows[:, 0:2], OuterCommand(rows[:, 2:4], rows[:, 6:9], rows[:, 9:11]), rows[:, 4:6])
 
 
 @kernel

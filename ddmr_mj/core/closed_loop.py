@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ddmr_mj.core.contract import Observation, control_step
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.outer import OuterCommand
 from ddmr_mj.core.params import apply_2x2
@@ -51,9 +52,10 @@ def simulate(
 
     Args:
         plant: a batch of robots; its batch size is the number of starts.
-        cascade: called as ``cascade(pose, wheel_speeds, reference_pose, reference_velocity)``
-            and returning (torque, outer command, wheel-speed reference), like
-            :class:`~ddmr_mj.core.controllers.Cascade`.
+        cascade: a controller (:class:`~ddmr_mj.core.contract.Controller`): ``reset()`` before
+            the run, then called with an :class:`~ddmr_mj.core.contract.Observation` each period,
+            returning the (batch, 2) torque [N m] or a :class:`~ddmr_mj.core.contract.ControlStep`
+            (as :class:`~ddmr_mj.core.controllers.Cascade` does, so its signals are recorded too).
         reference: samples spaced by the plant timestep.
         starts: (batch, 3) poses (x [m], y [m], theta [rad]) of robots at rest, or (batch, 5)
             with the initial body velocities (v [m/s], omega [rad/s]) appended. Default: on the
@@ -153,12 +155,23 @@ def run_closed_loop(
     batch = plant.batch_size
     reference_poses = np.broadcast_to(reference.pose[:, None, :], (steps, batch, 3))
     reference_velocities = np.broadcast_to(reference.velocity[:, None, :], (steps, batch, 2))
+    reference_accelerations = np.broadcast_to(reference.acceleration()[:, None, :], (steps, batch, 2))
     if disturbance.ndim == 2:
         disturbance = np.broadcast_to(disturbance[:, None, :], (steps, batch, 2))
+    time, period = reference.time, float(plant.timestep)
     for k in range(steps):
         pose, speeds = plant.pose, plant.wheel_speeds
-        reference_pose, reference_velocity = reference_poses[k], reference_velocities[k]
-        torque_command, command, wheel_reference = cascade(pose, speeds, reference_pose, reference_velocity)
+        obs = Observation(
+            float(time[k]),
+            pose,
+            speeds,
+            reference_poses[k],
+            reference_velocities[k],
+            reference_accelerations[k],
+            period,
+        )
+        step = control_step(cascade(obs), obs)
+        torque_command, command, wheel_reference = step.torque, step.command, step.wheel_reference
         torque = np.clip(torque_command, -torque_limit, torque_limit)
         record(k, pose, speeds, command, wheel_reference, torque_command, torque)
         if record_contacts and not after_step:

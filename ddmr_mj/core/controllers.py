@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ddmr_mj.core.contract import ControlStep, Observation
 from ddmr_mj.core.inner import (
     InnerLawConfig,
     ModelInversion,
@@ -121,14 +122,14 @@ class Cascade:
     def reset(self) -> None:
         self._previous_reference = None
 
-    def __call__(self, pose, wheel_speeds, reference_pose, reference_velocity):
-        """Returns (torque (batch, 2) [N m], outer command, wheel-speed reference (batch, 2) [rad/s])."""
-        command = self.outer(pose, reference_pose, reference_velocity)
+    def __call__(self, obs: Observation) -> ControlStep:
+        """The torque (batch, 2) [N m] with the outer command and the wheel-speed reference (batch, 2) [rad/s]."""
+        command = self.outer(obs.pose, obs.reference_pose, obs.reference_velocity)
         reference_speeds = apply_2x2(self.params.inverse_kinematics, command.velocity)
         if self._previous_reference is None:
             reference_accelerations = np.zeros_like(reference_speeds)
         else:
             reference_accelerations = (reference_speeds - self._previous_reference) / self.period
         self._previous_reference = reference_speeds
-        torque = self.inner(wheel_speeds, reference_speeds, reference_accelerations)
-        return torque, command, reference_speeds
+        torque = self.inner(obs.wheel_speeds, reference_speeds, reference_accelerations)
+        return ControlStep(torque, command, reference_speeds)

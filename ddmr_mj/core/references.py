@@ -49,6 +49,13 @@ class ReferenceSamples:
     pose: np.ndarray  # (T, 3): x_d [m], y_d [m], theta_d [rad] (unwrapped)
     velocity: np.ndarray  # (T, 2): v_d [m/s], omega_d [rad/s]
 
+    def acceleration(self) -> np.ndarray:
+        """(T, 2) dv_d/dt [m/s^2], domega_d/dt [rad/s^2]: the velocity's second-order central
+        difference over the samples (one-sided at the ends; exactly zero for a constant velocity)."""
+        if len(self.time) < 2:
+            return np.zeros_like(self.velocity)
+        return np.gradient(self.velocity, self.time, axis=0)
+
 
 def sample_reference(
     name: str | ReferenceConfig = "circle",

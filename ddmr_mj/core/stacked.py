@@ -17,6 +17,7 @@ import dataclasses
 
 import numpy as np
 
+from ddmr_mj.core.contract import ControlStep, Observation, control_step
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.outer import OuterCommand
 from ddmr_mj.core.traces import Traces
@@ -26,9 +27,8 @@ class StackedCascade:
     """Cascades side by side in one batch: cascade ``i`` drives rows ``offsets[i]:offsets[i + 1]``.
 
     Args:
-        cascades: each called as ``cascade(pose, wheel_speeds, reference_pose, reference_velocity)``
-            on its own rows and returning (torque, outer command, wheel-speed reference), as
-            :class:`~ddmr_mj.core.controllers.Cascade` does.
+        cascades: controllers (:class:`~ddmr_mj.core.contract.Controller`), each called with the
+            observation of its own rows.
         sizes: rows (robots) of each cascade, as many as ``cascades``.
     """
 
@@ -44,21 +44,21 @@ class StackedCascade:
         for cascade in self.cascades:
             cascade.reset()
 
-    def __call__(self, pose, wheel_speeds, reference_pose, reference_velocity):
-        """(torque (B, 2) [N m], outer command, wheel-speed reference (B, 2) [rad/s]) of every block."""
-        outputs = [
-            cascade(pose[rows], wheel_speeds[rows], reference_pose[rows], reference_velocity[rows])
-            for cascade, rows in zip(self.cascades, self.blocks)
+    def __call__(self, obs: Observation) -> ControlStep:
+        """The :class:`~ddmr_mj.core.contract.ControlStep` of every block, in row order."""
+        if len(self.cascades) == 1:
+            return control_step(self.cascades[0](obs), obs)
+        steps = [
+            control_step(cascade(obs.rows(rows)), obs.rows(rows)) for cascade, rows in zip(self.cascades, self.blocks)
         ]
-        if len(outputs) == 1:
-            return outputs[0]
-        torques, commands, references = zip(*outputs)
         command = OuterCommand(
-            np.concatenate([c.velocity for c in commands]),
-            np.concatenate([c.error for c in commands]),
-            np.concatenate([c.surface for c in commands]),
+            np.concatenate([s.command.velocity for s in steps]),
+            np.concatenate([s.command.error for s in steps]),
+            np.concatenate([s.command.surface for s in steps]),
         )
-        return np.concatenate(torques), command, np.concatenate(references)
+        return ControlStep(
+            np.concatenate([s.torque for s in steps]), command, np.concatenate([s.wheel_reference for s in steps])
+        )
 
 
 _PER_ROBOT = (

@@ -8,6 +8,7 @@ import numpy as np
 
 from ddmr_mj.core import kernels
 from ddmr_mj.core.baselines import KanayamaComputedTorque
+from ddmr_mj.core.contract import ControlStep, Observation
 from ddmr_mj.core.feasible.governor import _NO_POSE, _NO_VELOCITY, FeasibleGovernor, _governor_row
 from ddmr_mj.core.feasible.laws import (
     BOUNDED_INNER_LAWS,
@@ -81,7 +82,8 @@ class FeasibleCascade:
         self.governor.reset()
         self._correction = None
 
-    def __call__(self, pose, wheel_speeds, reference_pose, reference_velocity):
+    def __call__(self, obs: Observation) -> ControlStep:
+        pose, wheel_speeds, reference_pose = obs.pose, obs.wheel_speeds, obs.reference_pose
         if self.governor.pose is None:
             self._start(pose, wheel_speeds)
         governor = self.governor
@@ -96,7 +98,7 @@ class FeasibleCascade:
             self.constants, *governor.row_state(), self._correction, ref.row, governor_pose, governor_velocity,
         )  # fmt: skip
         governor.advance()
-        return rows[:, 0:2], OuterCommand(rows[:, 5:7], rows[:, 2:5], rows[:, 7:9]), rows[:, 9:11]
+        return ControlStep(rows[:, 0:2], OuterCommand(rows[:, 5:7], rows[:, 2:5], rows[:, 7:9]), rows[:, 9:11])
 
     def _start(self, pose, wheel_speeds) -> None:
         """Start the governor at the robots' measured motion, before the first step."""
