@@ -199,6 +199,8 @@ TEXT_VALUES = {  # the field's last name -> (a bad value, the fragment of its li
     "outer_laws": ("nope", "unknown outer law 'nope'"),
     "inner_laws": ("nope", "unknown inner law 'nope'"),
     "cascades": ("x", "unknown cascade 'x'"),
+    "controllers": ("no_such_module:make", "importing 'no_such_module' failed: ModuleNotFoundError"),
+    "compare": ("gftsmc,gftsmc", "--compare takes two different controllers A,B"),
     "plants": ("nope", "unknown plant 'nope'"),
     "vary": ("nope=1", "no config field 'nope'"),
     "references": ("nope", "unknown reference 'nope'"),

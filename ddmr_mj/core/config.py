@@ -20,6 +20,7 @@ from ddmr_mj.core.disturbance import DisturbanceConfig
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.feasible import FEASIBLE_LAWS
 from ddmr_mj.core.plant import MAX_VALUE
+from ddmr_mj.core.plugins import load_factory
 from ddmr_mj.core.references import REFERENCES, ReferenceConfig
 from ddmr_mj.core.schema import setting
 
@@ -269,6 +270,8 @@ class ContactConfig:
 
 
 SWEEP_CASCADES = ("paper", "feasible")
+CONTROLLER = "controller"  # the cascade column of a run of a --controller of yours
+SWEEP_LAWS = (*INNER_LAWS, "kanayama")  # kanayama: the feasible cascade's only (no paper cascade has it)
 START_DESIGNS = ("paper", "grid", "lhs")
 
 
@@ -294,7 +297,24 @@ class SweepConfig:
     paper_torque: str = setting(
         "unlimited", "torque of the paper cascade: unlimited (as the paper ran it) or motor (the motor limit)"
     )
-    inner_laws: tuple[str, ...] = setting(("gftsmc", "smc"), "inner laws to compare: gftsmc, smc", flag="--inner")
+    inner_laws: tuple[str, ...] = setting(
+        ("gftsmc", "smc"),
+        "inner laws to compare: gftsmc, smc (kanayama: the feasible cascade's baseline)",
+        flag="--inner",
+    )
+    controllers: tuple[str, ...] = setting(
+        (),
+        "a controller of yours, MODULE:FACTORY or an installed name, run under the motor limit on the feasible "
+        "cascade's reference for feasible.duration (repeat for several)",
+        flag="--controller",
+        repeat=True,
+    )
+    compare: tuple[str, str] = setting(
+        ("gftsmc", "smc"),
+        "A,B: the two controllers compared pair by pair: inner laws (within each cascade) or controllers "
+        "(paper-gftsmc, feasible-smc, feasible-kanayama, MODULE:FACTORY: across cascades)",
+        flag="--compare",
+    )
     plants: tuple[str, ...] = setting(PLANTS, "plants: analytic, mujoco", flag="--plants")
     starts: str = setting("paper", "start design: paper (its two starts), grid, lhs (Latin hypercube)", flag="--starts")
     start_count: int = setting(
@@ -326,10 +346,18 @@ class SweepConfig:
 
     def __post_init__(self):
         _check_names("reference", self.references, REFERENCES)
-        _check_names("inner law", self.inner_laws, INNER_LAWS)
+        for law in self.inner_laws:
+            if law not in SWEEP_LAWS:
+                raise DdmrError(f"unknown inner law {law!r}; choose from {', '.join(SWEEP_LAWS)}")
         OUTER_LAWS.check(self.outer_law)
+        for spec in self.controllers:
+            load_factory(spec)  # a spec that does not import is refused here, in one line
+        if len(set(self.controllers)) != len(self.controllers):
+            raise DdmrError("--controller: each controller once")
+        if len(self.compare) != 2 or self.compare[0] == self.compare[1]:
+            raise DdmrError(f"--compare takes two different controllers A,B, got {','.join(self.compare)!r}")
         for kind, names, known in (("cascade", self.cascades, SWEEP_CASCADES), ("plant", self.plants, PLANTS)):
-            if not names:
+            if not names and not (kind == "cascade" and self.controllers):
                 raise DdmrError(f"give at least one {kind}")
             for name in names:
                 if name not in known:

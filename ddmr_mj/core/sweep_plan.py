@@ -19,7 +19,8 @@ import math
 
 import numpy as np
 
-from ddmr_mj.core.config import SweepConfig
+from ddmr_mj.core.config import CONTROLLER, SweepConfig
+from ddmr_mj.core.controllers import INNER_LAWS
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import RobotParams
 from ddmr_mj.core.schema import leaves, to_dict, with_overrides
@@ -43,8 +44,8 @@ class RunSpec:
     point: tuple[tuple[str, str], ...]  # the ``vary`` values of this run: (dotted field, value text)
     model_error: str  # "nominal", "m=+0.1", "coriolis=eq33", ...
     reference: str
-    cascade: str  # "paper" or "feasible"
-    law: str  # inner law
+    cascade: str  # "paper", "feasible" or "controller" (one of yours)
+    law: str  # inner law, or the spec of a controller of yours
     plant: str
     start_index: int
     start: tuple[float, float, float, float, float]  # x [m], y [m], theta [rad], v [m/s], omega [rad/s]
@@ -67,7 +68,7 @@ class BatchTask:
 
 # Fields that define the plan itself (which runs exist), not a run: each has its own flag.
 PLAN_FIELDS = (
-    "seeds", "seed", "vary", "model_errors", "references", "cascades", "inner_laws", "plants", "starts",
+    "seeds", "seed", "vary", "model_errors", "references", "cascades", "inner_laws", "controllers", "plants", "starts",
     "start_count", "max_position_error", "max_heading_error", "traces", "reference.name", "reference.start",
 )  # fmt: skip
 
@@ -199,7 +200,17 @@ def sweep_starts(config: SweepConfig, reference_start) -> np.ndarray:
 def run_identity(config: SweepConfig) -> dict:
     """The part of the configuration that determines a run's numbers (all but the seed count and the plan fields)."""
     table = to_dict(config)
-    for name in ("seeds", "vary", "model_errors", "references", "cascades", "inner_laws", "plants", "traces"):
+    for name in (
+        "seeds",
+        "vary",
+        "model_errors",
+        "references",
+        "cascades",
+        "inner_laws",
+        "controllers",
+        "plants",
+        "traces",
+    ):
         table.pop(name)
     return table
 
@@ -219,11 +230,11 @@ def plan_runs(config: SweepConfig) -> list[RunSpec]:
     runs = []
     for point in sweep_points(config):
         identity = run_identity(with_overrides(config, dict(point)))
-        for error, reference, cascade, law, plant in itertools.product(
-            errors, config.references, config.cascades, config.inner_laws, config.plants
+        for error, reference, (cascade, law), plant in itertools.product(
+            errors, config.references, _cascade_laws(config), config.plants
         ):
-            if cascade == "feasible" and error.startswith("coriolis="):
-                continue  # the feasible cascade inverts the derived Coriolis term, whatever the point
+            if cascade != "paper" and error.startswith("coriolis="):
+                continue  # only the paper's cascade has a Coriolis term to choose
             for start_index, start in enumerate(starts):
                 for seed_index, seed in enumerate(seeds):
                     key = dict(point=point, model_error=error, reference=reference, cascade=cascade, law=law)
@@ -243,6 +254,13 @@ def plan_runs(config: SweepConfig) -> list[RunSpec]:
                         )
                     )
     return runs
+
+
+def _cascade_laws(config: SweepConfig) -> list[tuple[str, str]]:
+    """(cascade, law) of every controller the sweep runs: the built-in cascades with each inner law
+    they have (the paper's has no kanayama), then each controller of yours (law: its spec)."""
+    pairs = [(c, law) for c in config.cascades for law in config.inner_laws if c == "feasible" or law in INNER_LAWS]
+    return pairs + [(CONTROLLER, spec) for spec in config.controllers]
 
 
 def batch_tasks(config: SweepConfig, runs: list[RunSpec], batch_size: int, nthread: int = 1) -> list[BatchTask]:

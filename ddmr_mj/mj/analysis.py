@@ -15,6 +15,7 @@ import numpy as np
 
 from ddmr_mj.core.castor import CastorDrag
 from ddmr_mj.core.config import MIN_TIMESTEP
+from ddmr_mj.core.contract import ControlledRobot, RobotLimits
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.scrub import TyreScrub
 from ddmr_mj.mj.bodies import subtree
@@ -242,3 +243,11 @@ def wheel_space_dynamics(robot: RobotModel, pose, wheel_speeds) -> tuple[np.ndar
     bias = data.qfrc_bias - gravity_only
     jacobian, drift = rolling_jacobian(robot, pose, wheel_speeds)
     return jacobian.T @ mass_matrix @ jacobian, jacobian.T @ (mass_matrix @ drift + bias)
+
+
+def controlled_robot(robot: RobotModel, motor_torque: float) -> ControlledRobot:
+    """What a controller factory is told about ``robot``: its name (the MJCF file's stem), the
+    analytic model's parameters, the motor limit ``motor_torque`` [N m] and the tyres' grip at rest
+    (the smaller wheel's mu N R [N m])."""
+    limits = RobotLimits(motor_torque=float(motor_torque), grip_torque=float(np.min(grip_torque(robot))))
+    return ControlledRobot(name=robot.path.stem, params=robot.params, limits=limits)

@@ -85,7 +85,7 @@ def write_report(folder: pathlib.Path, config: SweepConfig, rows: list[dict]) ->
     write_rows(folder / "runs.parquet", rows)
     pyarrow.csv.write_csv(pa.Table.from_pylist(rows, schema=_schema()), folder / "runs.csv")
     laws = sweep_stats.law_summaries(rows)
-    pairs = sweep_stats.paired_comparisons(rows)
+    pairs = sweep_stats.paired_comparisons(rows, *config.compare)
     ranking = sweep_stats.sensitivity(rows)
     write_json(
         folder / "summary.json",
@@ -121,7 +121,7 @@ def _markdown(config: SweepConfig, rows, laws, pairs, ranking, figures) -> str:
     sections = [
         _header(config, rows),
         _laws_section(laws),
-        _pairs_section(pairs) if pairs else [],
+        _pairs_section(pairs, *config.compare) if pairs else [],
         _ranking_section(ranking) if ranking else [],
         _failed_section([row for row in rows if row["status"] != "ok"]),
         ["", "## Figures", ""] + [f"![{caption}]({name})\n\n{caption}\n" for name, caption in figures],
@@ -171,8 +171,9 @@ def _laws_section(laws) -> list[str]:
     return ["", "## Each law", ""] + table(header, rows)
 
 
-def _pairs_section(pairs) -> list[str]:
-    header = ["group", "pairs", "metric", "pairs where both ran", "GFTSMC − SMC", "GFTSMC wins", "SMC wins"]
+def _pairs_section(pairs, first: str, second: str) -> list[str]:
+    a, b = _law_title(first), _law_title(second)
+    header = ["group", "pairs", "metric", "pairs where both ran", f"{a} − {b}", f"{a} wins", f"{b} wins"]
     rows = [
         [_group_name(entry), entry["pairs"], sweep_stats.METRICS[name], value["pairs"], _ci(value["difference"])]
         + [f"{value['first_wins']:.0%}", f"{value['second_wins']:.0%}"]
@@ -181,10 +182,10 @@ def _pairs_section(pairs) -> list[str]:
     ]
     return [
         "",
-        "## GFTSMC against SMC, pair by pair",
+        f"## {a} against {b}, pair by pair",
         "",
-        "The same start and the same disturbance seed. GFTSMC − SMC: the mean difference over the pairs in which "
-        "both ran to the end (negative: GFTSMC lower, i.e. better), with its interval. Wins: the share of all pairs "
+        f"The same start and the same disturbance seed. {a} − {b}: the mean difference over the pairs in which "
+        f"both ran to the end (negative: {a} lower, i.e. better), with its interval. Wins: the share of all pairs "
         "in which a law has the lower value; a run that failed, or never converged, loses to one that did not.",
         "",
     ] + table(header, rows)
@@ -206,6 +207,11 @@ def _ranking_section(ranking) -> list[str]:
         "and the change in the shares that converge and that fail; largest change first.",
         "",
     ] + table(header, rows)
+
+
+def _law_title(name: str) -> str:
+    """GFTSMC and SMC as the paper writes them; any other controller as named."""
+    return {"gftsmc": "GFTSMC", "smc": "SMC"}.get(name, name)
 
 
 _FAILED_SHOWN = 50

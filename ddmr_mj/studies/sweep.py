@@ -16,11 +16,13 @@ import math
 
 import numpy as np
 
-from ddmr_mj.core.config import SweepConfig
+from ddmr_mj.core.config import CONTROLLER, SweepConfig
+from ddmr_mj.core.contract import ControlledRobot, RobotLimits
 from ddmr_mj.core.controllers import Cascade
 from ddmr_mj.core.disturbance import disturbance_samples, for_robot
 from ddmr_mj.core.feasible import FEASIBLE_LAWS
 from ddmr_mj.core.metrics import wrap_angle
+from ddmr_mj.core.plugins import make_controller
 from ddmr_mj.core.references import sample_reference
 from ddmr_mj.core.schema import from_dict, with_overrides
 from ddmr_mj.core.summary import INDEX_NAMES, SIGNALS, RunSummaries, summarize
@@ -132,7 +134,7 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
         plant_robot = (
             robot if math.isinf(limit) else _robot(model, wheels, dataclasses.replace(settings, torque_limit=limit))
         )
-    else:
+    else:  # the feasible cascade, or one of yours on its reference
         limit = torque_limits(config, robot, grip)["motor"]
         plant_robot = _robot(model, wheels, dataclasses.replace(settings, torque_limit=limit))
         limits = traction_limits(robot, limit, grip, friction)
@@ -140,6 +142,9 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
         factor = float(getattr(function, "speed_factor", 1.0))
 
         def make_cascade():
+            if run.cascade == CONTROLLER:
+                told = ControlledRobot(robot.path.stem, controller, RobotLimits(limit, float(np.min(grip))))
+                return make_controller(run.law, told, timestep)  # imported again in each worker
             return FEASIBLE_LAWS[run.law](controller, limits, function, timestep)
 
     setup = _Setup(plant_robot, reference, make_cascade, limit, factor, grip_coefficient, static_load, disturbance)

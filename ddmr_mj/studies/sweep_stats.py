@@ -115,8 +115,18 @@ def law_summaries(rows: list[dict]) -> list[dict]:
     return out
 
 
+def controller_label(row: dict) -> str:
+    """The controller a row ran: ``paper-gftsmc``, ``feasible-smc``, ``feasible-kanayama``, or the
+    spec of one of yours (``my_controller:make``)."""
+    return row["law"] if row["cascade"] == "controller" else f"{row['cascade']}-{row['law']}"
+
+
 def paired_comparisons(rows: list[dict], first: str = "gftsmc", second: str = "smc") -> list[dict]:
     """Per group: ``first`` against ``second`` on the same starts and seeds, per metric.
+
+    ``first`` and ``second`` are inner-law names (``gftsmc``: compared within each cascade) or
+    controllers as :func:`controller_label` names them (``feasible-gftsmc``, ``my_controller:make``:
+    compared across cascades, on the same point, model error, reference and plant).
 
     ``difference``: the mean of first − second over the pairs in which both ran to the end and the
     metric is finite (``pairs``), with its interval (resampling seeds). ``first_wins`` /
@@ -124,6 +134,9 @@ def paired_comparisons(rows: list[dict], first: str = "gftsmc", second: str = "s
     failed or never converged losing to one that did not (ties, and pairs where both failed, count
     for neither).
     """
+    laws = {row["law"] for row in rows if row["cascade"] != "controller"}
+    if not (first in laws and second in laws):  # controllers, across cascades
+        rows = [dict(row, cascade="across cascades", law=controller_label(row)) for row in rows]
     out = []
     for key, members in groups(rows).items():
         by_law = {law: {_key(row, PAIR): row for row in members if row["law"] == law} for law in (first, second)}
