@@ -28,7 +28,7 @@ from ddmr_mj.core.sweep_plan import batch_tasks, plan_runs, sweep_points
 from ddmr_mj.reports.format import write_json
 from ddmr_mj.reports.rundir import INCOMPLETE, finish_run_dir, read_config, reserve_run_dir, write_config
 from ddmr_mj.reports.sweep import PARTS, TRACES, read_rows, write_report, write_rows, write_traces
-from ddmr_mj.studies.sweep import plant_settings
+from ddmr_mj.studies.sweep import check_controllers, plant_settings
 from ddmr_mj.workers import SerialExecutor, executor, run_batch_task
 
 
@@ -120,6 +120,7 @@ def run_sweep(
                     point.robot.model, wheels=point.robot.wheels, settings=settings
                 )
                 grip = grip_torque(robots[point.robot, settings])
+                check_controllers(point, robots[point.robot, settings], grip)  # a broken controller of yours
                 if "feasible" in point.cascades:  # a motor limit that leaves nothing to turn with
                     robot = robots[point.robot, settings]
                     traction_limits(robot, torque_limits(point, robot, grip)["motor"], grip, tyre_friction(robot))

@@ -83,6 +83,20 @@ def _contact_terms(model: str, wheels: tuple[str, str], settings: ModelSettings)
     return scrub, castors, grip_coefficient, static_load, grip_torque(robot), tyre_friction(robot)
 
 
+def told_robot(robot, params, motor_limit: float, grip: np.ndarray) -> ControlledRobot:
+    """What a controller of yours is told: the robot's name, the ``params`` its model holds (with a
+    sweep's model error), the motor limit [N m] and the smaller wheel's grip mu N R [N m]."""
+    return ControlledRobot(robot.path.stem, params, RobotLimits(float(motor_limit), float(np.min(grip))))
+
+
+def check_controllers(config: SweepConfig, robot, grip: np.ndarray) -> None:
+    """Each controller of yours made for ``robot`` and called once at t = 0 (a dry call), so that
+    a broken one is refused in one line before any run; each worker makes its own afterwards."""
+    limit = torque_limits(config, robot, grip)["motor"]
+    for spec in config.controllers:
+        make_controller(spec, told_robot(robot, robot.params, limit, grip), robot.timestep)
+
+
 def sweep_point(config: SweepConfig, run: RunSpec) -> SweepConfig:
     """The configuration of ``run``'s point: its ``vary`` values applied."""
     return with_overrides(config, dict(run.point)) if run.point else config
@@ -142,9 +156,8 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
         factor = float(getattr(function, "speed_factor", 1.0))
 
         def make_cascade():
-            if run.cascade == CONTROLLER:
-                told = ControlledRobot(robot.path.stem, controller, RobotLimits(limit, float(np.min(grip))))
-                return make_controller(run.law, told, timestep)  # imported again in each worker
+            if run.cascade == CONTROLLER:  # imported again in each worker
+                return make_controller(run.law, told_robot(robot, controller, limit, grip), timestep)
             return FEASIBLE_LAWS[run.law](controller, limits, function, timestep)
 
     setup = _Setup(plant_robot, reference, make_cascade, limit, factor, grip_coefficient, static_load, disturbance)

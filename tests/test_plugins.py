@@ -1,0 +1,170 @@
+"""Controllers of yours: written from the README alone, run from Python on both plants and through
+the sweep's --controller on every executor; a broken one is one error line before any run, or a
+failed row with its reason when it breaks mid-run."""
+
+import importlib
+import pathlib
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+from test_registry import ROOT  # the checkout's root
+from test_sweep import _same  # row for row, value for value, NaN equal to NaN
+
+import ddmr_mj as dd
+from ddmr_mj.cli import run_main
+from ddmr_mj.core.plugins import installed_controllers, load_factory, make_controller
+
+EXAMPLE = ROOT / "examples" / "ddmr-mj-dfl" / "src"
+TINY_SWEEP = ["--seeds", "2", "--cascades", "feasible", "--inner", "gftsmc", "--feasible.duration", "0.3"]
+TINY_SWEEP += ["--plants", "analytic,mujoco", "--no-progress"]
+
+# A controller that holds its torque at zero but for what each case breaks; {body} is __call__'s.
+TEMPLATE = """
+import numpy as np
+
+def make(robot, period):
+    return Controller()
+
+class Controller:
+    steps = 0
+    def reset(self):
+        self.steps = 0
+    def __call__(self, obs):
+        self.steps += 1
+{body}
+"""
+ZERO = "        return np.zeros((len(obs.pose), 2))"
+
+# (case, module text, the fragment of the one error line)
+BROKEN = [
+    ("an import error inside the module", "import numpy as np\nfrom math import nothing_here\ndef make(robot, period): ...",
+     "importing 'plugin' failed: ImportError"),
+    ("an exception at import", "raise RuntimeError('no licence')\n", "importing 'plugin' failed: RuntimeError: no licence"),
+    ("a missing factory", "def build(robot, period): ...\n", "module 'plugin' has no attribute 'make'"),
+    ("a factory that is not callable", "make = 3\n", "'make' is not callable"),
+    ("a factory with the wrong arity", "def make(robot): ...\n", "'make' must take (robot, period), it takes (robot)"),
+    ("a factory that raises", "def make(robot, period):\n    raise ValueError('gain k must be > 0')\n",
+     "its factory raised ValueError: gain k must be > 0"),
+    ("a controller without reset", "class C:\n    def __call__(self, obs): ...\ndef make(robot, period):\n    return C()\n",
+     "(C) has no reset()"),
+    ("a torque of shape (2,)", TEMPLATE.format(body="        return np.zeros(2)"), "torque of shape (2,); it must be (1, 2)"),
+    ("a torque of shape (B, 3)", TEMPLATE.format(body="        return np.zeros((len(obs.pose), 3))"),
+     "torque of shape (1, 3); it must be (1, 2)"),
+    ("a torque that is not numbers", TEMPLATE.format(body="        return 'full speed'"), "not a torque array"),
+    ("NaN at t = 0", TEMPLATE.format(body="        return np.full((len(obs.pose), 2), np.nan)"),
+     "returned a torque that is not finite at t = 0 s"),
+    ("an exception at t = 0", TEMPLATE.format(body="        raise KeyError('gain')"), "raised KeyError at t = 0 s: 'gain'"),
+    ("None returned", TEMPLATE.format(body="        return None"), "torque of shape (); it must be (1, 2)"),
+]  # fmt: skip
+SPECS = [  # (case, spec, fragment): specs that are wrong before any module is read
+    ("no module", "no_such_plugin:make", "importing 'no_such_plugin' failed: ModuleNotFoundError"),
+    ("no factory after the colon", "plugin:", "write MODULE:FACTORY"),
+    ("an unknown installed name", "no_such_name", "not MODULE:FACTORY and not an installed controller"),
+]
+
+
+@pytest.fixture
+def plugin_folder(tmp_path, monkeypatch):
+    """A folder on sys.path (and PYTHONPATH, for workers) to write ``plugin.py`` into."""
+    monkeypatch.syspath_prepend(str(EXAMPLE))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("PYTHONPATH", f"{tmp_path}:{EXAMPLE}")
+    sys.modules.pop("plugin", None)
+    yield tmp_path
+    sys.modules.pop("plugin", None)
+    importlib.invalidate_caches()
+
+
+@pytest.mark.parametrize("case, text, fragment", BROKEN, ids=[case for case, _, _ in BROKEN])
+def test_a_broken_plugin_is_one_error_line_before_any_run(case, text, fragment, plugin_folder, capsys):
+    (plugin_folder / "plugin.py").write_text(textwrap.dedent(text))
+    _assert_refused("plugin:make", fragment, plugin_folder, capsys)
+
+
+@pytest.mark.parametrize("case, spec, fragment", SPECS, ids=[case for case, _, _ in SPECS])
+def test_a_wrong_spec_is_one_error_line(case, spec, fragment, plugin_folder, capsys):
+    (plugin_folder / "plugin.py").write_text(TEMPLATE.format(body=ZERO))
+    _assert_refused(spec, fragment, plugin_folder, capsys)
+
+
+def _assert_refused(spec: str, fragment: str, folder: pathlib.Path, capsys) -> None:
+    from experiments.sweep import main
+
+    out = folder / "runs"
+    status = run_main(main, ["--out", str(out), "--controller", spec, *TINY_SWEEP])
+    error = capsys.readouterr().err.strip().splitlines()
+    assert status == 2, error
+    assert len(error) == 1 and error[0].startswith(f"error: controller {spec!r}") and fragment in error[0], error
+    assert not out.exists() or not any(out.iterdir())  # nothing written
+
+
+def test_a_plugin_that_breaks_mid_run_is_a_failed_row_and_the_others_go_on(plugin_folder, capsys):
+    body = """        if obs.time > 0.1:
+            raise RuntimeError('lost the map')
+        return np.zeros((len(obs.pose), 2))"""
+    (plugin_folder / "plugin.py").write_text(TEMPLATE.format(body=body))
+    (plugin_folder / "nan_later.py").write_text(
+        TEMPLATE.format(body="        return np.full((len(obs.pose), 2), np.nan if obs.time > 0.1 else 0.0)")
+    )
+    rows = _sweep(plugin_folder, "serial", "--controller", "plugin:make", "--controller", "nan_later:make")
+    by_law = {}
+    for row in rows:
+        by_law.setdefault(row["law"], []).append(row)
+    assert {row["status"] for row in by_law["plugin:make"]} == {"error"}
+    assert all("RuntimeError: lost the map" in row["reason"] for row in by_law["plugin:make"])
+    assert {row["status"] for row in by_law["nan_later:make"]} == {"diverged"}
+    assert all("torque asked for was not finite" in row["reason"] for row in by_law["nan_later:make"])
+    assert {row["status"] for row in by_law["gftsmc"]} == {"ok"}  # the built-in runs went on
+
+
+def _sweep(folder: pathlib.Path, executor: str, *argv: str) -> list[dict]:
+    from experiments.sweep import main
+
+    from ddmr_mj.reports.sweep import read_rows
+
+    out = folder / f"runs-{executor}"
+    assert run_main(main, ["--out", str(out), "--executor", executor, "--workers", "2", *TINY_SWEEP, *argv]) == 0
+    (run,) = out.iterdir()
+    return sorted(read_rows(run), key=lambda row: row["run_id"])
+
+
+@pytest.mark.slow
+def test_a_plugin_gives_the_same_rows_serially_in_a_process_pool_and_on_dask(plugin_folder):
+    """The workers import the spec again (from PYTHONPATH); value for value the same rows."""
+    spec = ("--controller", "ddmr_mj_dfl:make")
+    serial = _sweep(plugin_folder, "serial", *spec)
+    assert {row["status"] for row in serial} == {"ok"} and any(row["law"] == "ddmr_mj_dfl:make" for row in serial)
+    assert _same(_sweep(plugin_folder, "process", *spec), serial)
+    assert _same(_sweep(plugin_folder, "dask", *spec), serial)
+
+
+def test_the_readme_controller_runs_on_both_plants_from_python(monkeypatch, robot):
+    """The example plugin through dd.simulate, as the README's "Bring your own controller" shows."""
+    monkeypatch.syspath_prepend(str(EXAMPLE))
+    from ddmr_mj.mj.analysis import controlled_robot, grip_torque
+
+    motor = 0.75 * float(np.min(grip_torque(robot)))
+    told = controlled_robot(robot, motor)
+    reference = dd.sample_reference("circle", duration=12.0, timestep=robot.timestep, speed=0.5, turn_rate=0.5)
+    x0, y0, theta0 = reference.pose[0]
+    starts = [[x0, y0 - 0.2, theta0]]  # 20 cm off the reference, at rest
+    for plant in (dd.AnalyticPlant(robot.params, timestep=robot.timestep), dd.MujocoPlant(robot)):
+        controller = make_controller("ddmr_mj_dfl:make", told, robot.timestep)
+        traces = dd.simulate(plant, controller, reference, starts, torque_limit=motor)
+        position = np.hypot(traces.error[:, 0, 0], traces.error[:, 0, 1])
+        assert np.isnan(traces.diverged_at[0]) and position[-1] < 0.01, position[[0, -1]]  # within 1 cm by 12 s
+        assert np.abs(traces.torque).max() <= motor + 1e-12
+        assert np.isnan(traces.wheel_reference).all()  # a bare torque: its inner signals are not known
+
+
+def test_an_installed_plugin_appears_by_name(monkeypatch):
+    """The entry-point group: a name from an installed package's metadata loads its factory."""
+    monkeypatch.syspath_prepend(str(EXAMPLE))
+    import importlib.metadata
+
+    point = importlib.metadata.EntryPoint("dfl", "ddmr_mj_dfl:make", "ddmr_mj.controllers")
+    monkeypatch.setattr(importlib.metadata, "entry_points", lambda group: [point] if group == point.group else [])
+    assert installed_controllers() == {"dfl": "ddmr_mj_dfl:make"}
+    assert load_factory("dfl") is importlib.import_module("ddmr_mj_dfl").make
