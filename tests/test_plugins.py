@@ -120,9 +120,8 @@ def test_a_plugin_that_breaks_mid_run_is_a_failed_row_and_the_others_go_on(plugi
 
 
 def _sweep(folder: pathlib.Path, executor: str, *argv: str) -> list[dict]:
-    from experiments.sweep import main
-
     from ddmr_mj.reports.sweep import read_rows
+    from experiments.sweep import main
 
     out = folder / f"runs-{executor}"
     assert run_main(main, ["--out", str(out), "--executor", executor, "--workers", "2", *TINY_SWEEP, *argv]) == 0

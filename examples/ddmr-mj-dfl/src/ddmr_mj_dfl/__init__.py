@@ -82,8 +82,18 @@ class DynamicFeedbackLinearization:
         dv_d = obs.reference_acceleration[:, 0]
         cos_d, sin_d, cos, sin = np.cos(theta_d), np.sin(theta_d), np.cos(theta), np.sin(theta)
         # u = p_d'' + k_p (p_d - p) + k_d (p_d' - p')
-        u1 = dv_d * cos_d - v_d * omega_d * sin_d + s.position_gain * (x_d - x) + s.damping_gain * (v_d * cos_d - v * cos)
-        u2 = dv_d * sin_d + v_d * omega_d * cos_d + s.position_gain * (y_d - y) + s.damping_gain * (v_d * sin_d - v * sin)
+        u1 = (
+            dv_d * cos_d
+            - v_d * omega_d * sin_d
+            + s.position_gain * (x_d - x)
+            + s.damping_gain * (v_d * cos_d - v * cos)
+        )
+        u2 = (
+            dv_d * sin_d
+            + v_d * omega_d * cos_d
+            + s.position_gain * (y_d - y)
+            + s.damping_gain * (v_d * sin_d - v * sin)
+        )
         xi = np.where(v >= 0, np.maximum(v, s.min_speed), np.minimum(v, -s.min_speed))
         acceleration = u1 * cos + u2 * sin
         turn_rate = (u2 * cos - u1 * sin) / xi
