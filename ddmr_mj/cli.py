@@ -46,6 +46,8 @@ def config_parser(prog: str, description: str, config_class) -> ArgumentParser:
         if section not in groups:
             groups[section] = parser.add_argument_group(section or "experiment")
         names = ["--" + leaf.path.replace("_", "-")] + ([leaf.flag] if leaf.flag else [])
+        # a yes/no field is also a switch: --quick alone means --quick true
+        switch = {"nargs": "?", "const": "true"} if leaf.type is bool else {}
         groups[section].add_argument(
             *names,
             dest=leaf.path,
@@ -53,6 +55,7 @@ def config_parser(prog: str, description: str, config_class) -> ArgumentParser:
             action="append" if leaf.repeat else "store",
             metavar=_metavar(leaf.type),
             help=f"{leaf.help} (default: {_show(leaf.default)})",
+            **switch,
         )
     return parser
 

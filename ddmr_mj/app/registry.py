@@ -50,6 +50,7 @@ EXPERIMENTS: Registry[Experiment] = Registry(
             Experiment("references", f"{_CONFIG}:ReferencesConfig", "the outer laws on the circles, a line and a figure-eight"),
             Experiment("smc_step", f"{_CONFIG}:SmcStepConfig", "the SMC's chattering against the control step"),
             Experiment("sweep", f"{_CONFIG}:SweepConfig", "GFTSMC against SMC over disturbance seeds, starts and plants"),
+            Experiment("scorecard", "ddmr_mj.studies.scorecard:ScorecardConfig", "every controller, yours too, on scorecard v1: 3 robots x 4 references, both plants"),
             Experiment("bench", "ddmr_mj.studies.bench:BenchConfig", "the speed of every engine, as ratios", deterministic=False),
         )
     },

@@ -160,7 +160,8 @@ def _complete(
         finish_run_dir(folder, final)
         return final, 0
     started = time.perf_counter()
-    _run_tasks(config, folder, todo, len(runs), len(done), execution, progress)
+    tasks = batch_tasks(config, todo, execution.batch_size, execution.threads)
+    run_tasks(tasks, folder, len(runs), len(done), execution, progress)
     wall = time.perf_counter() - started
     rows = read_rows(folder)
     order = {run.run_id: i for i, run in enumerate(runs)}
@@ -180,8 +181,10 @@ def _complete(
     return final, len(todo)
 
 
-def _run_tasks(config, folder, todo, total, done, execution: Execution, progress: bool) -> None:
-    """Run ``todo`` in batches, a bounded number in flight, each part written as its batch ends.
+def run_tasks(tasks, folder: pathlib.Path, total: int, done: int, execution: Execution, progress: bool) -> None:
+    """Run the batch ``tasks`` (:class:`~ddmr_mj.core.sweep_plan.BatchTask`), a bounded number in
+    flight, each part (and its traces) written into ``folder`` as its batch ends; ``total`` and
+    ``done``: the runs of the whole plan and those already done, for the progress bar.
 
     At most two batches per worker (Dask: per worker thread) are submitted at a time (one for the
     serial executor, which runs a batch when it is submitted), so that a part is on disk as soon as its batch is done and
@@ -191,7 +194,7 @@ def _run_tasks(config, folder, todo, total, done, execution: Execution, progress
 
     from tqdm import tqdm
 
-    tasks = iter(batch_tasks(config, todo, execution.batch_size, execution.threads))
+    tasks = iter(tasks)
     with (
         executor(execution.executor, workers=execution.workers, scheduler=execution.scheduler) as pool,
         tqdm(total=total, initial=done, unit="run", desc="sweep", disable=not progress, smoothing=0.1) as bar,

@@ -343,6 +343,7 @@ class SweepConfig:
     feasible: FeasibleConfig = FeasibleConfig(laws=("gftsmc",))
     analytic_coriolis: str = setting("derived", "Coriolis term of the analytic plant: derived, eq10, eq33")
     traces: bool = setting(False, "also keep every signal of every run (traces/part-*.npz; large)", flag="--traces")
+    paths: bool = setting(False, "also keep every run's x, y every 0.1 s (traces/part-*.npz: path, path_time)")
 
     def __post_init__(self):
         _check_names("reference", self.references, REFERENCES)

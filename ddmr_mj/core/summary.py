@@ -50,6 +50,7 @@ class RunSummaries:
     diverged_at: np.ndarray  # (B,) [s], NaN where it did not diverge
     diverged_reason: tuple[str | None, ...] = ()  # (B,) why (none where it did not diverge)
     traces: object = None  # the full Traces, where asked for (record_traces)
+    path: np.ndarray | None = None  # (B, K, 2) x, y [m] every path_every samples, where asked for
 
 
 def _over_time(values: np.ndarray) -> np.ndarray:
@@ -70,8 +71,10 @@ class _Accumulator:
 
     CHUNK = 128
 
-    def __init__(self, time, batch, grip_coefficient, static_load, tolerances, slip_grace, measured_load):
+    def __init__(self, time, batch, grip_coefficient, static_load, tolerances, slip_grace, measured_load, path_every=0):
         self.time = time
+        self.path_every = path_every
+        self.path = np.full((batch, (len(time) - 1) // path_every + 1, 2), np.nan) if path_every else None
         self.steps = len(time)
         self.dt = np.diff(time, append=time[-1])  # hold of sample k; the last input is never applied
         # trapezoidal weights of the uniform grid: half at both ends
@@ -112,6 +115,8 @@ class _Accumulator:
         np.subtract(wheel_reference, speeds, out=signals[:, 3:])
         self.position[i] = np.hypot(error[:, 0], error[:, 1])
         self.torque[i] = torque
+        if self.path is not None and k % self.path_every == 0:
+            self.path[:, k // self.path_every] = pose[:, :2]
         if k + 1 == self.steps:
             self.final_error = np.array(error, dtype=float)
 
@@ -182,6 +187,7 @@ class _Accumulator:
             torque_energy=self.torque_energy,
             diverged_at=np.array(diverged_at, dtype=float),
             diverged_reason=tuple(diverged_reason),
+            path=self.path,
         )
 
 
@@ -200,6 +206,7 @@ def summarize(
     slip_grace: float = 0.1,
     measure_contacts: bool = False,
     record_traces: bool = False,
+    path_every: int = 0,
     progress=None,
 ) -> RunSummaries:
     """Run the closed loop like :func:`~ddmr_mj.core.closed_loop.simulate` and keep only its summary.
@@ -213,6 +220,7 @@ def summarize(
         measure_contacts: read slip and normal force from the plant (MuJoCo plants).
         record_traces: also keep every signal (``.traces``), from the same loop: the summary's
             numbers are the same either way.
+        path_every: also keep each robot's x, y every this many samples (``.path``); 0: none.
     """
     starts, disturbance = _check_inputs(plant, reference, starts, disturbance, torque_limit)
     accumulator = _Accumulator(
@@ -223,6 +231,7 @@ def summarize(
         (position_tolerance, heading_tolerance),
         slip_grace,
         measure_contacts,
+        path_every,
     )
 
     traces = None

@@ -69,7 +69,13 @@ class BatchTask:
 # Fields that define the plan itself (which runs exist), not a run: each has its own flag.
 PLAN_FIELDS = (
     "seeds", "seed", "vary", "model_errors", "references", "cascades", "inner_laws", "controllers", "plants", "starts",
-    "start_count", "max_position_error", "max_heading_error", "traces", "reference.name", "reference.start",
+    "start_count", "max_position_error", "max_heading_error", "traces", "paths", "compare", "reference.name",
+    "reference.start",
+)  # fmt: skip
+# Fields that no run's numbers depend on (the plan, what is kept, the report): left out of the run ids.
+NOT_IN_A_RUN = (
+    "seeds", "vary", "model_errors", "references", "cascades", "inner_laws", "controllers", "plants", "traces",
+    "paths", "compare",
 )  # fmt: skip
 
 
@@ -200,17 +206,7 @@ def sweep_starts(config: SweepConfig, reference_start) -> np.ndarray:
 def run_identity(config: SweepConfig) -> dict:
     """The part of the configuration that determines a run's numbers (all but the seed count and the plan fields)."""
     table = to_dict(config)
-    for name in (
-        "seeds",
-        "vary",
-        "model_errors",
-        "references",
-        "cascades",
-        "inner_laws",
-        "controllers",
-        "plants",
-        "traces",
-    ):
+    for name in NOT_IN_A_RUN:
         table.pop(name)
     return table
 

@@ -192,8 +192,9 @@ def run_batch(task: BatchTask) -> list[dict]:
 
 def run_batch_traces(task: BatchTask) -> tuple[list[dict], dict | None]:
     """(the rows of :func:`run_batch`, and where the configuration asks for them the traces:
-    ``time`` (T,), ``run_id`` (B,) and each of :data:`TRACE_FIELDS` (T, B, ...); ``None`` otherwise
-    or if the batch had to be rerun run by run).
+    ``time`` (T,), ``run_id`` (B,) and each of :data:`TRACE_FIELDS` (T, B, ...), and with ``paths``
+    ``path`` (B, K, 2) and ``path_time`` (K,); ``None`` otherwise or if the batch had to be rerun
+    run by run).
 
     MuJoCo's warnings are not printed (hundreds of diverging runs would bury the progress bar):
     an unstable state, the warning that matters, makes its run's row ``diverged`` with the time.
@@ -256,18 +257,32 @@ def _run_together(config: SweepConfig, runs, nthread: int) -> list[dict]:
             slip_grace=SLIP_GRACE,
             measure_contacts=first.plant == "mujoco",
             record_traces=config.traces,
+            path_every=_path_every(setup.reference.time) if config.paths else 0,
         )
     finally:
         if hasattr(plant, "close"):
             plant.close()
     rows = [_row(point, run, i, summary, setup.speed_factor) for i, run in enumerate(runs)]
     traces = None
+    if summary.traces is not None or summary.path is not None:
+        traces = {"run_id": np.array([run.run_id for run in runs])}
     if summary.traces is not None:
-        traces = {"time": summary.traces.time, "run_id": np.array([run.run_id for run in runs])}
+        traces["time"] = summary.traces.time
         traces.update(
             {name: getattr(summary.traces, name) for name in TRACE_FIELDS if getattr(summary.traces, name) is not None}
         )
+    if summary.path is not None:
+        every = _path_every(setup.reference.time)
+        traces.update(path=summary.path, path_time=setup.reference.time[::every])
     return rows, traces
+
+
+PATH_PERIOD = 0.1  # [s] between the samples of a run's path (--paths)
+
+
+def _path_every(time: np.ndarray) -> int:
+    """Samples between two points of a kept path: :data:`PATH_PERIOD` on the run's time grid."""
+    return max(1, round(PATH_PERIOD / (time[1] - time[0]))) if len(time) > 1 else 1
 
 
 def _key_row(config: SweepConfig, run: RunSpec, *, speed_factor: float) -> dict:
