@@ -20,6 +20,7 @@ from ddmr_mj.core.config import (
     ValidationConfig,
 )
 from ddmr_mj.core.schema import leaves
+from ddmr_mj.studies.scorecard import ScorecardConfig
 
 BAD_FILES = {
     "empty.xml": "",
@@ -184,10 +185,12 @@ EXPERIMENT_CONFIGS = {
     "grid": GridConfig,
     "smc_step": SmcStepConfig,
     "sweep": SweepConfig,
+    "scorecard": ScorecardConfig,
 }
 TEXT_VALUES = {  # the field's last name -> (a bad value, the fragment of its line; {path} is the field)
     "name": ("spiral", "unknown reference 'spiral'"),
     "model": ("nope.xml", "MJCF file not found"),
+    "robots": ("ddmr,nope", "MJCF file not found: nope"),
     "scaling": ("foo", "unknown disturbance scaling 'foo'"),
     "coriolis": ("nope", "unknown Coriolis model 'nope'"),
     "analytic_coriolis": ("nope", "unknown Coriolis model 'nope'"),
@@ -312,4 +315,4 @@ def test_the_catalogue_says_how_many_entries_it_holds(capsys):
     experiments = sorted({experiment for experiment, _, _ in CATALOGUE})
     with capsys.disabled():
         print(f"\nbad-input catalogue: {len(CATALOGUE)} entries over {', '.join(experiments)}")
-    assert len(CATALOGUE) >= 300 and len(experiments) == 8
+    assert len(CATALOGUE) >= 300 and len(experiments) == 9

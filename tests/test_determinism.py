@@ -18,7 +18,7 @@ from browser import assert_report_opens  # test support beside this file (tests/
 
 from ddmr_mj.cli import run_main
 
-HTML_REPORTS = ("validate", "references", "grid", "sweep")  # and the circle: tests/test_circle.py
+HTML_REPORTS = ("validate", "references", "grid", "sweep", "scorecard")  # and the circle: tests/test_circle.py
 
 # The circle experiment's case is tests/test_circle.py::test_circle_cli_writes_video_and_reruns_from_its_config:
 # its --config rerun writes every file byte for byte again, its video included.
@@ -30,6 +30,8 @@ RUNS = {
              "--feasible.duration", "0.5", "--converge-by", "0.5", "--no-progress"],
     "sweep": ["--seeds", "2", "--cascades", "paper", "--duration", "0.3", "--executor", "serial", "--no-progress"],
     "claims": ["--duration", "0.1"],
+    "scorecard": ["--quick", "--robots", "ddmr,pioneer3dx", "--references", "circle", "--duration", "0.3", "--executor", "serial",
+                  "--no-progress"],
 }  # fmt: skip
 
 
@@ -53,7 +55,7 @@ def test_the_same_command_writes_the_same_bytes(experiment, tmp_path, capsys):
     a, b = _files(first), _files(second)
     assert a.keys() == b.keys() and "config.json" in a
     assert [name for name in a if a[name] != b[name]] == []
-    if experiment in ("validate", "sweep"):  # the wall times were measured, and kept apart
+    if experiment in ("validate", "sweep", "scorecard"):  # the wall times were measured, and kept apart
         assert (first / "timings.json").is_file()
     if experiment in HTML_REPORTS:  # the page to open: in a browser, every figure resolves
         assert_report_opens(first)

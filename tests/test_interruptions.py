@@ -83,6 +83,7 @@ EXPERIMENTS = {
     "claims": [],
     "bench": ["--no-sweep"],
     "sweep": ["--seeds", "4", "--batch-size", "2", "--workers", "1", "--no-progress"],
+    "scorecard": ["--quick", "--robots", "ddmr", "--references", "circle", "--duration", "4", "--workers", "1", "--no-progress"],
 }  # fmt: skip
 AT_ONCE, A_SECOND_LATER = "as its folder appears", "a second later"
 
