@@ -52,3 +52,19 @@ def test_the_catalogue_and_the_interruption_and_determinism_tables_cover_every_e
 def test_an_unknown_experiment_is_refused_naming_the_known_ones():
     with pytest.raises(DdmrError, match="unknown experiment 'spiral'; choose one of circle, grid"):
         EXPERIMENTS["spiral"]
+
+
+def test_the_installed_command_runs_every_registered_experiment(tmp_path, capsys):
+    """``ddmr-mj EXPERIMENT [flags]`` (pyproject's [project.scripts]) dispatches to the same main."""
+    import tomllib
+
+    from ddmr_mj.app.command import main
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert project["scripts"] == {"ddmr-mj": "ddmr_mj.app.command:main"}
+    assert "experiments" in tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    assert main(["--help"]) == 0 and all(name in capsys.readouterr().out for name in NAMES)
+    assert main(["smc_step", "--timesteps", "1e-3", "--duration", "0.05", "--out", str(tmp_path)]) == 0
+    assert [p.name.split("-")[0] for p in tmp_path.iterdir()] == ["smc_step"]
+    assert main(["spiral"]) == 2
+    assert capsys.readouterr().err.strip().startswith("error: unknown experiment 'spiral'; choose one of circle")
