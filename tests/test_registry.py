@@ -63,7 +63,9 @@ def test_the_installed_command_runs_every_registered_experiment(tmp_path, capsys
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     assert project["scripts"] == {"ddmr-mj": "ddmr_mj.app.command:main"}
     assert "experiments" in tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
-    assert main(["--help"]) == 0 and all(name in capsys.readouterr().out for name in NAMES)
+    assert main(["--help"]) == 0
+    listed = capsys.readouterr().out
+    assert all(f"  {name} " in listed for name in NAMES)
     assert main(["smc_step", "--timesteps", "1e-3", "--duration", "0.05", "--out", str(tmp_path)]) == 0
     assert [p.name.split("-")[0] for p in tmp_path.iterdir()] == ["smc_step"]
     assert main(["spiral"]) == 2
