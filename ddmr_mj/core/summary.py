@@ -223,16 +223,10 @@ def summarize(
         path_every: also keep each robot's x, y every this many samples (``.path``); 0: none.
     """
     starts, disturbance = _check_inputs(plant, reference, starts, disturbance, torque_limit)
+    tolerances = (position_tolerance, heading_tolerance)
     accumulator = _Accumulator(
-        reference.time,
-        plant.batch_size,
-        grip_coefficient,
-        static_load,
-        (position_tolerance, heading_tolerance),
-        slip_grace,
-        measure_contacts,
-        path_every,
-    )
+        reference.time, plant.batch_size, grip_coefficient, static_load, tolerances, slip_grace, measure_contacts, path_every
+    )  # fmt: skip
 
     traces = None
     if record_traces:

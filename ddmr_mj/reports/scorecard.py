@@ -10,7 +10,16 @@ import numpy as np
 from ddmr_mj.reports.format import number, table, write_json
 from ddmr_mj.reports.html import write_report_html
 from ddmr_mj.reports.sweep import TRACES, _schema
-from ddmr_mj.studies.scorecard import SCORE_COLUMNS, ScorecardConfig, best_of_columns, controllers, path_gaps, score
+from ddmr_mj.studies.scorecard import (
+    ROBOTS,
+    SCORE_COLUMNS,
+    CardRobot,
+    ScorecardConfig,
+    best_of_columns,
+    controllers,
+    path_gaps,
+    score,
+)
 
 
 def read_paths(folder: pathlib.Path) -> dict[str, np.ndarray]:
@@ -36,23 +45,25 @@ def write_scorecard(folder: pathlib.Path, config: ScorecardConfig, rows: list[di
     payload.update(motor_limits_Nm=motor_limits, scores=entries, best=[list(k) + [v] for k, v in sorted(best.items())])
     write_json(folder / "scorecard.json", payload)
     figure = _figure(folder / "scorecard.png", config, entries)
-    text = "\n".join(_markdown(config, rows, entries, best, figure))
+    text = "\n".join(_markdown(config, rows, entries, best, figure, motor_limits))
     (folder / "scorecard.md").write_text(text)
     write_report_html(folder, text, title="scorecard")
     return payload
 
 
-def _markdown(config: ScorecardConfig, rows, entries, best, figure: str) -> list[str]:
+def _markdown(config: ScorecardConfig, rows, entries, best, figure: str, motor_limits) -> list[str]:
     names = controllers(config)
     lines = [
         f"# Scorecard: {config.title}",
         "",
         f"{len(rows)} runs: {len(config.robots)} robots ({', '.join(config.robots)}) x {len(config.references)} "
         f"references ({', '.join(config.references)}) x {len(names)} controllers x both plants, "
-        f"{'the paper’s two starts x 1 seed' if config.quick else '8 starts x 4 seeds'}, {config.duration:g} s each, "
+        f"{'2 starts x 1 seed' if config.quick else '8 starts x 4 seeds'} (a Latin hypercube within 2 reference radii, any heading), {config.duration:g} s each, "
         "under each robot's motor limit (definition: `ddmr_mj/studies/scorecard.py`). Converged: within 1 cm and "
         "0.01 rad to the end of the run. The paper's cascades track the reference as printed; the feasible ones, "
-        "Kanayama and yours the reference slowed to what the robot can do.",
+        "Kanayama and yours the reference slowed to what the robot can do where it cannot follow it as given.",
+        "",
+        *_robots(config, motor_limits),
         "",
         "## Each controller, over every robot and reference",
         "",
@@ -71,6 +82,17 @@ def _markdown(config: ScorecardConfig, rows, entries, best, figure: str) -> list
         "",
     ]
     return lines
+
+
+def _robots(config: ScorecardConfig, motor_limits) -> list[str]:
+    header = ["robot", "v_d [m/s]", "omega_d [rad/s]", "motor limit [N m]", "tyres", "disturbance"]
+    body = []
+    for robot in config.robots:
+        card = ROBOTS.get(robot, CardRobot())
+        tyres = f"{card.wheel_shape} (the card's)" if card.wheel_shape else "the file's"
+        scaled = "as given" if card.disturbance_scaling == "none" else f"scaled by {card.disturbance_scaling}"
+        body.append([robot, f"{card.speed:g}", f"{card.turn_rate:g}", number(motor_limits[robot], 3), tyres, scaled])
+    return table(header, body)
 
 
 def _overall(entries, names) -> list[str]:

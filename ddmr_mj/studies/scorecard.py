@@ -4,16 +4,22 @@
 disturbance seeds, on both plants, every controller under its robot's motor limit for 20 s:
 
 * the paper's cascade as printed (its outer law with the GFTSMC and with the SMC inner law) on the
-  reference as printed;
+  reference as given;
 * the feasible cascade with the GFTSMC and with the SMC inner law, and Kanayama + computed torque,
-  on the reference slowed to what the robot's limits allow (the factor computed, not chosen);
-* each controller of yours (``--controller``) on that same slowed reference.
+  on the reference slowed to what the robot's limits allow where they do not allow it as given
+  (the factor computed, not chosen);
+* each controller of yours (``--controller``) on that same reference.
 
-The full card: the sweep's grid of 8 starts (4 positions up to 2 m off the reference's start x 2
-headings) x 4 seeds; ``--quick``: the paper's two starts x 1 seed. Everything else is the sweep's
-default (its disturbance, contact and tolerance settings), so a scorecard row is a sweep row
-(:mod:`ddmr_mj.studies.sweep`) with its robot; this module makes one
-:class:`~ddmr_mj.core.config.SweepConfig` per robot and scores the rows.
+Each robot runs the references at its own scale, with the settings ``docs/robots.md`` gives it
+(:data:`ROBOTS`): the paper's robot at the paper's 2 m/s and 2 rad/s; the Pioneer at 0.2 m/s and
+1 rad/s; the TurtleBot at 0.1 m/s and 1 rad/s on point-contact tyres, with the disturbance scaled
+by its wheel-space inertia (as given, its 0.2 N m std exceeds the TurtleBot's motor limit). The
+starts are a Latin hypercube (seeded) over distances up to 2 reference radii r = v/omega from the
+reference's start, any bearing and heading errors up to pi, at rest: the full card 8 starts x 4
+seeds, ``--quick`` 2 starts x 1 seed. Everything else is the sweep's default (its disturbance,
+contact and tolerance settings), so a scorecard row is a sweep row (:mod:`ddmr_mj.studies.sweep`)
+with its robot; this module makes one :class:`~ddmr_mj.core.config.SweepConfig` per robot and
+scores the rows.
 
 Per controller, robot and reference (over both plants): the share converged (within 1 cm and
 0.01 rad to the end of the run), the median and 95th-percentile time to converge, the mean ITAE of
@@ -30,18 +36,39 @@ import math
 import numpy as np
 
 from ddmr_mj.core.config import FeasibleConfig, RobotConfig, SweepConfig
+from ddmr_mj.core.disturbance import DisturbanceConfig
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.plugins import load_factory
-from ddmr_mj.core.references import REFERENCES
+from ddmr_mj.core.references import REFERENCES, ReferenceConfig
 from ddmr_mj.core.schema import setting
 from ddmr_mj.studies.sweep_stats import controller_label, converged
 
 VERSION = "scorecard v1"
-ROBOTS = ("ddmr", "pioneer3dx", "turtlebot3_burger")
-WHEELS = {"turtlebot3_burger": ("wheel_right_joint", "wheel_left_joint")}  # (right, left); others: the default
+
+
+@dataclasses.dataclass(frozen=True)
+class CardRobot:
+    """How the card runs one robot: its wheels, its references' speed [m/s] and turn rate [rad/s],
+    its tyres (``None``: the file's) and how the disturbance is sized for it."""
+
+    wheels: tuple[str, str] = RobotConfig.wheels
+    speed: float = 2.0
+    turn_rate: float = 2.0
+    wheel_shape: str | None = None
+    disturbance_scaling: str = "none"
+
+
+ROBOTS = {
+    "ddmr": CardRobot(),
+    "pioneer3dx": CardRobot(speed=0.2, turn_rate=1.0),
+    "turtlebot3_burger": CardRobot(
+        ("wheel_right_joint", "wheel_left_joint"), 0.1, 1.0, wheel_shape="sphere", disturbance_scaling="inertia"
+    ),
+}
 DURATION = 20.0  # [s] every run
-FULL = {"starts": "grid", "start_count": 8, "seeds": 4}
-QUICK = {"starts": "paper", "start_count": 2, "seeds": 1}
+START_RADII = 2.0  # the starts lie within this many reference radii of the reference's start
+FULL = {"start_count": 8, "seeds": 4}
+QUICK = {"start_count": 2, "seeds": 1}
 BUILT_IN = ("paper-gftsmc", "paper-smc", "feasible-gftsmc", "feasible-smc", "feasible-kanayama")
 
 
@@ -56,7 +83,7 @@ class ScorecardConfig:
         repeat=True,
     )
     quick: bool = setting(False, "the quick card: the paper's two starts x one seed (about 3 minutes)", flag="--quick")
-    robots: tuple[str, ...] = setting(ROBOTS, "robots (v1: the three shipped ones)", flag="--robots")
+    robots: tuple[str, ...] = setting(tuple(ROBOTS), "robots (v1: the three shipped ones)", flag="--robots")
     references: tuple[str, ...] = setting(
         tuple(REFERENCES), "references (v1: the four shipped ones)", flag="--references"
     )
@@ -78,7 +105,12 @@ class ScorecardConfig:
     @property
     def is_v1(self) -> bool:
         """Whether this card is ``scorecard v1`` (full or quick) and its numbers comparable with another's."""
-        return (self.robots, self.references, self.duration, self.seed) == (ROBOTS, tuple(REFERENCES), DURATION, 0)
+        return (self.robots, self.references, self.duration, self.seed) == (
+            tuple(ROBOTS),
+            tuple(REFERENCES),
+            DURATION,
+            0,
+        )
 
     @property
     def title(self) -> str:
@@ -87,26 +119,34 @@ class ScorecardConfig:
 
 
 def sweeps(config: ScorecardConfig) -> list[SweepConfig]:
-    """The sweep of each robot that the card runs, in its order."""
+    """The sweep of each robot that the card runs, in its order (a robot not in :data:`ROBOTS`: the
+    paper's robot's settings)."""
     design = QUICK if config.quick else FULL
-    return [
-        SweepConfig(
-            robot=RobotConfig(model=robot, wheels=WHEELS.get(robot, RobotConfig.wheels)),
-            references=config.references,
-            seeds=design["seeds"],
-            seed=config.seed,
-            cascades=("paper", "feasible"),
-            paper_torque="motor",
-            inner_laws=("gftsmc", "smc", "kanayama"),
-            controllers=config.controllers,
-            starts=design["starts"],
-            start_count=design["start_count"],
-            duration=config.duration,
-            feasible=FeasibleConfig(laws=("gftsmc",), duration=config.duration),
-            paths=True,
+    cards = []
+    for robot in config.robots:
+        card = ROBOTS.get(robot, CardRobot())
+        reference = ReferenceConfig(speed=card.speed, turn_rate=card.turn_rate)
+        cards.append(
+            SweepConfig(
+                robot=RobotConfig(model=robot, wheels=card.wheels, wheel_shape=card.wheel_shape),
+                reference=reference,
+                references=config.references,
+                seeds=design["seeds"],
+                seed=config.seed,
+                cascades=("paper", "feasible"),
+                paper_torque="motor",
+                inner_laws=("gftsmc", "smc", "kanayama"),
+                controllers=config.controllers,
+                starts="lhs",
+                start_count=design["start_count"],
+                max_position_error=START_RADII * card.speed / card.turn_rate,
+                duration=config.duration,
+                disturbance=DisturbanceConfig(scaling=card.disturbance_scaling),
+                feasible=FeasibleConfig(laws=("gftsmc",), duration=config.duration),
+                paths=True,
+            )
         )
-        for robot in config.robots
-    ]
+    return cards
 
 
 def controllers(config: ScorecardConfig) -> tuple[str, ...]:
