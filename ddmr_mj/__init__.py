@@ -43,6 +43,20 @@ _EXPORTS = {
     "ModelSettings": "ddmr_mj.mj.settings",
     "MujocoPlant": "ddmr_mj.mj.plant",
     "RobotModel": "ddmr_mj.mj.robot",
+    # the controller contract: what a controller of yours is given and returns
+    "Controller": "ddmr_mj.core.contract",
+    "ControllerFactory": "ddmr_mj.core.contract",
+    "ControlledRobot": "ddmr_mj.core.contract",
+    "ControlStep": "ddmr_mj.core.contract",
+    "InnerLaw": "ddmr_mj.core.contract",
+    "Observation": "ddmr_mj.core.contract",
+    "OuterLaw": "ddmr_mj.core.contract",
+    "RobotLimits": "ddmr_mj.core.contract",
+    "OuterCommand": "ddmr_mj.core.outer",
+    "posture_error": "ddmr_mj.core.outer",
+    "ReferenceSamples": "ddmr_mj.core.references",
+    "make_controller": "ddmr_mj.core.plugins",
+    "controlled_robot": "ddmr_mj.mj.analysis",
 }
 
 __all__ = sorted(_EXPORTS)
