@@ -23,7 +23,7 @@ from ddmr_mj.mj.analysis import grip_torque, tyre_friction
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.reports import circle, grid, references, smc_step, validation
 from ddmr_mj.reports.format import pose
-from ddmr_mj.reports.plots import LAW_NAMES
+from ddmr_mj.reports.plots import law_name
 from ddmr_mj.reports.rundir import new_run_dir, write_config
 from ddmr_mj.studies.circle import CircleResult, robot_settings, run_circle, torque_limits, total_steps
 from ddmr_mj.studies.feasible import traction_limits
@@ -123,7 +123,7 @@ class _VideoJob:
 
     def start_feasible(self, feasible, robot, start_rows) -> None:
         """Start the video of the feasible runs (``run_circle``'s ``after_feasible``)."""
-        tiles = _feasible_tiles(feasible, robot, start_rows, self.config.feasible.laws, self.stride)
+        tiles = _feasible_tiles(feasible, robot, start_rows, self.config.feasible.names, self.stride)
         self.start(feasible.reference, robot.timestep, tiles, _legend(start_rows, ghosts=True))
 
     def start(self, reference, timestep: float, tiles, legend) -> None:
@@ -175,7 +175,7 @@ def check_stands_and_limits(config, robot) -> None:
     """Fail before any run if the robot cannot stand (a timestep too coarse) or the motor limit
     leaves a feasible cascade nothing to turn with."""
     grip = grip_torque(robot)
-    if config.feasible.laws:
+    if config.feasible.names:
         traction_limits(robot, torque_limits(config, robot, grip)["motor"], grip, tyre_friction(robot))
 
 
@@ -239,7 +239,7 @@ def _feasible_tiles(feasible, robot, start_rows, laws, stride: int):
             ghosts.append(Actor(qpos, _colour(i), np.isfinite(ghost.pose[::stride, i, 0][:frames]), ghost=True))
         errors = _position_errors(solid.pose[::stride][:frames], feasible.reference.pose[::stride][:frames])
         colours = [_colour(i) for i in range(len(start_rows))]
-        tiles.append(VideoTile(LAW_NAMES[law], actors + ghosts, colours, errors))
+        tiles.append(VideoTile(law_name(law), actors + ghosts, colours, errors))
     return tiles
 
 

@@ -96,12 +96,28 @@ class FeasibleConfig:
         "feasible cascades to run: gftsmc, smc (bounded inner laws), kanayama (the baseline); empty for none",
         flag="--feasible",
     )
+    controllers: tuple[str, ...] = setting(
+        (),
+        "a controller of yours, MODULE:FACTORY or an installed name: run beside the feasible cascades, under the "
+        "motor limit on their reference (repeat for several)",
+        flag="--controller",
+        repeat=True,
+    )
     duration: float = setting(20.0, "simulated time of the feasible runs [s] (they converge within it)")
     position_tolerance: float = setting(0.01, "converged: position error below this [m] ...")
     heading_tolerance: float = setting(0.01, "... and heading error below this [rad], to the end of the run")
 
     def __post_init__(self):
         _check_names("feasible cascade", self.laws, FEASIBLE_LAWS, allow_none=True)
+        for spec in self.controllers:
+            load_factory(spec)  # a spec that does not import is refused here, in one line
+        if len(set(self.controllers)) != len(self.controllers) or set(self.controllers) & set(self.laws):
+            raise DdmrError("--controller: each controller once, and none named as a feasible cascade")
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Every controller these runs hold: the feasible cascades, then yours."""
+        return self.laws + self.controllers
         for name in ("duration", "position_tolerance", "heading_tolerance"):
             if not getattr(self, name) > 0:
                 raise DdmrError(f"feasible {name.replace('_', ' ')} must be positive, got {getattr(self, name)}")

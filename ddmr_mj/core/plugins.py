@@ -23,6 +23,7 @@ import numpy as np
 
 from ddmr_mj.core.contract import ControlledRobot, Observation, control_step
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.plant import BAD_TORQUE
 
 ENTRY_POINT_GROUP = "ddmr_mj.controllers"
 
@@ -143,3 +144,33 @@ def _signature(factory) -> str:
         return str(inspect.signature(factory))
     except (TypeError, ValueError):
         return "an unknown signature"
+
+
+class GuardedController:
+    """A controller of yours that may raise mid-run: the exception stops its robots, not the program.
+
+    At the step it raises, the torque asked for becomes NaN (so the plant records every robot of
+    the batch as diverged there) and :meth:`explain` then gives those robots the exception as
+    their reason.
+    """
+
+    def __init__(self, controller):
+        self.controller, self.failure = controller, None
+
+    def reset(self) -> None:
+        self.failure = None
+        self.controller.reset()
+
+    def __call__(self, obs: Observation):
+        if self.failure is None:
+            try:
+                return self.controller(obs)
+            except Exception as error:
+                self.failure = f"the controller raised {type(error).__name__} at t = {obs.time:g} s: {error}"
+        return np.full((len(obs.pose), 2), np.nan)
+
+    def explain(self, traces) -> None:
+        """Name the exception as the reason of each robot it stopped (``traces`` of the run)."""
+        if self.failure is not None:  # the robots stopped by its NaN torque, not those diverged before
+            reasons = traces.diverged_reason
+            traces.diverged_reason = tuple(self.failure if reason == BAD_TORQUE else reason for reason in reasons)

@@ -107,7 +107,7 @@ def _feasible_index_rows(feasible: list[dict], law: str, names, start, duration:
     for plant in ("analytic", "mujoco"):
         row = find_row(feasible, law=law, plant=plant, start=start)
         if row is not None:
-            label = f"ours, {plots.LAW_NAMES[law]}, {'MuJoCo' if plant == 'mujoco' else 'analytic'}, motor limit, {duration:g} s"
+            label = f"ours, {plots.law_name(law)}, {'MuJoCo' if plant == 'mujoco' else 'analytic'}, motor limit, {duration:g} s"
             out.append(
                 [label, "—" if law == "kanayama" else law.upper()]
                 + [number(row["indices"][n][i]) for n in names for i in INDEX_NAMES]
@@ -123,7 +123,7 @@ def _feasible_lines(result: CircleResult, payload: dict) -> list[str]:
     limits, config = feasible["limits"], result.config.feasible
     body = [
         [
-            plots.LAW_NAMES[r["law"]], r["plant"], pose(r["start"]), number(r["converged_at_s"], 4),
+            plots.law_name(r["law"]), r["plant"], pose(r["start"]), number(r["converged_at_s"], 4),
             f"{number(r['max_abs_torque_Nm'], 3)} ({number(r['max_abs_torque_Nm'] / float(np.min(result.grip)), 2)})",
             number(r["max_slip_after_grace_m_s"], 3), number(r["max_plant_gap_m"], 3),
             number(np.hypot(*r["final_error"][:2]), 2),
@@ -278,7 +278,7 @@ def _feasible_findings(result: CircleResult, payload: dict) -> list[str]:
     if payload["feasible"] is None:
         return []
     rows, grip, out = payload["feasible"]["rows"], float(np.min(result.grip)), []
-    for law in result.config.feasible.laws:
+    for law in result.config.feasible.names:
         mine = [r for r in rows if r["law"] == law and r["plant"] == "mujoco"]
         worst = max(r["converged_at_s"] for r in mine)
         reached = (
@@ -290,7 +290,7 @@ def _feasible_findings(result: CircleResult, payload: dict) -> list[str]:
         )
         torque = max(r["max_abs_torque_Nm"] for r in mine)
         out.append(
-            f"- **{plots.LAW_NAMES[law]}, MuJoCo, under the motor limit:** {reached} of the {result.config.feasible.duration:g} s run; "
+            f"- **{plots.law_name(law)}, MuJoCo, under the motor limit:** {reached} of the {result.config.feasible.duration:g} s run; "
             f"peak torque {torque:.3g} N m ({torque / grip:.2f} of the grip); max slip after 0.1 s "
             f"{max(r['max_slip_after_grace_m_s'] for r in mine) * 1e3:.3g} mm/s; largest gap to the analytic plant "
             f"{max(r['max_plant_gap_m'] for r in mine) * 1e3:.3g} mm."

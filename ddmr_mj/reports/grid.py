@@ -18,7 +18,10 @@ def write_grid_report(folder: pathlib.Path, config: GridConfig, results: list[Gr
     payload = _payload(config, results)
     write_json(folder / "grid.json", payload)
     pictures = {
-        plant: plots.grid_map(folder / f"grid_{plant}.png", results, config, plant).name
+        f"{plots.law_name(law)}, {plant}": plots.grid_map(
+            folder / _map_name(config, law, plant), results, config, law, plant
+        ).name
+        for law in config.feasible.names
         for plant in ("mujoco", "analytic")
     }
     runs = sum(len(r.feasible.runs) * len(r.starts) for r in results)
@@ -36,6 +39,13 @@ def write_grid_report(folder: pathlib.Path, config: GridConfig, results: list[Gr
     return payload
 
 
+def _map_name(config: GridConfig, law: str, plant: str) -> str:
+    """grid_<plant>.png for the grid's own law; grid_<law>_<plant>.png for the others."""
+    if law == config.feasible.names[0]:
+        return f"grid_{plant}.png"
+    return "grid_" + "".join(c if c.isalnum() else "_" for c in law) + f"_{plant}.png"
+
+
 def _payload(config: GridConfig, results: list[GridResult]) -> dict:
     return {
         "rows": grid_rows(config, results),
@@ -44,7 +54,7 @@ def _payload(config: GridConfig, results: list[GridResult]) -> dict:
                 "start": r.starts[i, :3],
                 "distance_m": r.distance[i],
                 "heading_error_rad": r.heading_error[i],
-                "converged_at_s": {p: t[i] for p, t in r.converged_at.items()},
+                "converged_at_s": {law: {p: t[i] for p, t in plants.items()} for law, plants in r.converged_at.items()},
             }
             for r in results[:1]
             for i in range(len(r.starts))
@@ -79,11 +89,11 @@ def _introduction(config: GridConfig, results: list[GridResult]) -> list[str]:
 
 
 def _rows_table(rows: list[dict]) -> list[str]:
-    header = ["reference", "plant", "speed factor", "converged", "median [s]", "worst [s]"]
+    header = ["reference", "controller", "plant", "speed factor", "converged", "median [s]", "worst [s]"]
     header += ["peak |tau| / motor limit [N m]", "max slip [m/s]"]
     body = [
         [
-            r["reference"], r["plant"], f"{r['speed_factor']:.3g}", f"{r['converged']} / {r['starts']} ({100 * r['converged_fraction']:.1f} %)",
+            r["reference"], plots.law_name(r["law"]), r["plant"], f"{r['speed_factor']:.3g}", f"{r['converged']} / {r['starts']} ({100 * r['converged_fraction']:.1f} %)",
             number(r["median_converged_at_s"], 3), number(r["max_converged_at_s"], 3),
             f"{number(r['max_abs_torque_Nm'], 4)} / {number(r['motor_limit_Nm'], 4)}", number(r["max_slip_after_grace_m_s"], 3),
         ]

@@ -226,18 +226,37 @@ def reference_grid(path, panels):
 
 LAW_COLOURS = {"gftsmc": "tab:red", "smc": "tab:blue", "kanayama": "tab:green"}
 LAW_NAMES = {"gftsmc": "feasible GFTSMC", "smc": "feasible, SMC inner", "kanayama": "Kanayama + computed torque"}
+_YOURS = ("tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
+
+
+def law_name(law: str) -> str:
+    """A feasible cascade's name as the reports write it; a controller of yours by its spec."""
+    return LAW_NAMES.get(law, law)
+
+
+def law_colour(law: str, names=()) -> str:
+    """A feasible cascade's colour; a controller of yours one of its own (by its place in ``names``)."""
+    if law in LAW_COLOURS:
+        return LAW_COLOURS[law]
+    yours = [name for name in names if name not in LAW_COLOURS]
+    return _YOURS[yours.index(law) % len(_YOURS)] if law in yours else _YOURS[0]
 
 
 def feasible_paths(path, reference_xy, feasible, start_labels):
     """One panel per start: each feasible cascade's path, MuJoCo solid and analytic dashed."""
     figure, axes = plt.subplots(1, len(start_labels), figsize=(4.6 * len(start_labels), 4.6), squeeze=False)
+    names = list(dict.fromkeys(run.law for run in feasible.runs))
     for i, (axis, label) in enumerate(zip(axes[0], start_labels)):
         axis.plot(reference_xy[:, 0], reference_xy[:, 1], color="k", lw=1.0, label="reference")
         for run in feasible.runs:
             pose = run.traces.pose[:, i]
             style = dict(linestyle="-" if run.plant == "mujoco" else "--", lw=0.9 if run.plant == "mujoco" else 1.4)
             axis.plot(
-                pose[:, 0], pose[:, 1], color=LAW_COLOURS[run.law], label=f"{LAW_NAMES[run.law]}, {run.plant}", **style
+                pose[:, 0],
+                pose[:, 1],
+                color=law_colour(run.law, names),
+                label=f"{law_name(run.law)}, {run.plant}",
+                **style,
             )
         axis.plot(*feasible.starts[i, :2], "ko")
         axis.set_title(f"start {label}", fontsize=9)
@@ -254,13 +273,14 @@ def feasible_errors(path, feasible, start_labels, *, position_tolerance, heading
     """Log-scale position and heading errors and the applied torque of every feasible run, MuJoCo."""
     figure, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
     time = feasible.reference.time
+    names = list(dict.fromkeys(run.law for run in feasible.runs))
     for run in feasible.runs:
         if run.plant != "mujoco":
             continue
         for i, label in enumerate(start_labels):
             error = run.traces.error[:, i]
-            style = dict(color=LAW_COLOURS[run.law], lw=0.8, linestyle=["-", "--", ":", "-."][i % 4])
-            name = f"{LAW_NAMES[run.law]}, start {label}"
+            style = dict(color=law_colour(run.law, names), lw=0.8, linestyle=["-", "--", ":", "-."][i % 4])
+            name = f"{law_name(run.law)}, start {label}"
             axes[0].semilogy(time, np.hypot(error[:, 0], error[:, 1]) + 1e-9, label=name, **style)
             axes[1].semilogy(time, np.abs(wrap_angle(error[:, 2])) + 1e-9, **style)
             axes[2].plot(time, np.max(np.abs(run.traces.torque[:, i]), axis=-1), **style)
@@ -295,14 +315,15 @@ def log_errors(path, title, time, error, start_labels):
     return save(figure, path)
 
 
-def grid_map(path, results, config, plant: str):
-    """Per reference: time to converge of every start (rows: distance and bearing; columns: heading error)."""
+def grid_map(path, results, config, law: str, plant: str):
+    """Per reference: ``law``'s time to converge from every start on ``plant`` (rows: distance and
+    bearing; columns: heading error)."""
     figure, axes = plt.subplots(1, len(results), figsize=(3.4 * len(results), 6.2), squeeze=False)
     headings = np.asarray(config.heading_errors)
     rows = len(config.distances) * config.bearings
     image = None
     for axis, result in zip(axes[0], results):
-        times = result.converged_at[plant].reshape(rows, len(headings))
+        times = result.converged_at[law][plant].reshape(rows, len(headings))
         shown = np.ma.masked_invalid(np.where(np.isfinite(times), times, np.nan))
         cmap = plt.get_cmap("viridis").with_extremes(bad="tab:red")
         image = axis.imshow(shown, aspect="auto", cmap=cmap, vmin=0.0, vmax=config.feasible.duration)
@@ -321,7 +342,9 @@ def grid_map(path, results, config, plant: str):
         axis.set_yticks(range(rows), labels if axis is axes[0, 0] else [""] * rows, fontsize=6)
     axes[0, 0].set_ylabel("start: distance (reference radii r) and bearing")
     figure.colorbar(image, ax=axes[0].tolist(), label="converged at [s] (red: not within the run)")
-    figure.suptitle(f"{plant}: time to converge from each start (red: not within the run)", fontsize=10)
+    figure.suptitle(
+        f"{law_name(law)}, {plant}: time to converge from each start (red: not within the run)", fontsize=10
+    )
     figure.savefig(path, dpi=110)
     plt.close(figure)
     return path

@@ -153,7 +153,7 @@ def run_circle(
     starts = experiment_starts(config, reference)
     grip, friction = grip_torque(robot), tyre_friction(robot)
     feasible = None
-    if config.feasible.laws:
+    if config.feasible.names:
         feasible = run_feasible(
             config,
             robots["motor"],

@@ -17,9 +17,11 @@ import numpy as np
 from ddmr_mj.core.budget import sample_count
 from ddmr_mj.core.closed_loop import simulate
 from ddmr_mj.core.config import PLANTS, ExperimentConfig
+from ddmr_mj.core.contract import ControlledRobot, RobotLimits
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
 from ddmr_mj.core.feasible import ReferenceFunction, TractionLimits, stacked_feasible
 from ddmr_mj.core.metrics import convergence_time, indices, path_length, position_gap
+from ddmr_mj.core.plugins import GuardedController, make_controller
 from ddmr_mj.core.references import REFERENCES, ReferenceConfig, ReferenceSamples, sample_reference
 from ddmr_mj.core.stacked import split_traces
 from ddmr_mj.core.traces import divergence, robot_warnings
@@ -90,7 +92,7 @@ def run_feasible(
     _, scrub, castors = extended_terms(robot)
     laws = config.feasible.laws
     runs = []
-    for plant_name in plants if laws else ():
+    for plant_name in plants if laws else ():  # the feasible cascades, stacked
         # Every law on one plant as one batch (each law on its own rows): one plant step a sample for all.
         batch = len(laws) * len(initial)
         is_mujoco = plant_name == "mujoco"
@@ -109,11 +111,42 @@ def run_feasible(
         )
         parts = split_traces(traces, [len(initial)] * len(order))
         runs += [FeasibleRun(plant_name, law, part) for law, part in zip(order, parts)]
-    runs.sort(key=lambda run: (laws.index(run.law), plants.index(run.plant)))  # the report's order: law, then plant
+    runs += [run for spec in config.feasible.controllers for run in _controller_runs(spec, config, robot, limits,
+             reference, initial, gaussian + rho, (scrub, castors), plants, snapshot_every, progress)]  # fmt: skip
+    names = config.feasible.names
+    runs.sort(key=lambda run: (names.index(run.law), plants.index(run.plant)))  # the report's order: law, then plant
     factor = float(getattr(function, "speed_factor", 1.0))
     return FeasibleResult(
         limits, factor, reference_demand(limits, full), reference, initial, runs, disturbance, disturbance_factor
     )
+
+
+def _controller_runs(spec, config, robot, limits, reference, starts, disturbance, contact_terms, plants, snapshot_every, progress):  # fmt: skip
+    """A controller of yours (``spec``) on each plant, under the motor limit, on the feasible reference.
+
+    It is made for each plant and checked on the run's first observation (a dry call); one that
+    raises later is a run diverged at that step, its reason the exception (the other runs go on).
+    """
+    told = told_robot(robot, limits)
+    out = []
+    for plant_name in plants:
+        is_mujoco = plant_name == "mujoco"
+        plant = make_plant(
+            plant_name, robot, len(starts), coriolis=config.analytic_coriolis, contact_terms=contact_terms
+        )
+        controller = GuardedController(make_controller(spec, told, robot.timestep))
+        traces = simulate(
+            plant, controller, reference, starts, disturbance, torque_limit=limits.motor_torque,
+            measure_contacts=is_mujoco, snapshot_every=snapshot_every if is_mujoco else None, progress=progress,
+        )  # fmt: skip
+        controller.explain(traces)
+        out.append(FeasibleRun(plant_name, spec, traces))
+    return out
+
+
+def told_robot(robot: RobotModel, limits: TractionLimits) -> ControlledRobot:
+    """What a controller of yours is told about ``robot`` under ``limits``."""
+    return ControlledRobot(robot.path.stem, robot.params, RobotLimits(limits.motor_torque, limits.grip_torque))
 
 
 def per_run_progress(progress: Callable[[int], None] | None, runs: int) -> Callable[[int], None] | None:
@@ -161,7 +194,7 @@ def reference_demand(limits: TractionLimits, function: ReferenceFunction) -> dic
 
 def feasible_steps(config: ExperimentConfig, timestep: float) -> int:
     samples = sample_count(config.feasible.duration, timestep, "a feasible duration")
-    return len(config.feasible.laws) * len(PLANTS) * samples
+    return len(config.feasible.names) * len(PLANTS) * samples
 
 
 def feasible_rows(config: ExperimentConfig, result: FeasibleResult, start_rows: list[list[float]]) -> list[dict]:

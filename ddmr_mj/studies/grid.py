@@ -30,7 +30,7 @@ class GridResult:
     distance: np.ndarray  # (n,) [m]
     heading_error: np.ndarray  # (n,) [rad]
     feasible: FeasibleResult
-    converged_at: dict  # plant -> (n,) [s], inf where not converged
+    converged_at: dict  # law -> plant -> (n,) [s], inf where not converged
 
 
 def grid_starts(config: GridConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -62,17 +62,14 @@ def run_grid(config: GridConfig, *, progress: Callable[[int], None] | None = Non
     for name in config.references:
         one = dataclasses.replace(config, reference=dataclasses.replace(config.reference, name=name))
         feasible = run_feasible(one, limited, limits, lambda reference: starts, progress=progress)
-        law = config.feasible.laws[0]
-        converged = {
-            run.plant: convergence_time(
+        converged = {law: {} for law in config.feasible.names}
+        for run in feasible.runs:
+            converged[run.law][run.plant] = convergence_time(
                 run.traces.time,
                 run.traces.error,
                 position_tolerance=config.feasible.position_tolerance,
                 heading_tolerance=config.feasible.heading_tolerance,
             )
-            for run in feasible.runs
-            if run.law == law
-        }
         results.append(GridResult(name, starts, distance, heading_error, feasible, converged))
     return results
 
@@ -82,7 +79,7 @@ def grid_rows(config: GridConfig, results: list[GridResult]) -> list[dict]:
     rows = []
     for result in results:
         for run in result.feasible.runs:
-            times = result.converged_at[run.plant]
+            times = result.converged_at[run.law][run.plant]
             finite = times[times <= config.converge_by]
             late = run.traces.time >= SLIP_GRACE
             rows.append(
