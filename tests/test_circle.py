@@ -112,9 +112,12 @@ def test_report_writes_tables_figures_and_json(short_result, tmp_path):
 
 
 @pytest.mark.slow
-def test_circle_cli_writes_video_and_reruns_from_its_config(tmp_path):
+def test_circle_cli_writes_video_and_reruns_from_its_config(tmp_path, monkeypatch):
+    """With a controller of yours beside the feasible cascades (the example plugin: its own tile in
+    the video, its rows in the report), rerun from its config.json byte for byte."""
     import imageio_ffmpeg
 
+    monkeypatch.syspath_prepend(str(pathlib.Path(__file__).resolve().parents[1] / "examples" / "ddmr-mj-dfl" / "src"))
     video = ["--renderer", "egl", "--width", "320", "--height", "240"]
     run = _run(
         tmp_path / "a",
@@ -124,6 +127,8 @@ def test_circle_cli_writes_video_and_reruns_from_its_config(tmp_path):
         "1.0",
         "--feasible",
         "gftsmc,smc",
+        "--controller",
+        "ddmr_mj_dfl:make",
         "--seed",
         "3",
         *video,
@@ -139,6 +144,8 @@ def test_circle_cli_writes_video_and_reruns_from_its_config(tmp_path):
     screenshot(run, ARTIFACTS / "circle-report.png")
     saved = json.loads((run / "config.json").read_text())
     assert saved["experiment"] == "circle" and saved["config"]["seed"] == 3 and saved["provenance"]["mujoco"]
+    assert saved["config"]["feasible"]["controllers"] == ["ddmr_mj_dfl:make"]
+    assert "ddmr_mj_dfl:make" in (run / "report.md").read_text()
     # Rerun from its config: every file the same bytes (the video, figures, traces and JSON; the
     # Markdown but for the command it quotes). This is also the circle case of test_determinism.py.
     again = _run(tmp_path / "b", "--config", str(run), *video)

@@ -167,3 +167,29 @@ def test_an_installed_plugin_appears_by_name(monkeypatch):
     monkeypatch.setattr(importlib.metadata, "entry_points", lambda group: [point] if group == point.group else [])
     assert installed_controllers() == {"dfl": "ddmr_mj_dfl:make"}
     assert load_factory("dfl") is importlib.import_module("ddmr_mj_dfl").make
+
+
+# experiment -> its tiny flags, and the report that --config reproduces byte for byte (the circle
+# experiment's case: its CLI test, tests/test_circle.py, runs the example plugin too)
+PLUGIN_RUNS = {
+    "references": (["--experiment.duration", "0.2", "--references", "circle,line", "--experiment.feasible.duration", "0.4"],
+                   "references.json"),
+    "grid": (["--references", "circle", "--distances", "1", "--bearings", "1", "--heading-errors", "0",
+              "--feasible.duration", "0.4", "--converge-by", "0.4"], "grid.json"),
+}  # fmt: skip
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("experiment", list(PLUGIN_RUNS))
+def test_a_plugin_runs_through_each_experiment_and_reruns_from_its_config(experiment, plugin_folder, capsys):
+    main = importlib.import_module(f"experiments.{experiment}").main
+    flags, report = PLUGIN_RUNS[experiment]
+    argv = ["--out", str(plugin_folder / "runs"), "--controller", "ddmr_mj_dfl:make", "--no-progress", *flags]
+    assert run_main(main, argv) == 0, capsys.readouterr().err
+    (first,) = (plugin_folder / "runs").iterdir()
+    payload = (first / report).read_text()
+    assert "ddmr_mj_dfl:make" in payload and "ddmr_mj_dfl:make" in (first / "config.json").read_text()
+    again = ["--out", str(plugin_folder / "again"), "--config", str(first / "config.json"), "--no-progress"]
+    assert run_main(main, again) == 0, capsys.readouterr().err
+    (second,) = (plugin_folder / "again").iterdir()
+    assert (second / report).read_bytes() == (first / report).read_bytes()
