@@ -318,13 +318,6 @@ class SweepConfig:
         "inner laws to compare: gftsmc, smc (kanayama: the feasible cascade's baseline)",
         flag="--inner",
     )
-    controllers: tuple[str, ...] = setting(
-        (),
-        "a controller of yours, MODULE:FACTORY or an installed name, run under the motor limit on the feasible "
-        "cascade's reference for feasible.duration (repeat for several)",
-        flag="--controller",
-        repeat=True,
-    )
     compare: tuple[str, str] = setting(
         ("gftsmc", "smc"),
         "A,B: the two controllers compared pair by pair: inner laws (within each cascade) or controllers "
@@ -367,14 +360,10 @@ class SweepConfig:
             if law not in SWEEP_LAWS:
                 raise DdmrError(f"unknown inner law {law!r}; choose from {', '.join(SWEEP_LAWS)}")
         OUTER_LAWS.check(self.outer_law)
-        for spec in self.controllers:
-            load_factory(spec)  # a spec that does not import is refused here, in one line
-        if len(set(self.controllers)) != len(self.controllers):
-            raise DdmrError("--controller: each controller once")
         if len(self.compare) != 2 or self.compare[0] == self.compare[1]:
             raise DdmrError(f"--compare takes two different controllers A,B, got {','.join(self.compare)!r}")
         for kind, names, known in (("cascade", self.cascades, SWEEP_CASCADES), ("plant", self.plants, PLANTS)):
-            if not names and not (kind == "cascade" and self.controllers):
+            if not names and not (kind == "cascade" and self.feasible.controllers):
                 raise DdmrError(f"give at least one {kind}")
             for name in names:
                 if name not in known:

@@ -68,14 +68,13 @@ class BatchTask:
 
 # Fields that define the plan itself (which runs exist), not a run: each has its own flag.
 PLAN_FIELDS = (
-    "seeds", "seed", "vary", "model_errors", "references", "cascades", "inner_laws", "controllers", "plants", "starts",
+    "seeds", "seed", "vary", "model_errors", "references", "cascades", "inner_laws", "feasible.controllers", "plants", "starts",
     "start_count", "max_position_error", "max_heading_error", "traces", "paths", "compare", "reference.name",
     "reference.start",
 )  # fmt: skip
 # Fields that no run's numbers depend on (the plan, what is kept, the report): left out of the run ids.
 NOT_IN_A_RUN = (
-    "seeds", "vary", "model_errors", "references", "cascades", "inner_laws", "controllers", "plants", "traces",
-    "paths", "compare",
+    "seeds", "vary", "model_errors", "references", "cascades", "inner_laws", "plants", "traces", "paths", "compare",
 )  # fmt: skip
 
 
@@ -208,6 +207,7 @@ def run_identity(config: SweepConfig) -> dict:
     table = to_dict(config)
     for name in NOT_IN_A_RUN:
         table.pop(name)
+    table["feasible"].pop("controllers")  # a run of one is keyed by its spec (its law)
     return table
 
 
@@ -256,7 +256,7 @@ def _cascade_laws(config: SweepConfig) -> list[tuple[str, str]]:
     """(cascade, law) of every controller the sweep runs: the built-in cascades with each inner law
     they have (the paper's has no kanayama), then each controller of yours (law: its spec)."""
     pairs = [(c, law) for c in config.cascades for law in config.inner_laws if c == "feasible" or law in INNER_LAWS]
-    return pairs + [(CONTROLLER, spec) for spec in config.controllers]
+    return pairs + [(CONTROLLER, spec) for spec in config.feasible.controllers]
 
 
 def batch_tasks(config: SweepConfig, runs: list[RunSpec], batch_size: int, nthread: int = 1) -> list[BatchTask]:

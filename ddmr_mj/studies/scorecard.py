@@ -136,13 +136,12 @@ def sweeps(config: ScorecardConfig) -> list[SweepConfig]:
                 cascades=("paper", "feasible"),
                 paper_torque="motor",
                 inner_laws=("gftsmc", "smc", "kanayama"),
-                controllers=config.controllers,
                 starts="lhs",
                 start_count=design["start_count"],
                 max_position_error=START_RADII * card.speed / card.turn_rate,
                 duration=config.duration,
                 disturbance=DisturbanceConfig(scaling=card.disturbance_scaling),
-                feasible=FeasibleConfig(laws=("gftsmc",), duration=config.duration),
+                feasible=FeasibleConfig(laws=("gftsmc",), controllers=config.controllers, duration=config.duration),
                 paths=True,
             )
         )

@@ -93,7 +93,7 @@ def check_controllers(config: SweepConfig, robot, grip: np.ndarray) -> None:
     """Each controller of yours made for ``robot`` and called once at t = 0 (a dry call), so that
     a broken one is refused in one line before any run; each worker makes its own afterwards."""
     limit = torque_limits(config, robot, grip)["motor"]
-    for spec in config.controllers:
+    for spec in config.feasible.controllers:
         make_controller(spec, told_robot(robot, robot.params, limit, grip), robot.timestep)
 
 
