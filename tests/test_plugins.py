@@ -3,6 +3,7 @@ the sweep's --controller on every executor; a broken one is one error line befor
 failed row with its reason when it breaks mid-run."""
 
 import importlib
+import json
 import pathlib
 import sys
 import textwrap
@@ -193,3 +194,48 @@ def test_a_plugin_runs_through_each_experiment_and_reruns_from_its_config(experi
     assert run_main(main, again) == 0, capsys.readouterr().err
     (second,) = (plugin_folder / "again").iterdir()
     assert (second / report).read_bytes() == (first / report).read_bytes()
+
+
+@pytest.mark.slow
+def test_a_law_of_yours_joins_a_built_in_one_in_circle_and_sweep(tmp_path, capsys):
+    """--outer MODULE:CLASS and --inner MODULE:CLASS (tests/plugin_laws.py, beside this file) run
+    in the paper's cascade beside the paper's laws; the paper's numbers stand beside its laws only."""
+    from experiments.circle import main as circle
+    from experiments.sweep import main as sweep
+
+    argv = ["--out", str(tmp_path / "circle"), "--renderer", "none", "--duration", "0.3", "--feasible", ""]
+    argv += ["--outer", "paper,plugin_laws:KanayamaOuter", "--inner", "gftsmc,plugin_laws:ProportionalInner"]
+    assert run_main(circle, [*argv, "--no-progress"]) == 0, capsys.readouterr().err
+    (run,) = (tmp_path / "circle").iterdir()
+    report = (run / "report.md").read_text()
+    assert "plugin_laws:ProportionalInner" in report and "| paper | GFTSMC |" in report
+    assert "| paper | plugin_laws" not in report  # no paper row for yours
+    assert (run / "fig07_tracking_errors_plugin_laws_ProportionalInner.png").is_file()
+    outers = {row["outer"] for row in json.loads((run / "report.json").read_text())["runs"]}
+    assert outers == {"paper", "plugin_laws:KanayamaOuter"}
+
+    argv = ["--out", str(tmp_path / "sweep"), "--seeds", "1", "--cascades", "paper", "--duration", "0.2"]
+    argv += ["--inner", "gftsmc,plugin_laws:ProportionalInner", "--plants", "analytic", "--executor", "serial"]
+    assert run_main(sweep, [*argv, "--no-progress"]) == 0, capsys.readouterr().err
+    (run,) = (tmp_path / "sweep").iterdir()
+    from ddmr_mj.reports.sweep import read_rows
+
+    assert {row["law"] for row in read_rows(run)} == {"gftsmc", "plugin_laws:ProportionalInner"}
+    assert "## GFTSMC against plugin_laws:ProportionalInner" not in (run / "sweep.md").read_text()  # default pair
+
+
+@pytest.mark.parametrize(
+    "flag, spec, fragment",
+    [
+        ("--outer", "plugin_laws:Nowhere", "outer law 'plugin_laws:Nowhere': module 'plugin_laws' has no attribute"),
+        ("--inner", "no_such_laws:Inner", "inner law 'no_such_laws:Inner': importing 'no_such_laws' failed"),
+        ("--inner", "gftsmc,:Inner", "inner law ':Inner': write MODULE:CLASS"),
+    ],
+)
+def test_a_law_of_yours_that_does_not_load_is_one_error_line(flag, spec, fragment, tmp_path, capsys):
+    from experiments.circle import main
+
+    assert run_main(main, ["--out", str(tmp_path / "runs"), "--renderer", "none", flag, spec]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith("error: ") and fragment in line, line
+    assert not (tmp_path / "runs").exists()

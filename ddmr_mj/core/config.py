@@ -287,7 +287,6 @@ class ContactConfig:
 
 SWEEP_CASCADES = ("paper", "feasible")
 CONTROLLER = "controller"  # the cascade column of a run of a --controller of yours
-SWEEP_LAWS = (*INNER_LAWS, "kanayama")  # kanayama: the feasible cascade's only (no paper cascade has it)
 START_DESIGNS = ("paper", "grid", "lhs")
 
 
@@ -357,8 +356,8 @@ class SweepConfig:
     def __post_init__(self):
         _check_names("reference", self.references, REFERENCES)
         for law in self.inner_laws:
-            if law not in SWEEP_LAWS:
-                raise DdmrError(f"unknown inner law {law!r}; choose from {', '.join(SWEEP_LAWS)}")
+            if law != "kanayama":  # the feasible cascade's baseline; every other an inner law (or MODULE:CLASS)
+                INNER_LAWS.check(law)
         OUTER_LAWS.check(self.outer_law)
         if len(self.compare) != 2 or self.compare[0] == self.compare[1]:
             raise DdmrError(f"--compare takes two different controllers A,B, got {','.join(self.compare)!r}")

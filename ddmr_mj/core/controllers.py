@@ -76,11 +76,11 @@ __all__ = [
 
 #: The outer (kinematic) laws by name: "paper" (Eqs. (12)-(24)) and "corrected" (docs/corrected-outer-law.md).
 OUTER_LAWS: Registry[type[PaperKinematicGFTSMC]] = Registry(
-    "outer law", {law.name: law for law in (PaperKinematicGFTSMC, CorrectedKinematicGFTSMC)}
+    "outer law", {law.name: law for law in (PaperKinematicGFTSMC, CorrectedKinematicGFTSMC)}, open_to="CLASS"
 )
 #: The inner (wheel-speed) laws by name: "gftsmc" (Eqs. (29)-(34)) and "smc" (Eqs. (36)-(40)).
 INNER_LAWS: Registry[type[ModelInversion]] = Registry(
-    "inner law", {law.name: law for law in (WheelSpeedGFTSMC, WheelSpeedSMC)}
+    "inner law", {law.name: law for law in (WheelSpeedGFTSMC, WheelSpeedSMC)}, open_to="CLASS"
 )
 
 

@@ -33,6 +33,28 @@ def installed_controllers() -> dict[str, str]:
     return {point.name: point.value for point in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
 
 
+def load_attribute(spec: str, who: str, what: str = "NAME", example: str = "my_module:name"):
+    """The object ``MODULE:ATTRIBUTE`` names (``ATTRIBUTE`` may be dotted), imported now.
+
+    Raises:
+        DdmrError: one line starting with ``who``: a malformed spec, a module that does not import
+            (whatever it raised), or no such attribute.
+    """
+    module_name, _, attribute = spec.partition(":")
+    if not module_name or not attribute:
+        raise DdmrError(f"{who}: write MODULE:{what}, e.g. {example}")
+    try:
+        module = importlib.import_module(module_name)
+    except Exception as error:  # any error inside the plugin's module is the plugin's
+        raise DdmrError(f"{who}: importing {module_name!r} failed: {type(error).__name__}: {error}") from None
+    found = module
+    for part in attribute.split("."):
+        if not hasattr(found, part):
+            raise DdmrError(f"{who}: module {module_name!r} has no attribute {attribute!r}")
+        found = getattr(found, part)
+    return found
+
+
 def load_factory(spec: str):
     """The factory that ``spec`` (``MODULE:FACTORY`` or an installed name) names.
 
@@ -52,20 +74,8 @@ def load_factory(spec: str):
                 f"(entry points {ENTRY_POINT_GROUP}: {names})"
             )
         target = installed[spec]
-    module_name, _, attribute = target.partition(":")
-    if not module_name or not attribute:
-        raise DdmrError(f"controller {spec!r}: write MODULE:FACTORY, e.g. my_controller:make")
-    try:
-        module = importlib.import_module(module_name)
-    except Exception as error:  # any error inside the plugin's module is the plugin's
-        raise DdmrError(
-            f"controller {spec!r}: importing {module_name!r} failed: {type(error).__name__}: {error}"
-        ) from None
-    factory = module
-    for part in attribute.split("."):
-        if not hasattr(factory, part):
-            raise DdmrError(f"controller {spec!r}: module {module_name!r} has no attribute {attribute!r}")
-        factory = getattr(factory, part)
+    factory = load_attribute(target, f"controller {spec!r}", "FACTORY", "my_controller:make")
+    attribute = target.partition(":")[2]
     if not callable(factory):
         raise DdmrError(f"controller {spec!r}: {attribute!r} is not callable; it must be a factory make(robot, period)")
     try:

@@ -22,6 +22,7 @@ import numpy as np
 from ddmr_mj.core.config import CONTROLLER, SweepConfig
 from ddmr_mj.core.controllers import INNER_LAWS
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.feasible import FEASIBLE_LAWS
 from ddmr_mj.core.params import RobotParams
 from ddmr_mj.core.schema import leaves, to_dict, with_overrides
 
@@ -255,7 +256,13 @@ def plan_runs(config: SweepConfig) -> list[RunSpec]:
 def _cascade_laws(config: SweepConfig) -> list[tuple[str, str]]:
     """(cascade, law) of every controller the sweep runs: the built-in cascades with each inner law
     they have (the paper's has no kanayama), then each controller of yours (law: its spec)."""
-    pairs = [(c, law) for c in config.cascades for law in config.inner_laws if c == "feasible" or law in INNER_LAWS]
+
+    def has(cascade: str, law: str) -> bool:  # the paper's has no kanayama, the feasible one no law of yours
+        return law in (FEASIBLE_LAWS if cascade == "feasible" else INNER_LAWS) and not (
+            cascade == "paper" and law == "kanayama"
+        )
+
+    pairs = [(c, law) for c in config.cascades for law in config.inner_laws if has(c, law)]
     return pairs + [(CONTROLLER, spec) for spec in config.feasible.controllers]
 
 

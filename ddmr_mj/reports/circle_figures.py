@@ -89,11 +89,16 @@ def _index_figures(folder, result: CircleResult, start: int = 0) -> dict:
     return figures
 
 
+def file_tag(name: str) -> str:
+    """``name`` (a law's, or a MODULE:CLASS of yours) as a part of a file name."""
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
+
+
 def _inner_figures(folder, result: CircleResult, inner: str, start: int = 0) -> dict:
     """Figs. 7, 8, 9, 11 and 12/13 for one inner law, on both plants."""
     time, runs, outer = result.reference.time, _pair(result, inner), result.config.outer_laws[0]
-    tag = "" if inner == "gftsmc" else f"_{inner}"
-    name = inner.upper()
+    tag = "" if inner == "gftsmc" else f"_{file_tag(inner)}"
+    name = plots.inner_name(inner)
 
     def columns(field, column):
         return lambda r: np.column_stack(
@@ -122,10 +127,14 @@ def _inner_figures(folder, result: CircleResult, inner: str, start: int = 0) -> 
         f"{key}{tag}": plots.time_series(folder / f"{key}_{stem}{tag}.png", title, time, panels, runs, start)
         for key, (stem, title, panels) in specs.items()
     }
-    surface = "fig12" if inner == "gftsmc" else "fig13"
+    paper_figure = {"gftsmc": "fig12", "smc": "fig13"}.get(inner)  # the paper's figure, or one of yours
+    surface = paper_figure or f"surface{tag}"
+    stem = f"{paper_figure}_sliding_surface_{inner}" if paper_figure else f"sliding_surface{tag}"
     figures[surface] = plots.time_series(
-        folder / f"{surface}_sliding_surface_{inner}.png",
-        f"Fig. {surface[3:]}: inner sliding variable, {name}",
+        folder / f"{stem}.png",
+        f"Fig. {paper_figure[3:]}: inner sliding variable, {name}"
+        if paper_figure
+        else f"inner sliding variable, {name}",
         time,
         [("s", lambda r: inner_surface(result, r)[:, start], ["right", "left"])],
         runs,
@@ -167,7 +176,10 @@ def _contact_figures(folder, result: CircleResult) -> dict:
         result.run(plant="mujoco", torque_setting=s, outer=outer, inner=inners[0]) for s in result.torque_limits
     ]
     pairs = [
-        (f"{i.upper()}, {s} torque", *[result.run(plant=p, torque_setting=s, outer=outer, inner=i) for p in PLANTS])
+        (
+            f"{plots.inner_name(i)}, {s} torque",
+            *[result.run(plant=p, torque_setting=s, outer=outer, inner=i) for p in PLANTS],
+        )
         for s in result.torque_limits
         for i in inners
     ]

@@ -83,10 +83,16 @@ def _tables(result: CircleResult, rows: list[dict], feasible: list[dict]) -> lis
         header = ["source", "inner"] + [f"{n} {i}" for n in names for i in INDEX_NAMES]
         body = []
         for inner in config.inner_laws:
-            body.append(["paper", inner.upper()] + [number(paper_table[inner][n][k]) for n in names for k in range(3)])
+            if inner in paper_table:  # the paper's numbers beside the paper's laws only
+                body.append(
+                    ["paper", inner.upper()] + [number(paper_table[inner][n][k]) for n in names for k in range(3)]
+                )
             for label, plant, setting in sources:
                 row = find_row(rows, plant=plant, torque_setting=setting, outer=outer, inner=inner, start=start0)
-                body.append([label, inner.upper()] + [number(row["indices"][n][i]) for n in names for i in INDEX_NAMES])
+                body.append(
+                    [label, plots.inner_name(inner)]
+                    + [number(row["indices"][n][i]) for n in names for i in INDEX_NAMES]
+                )
             body += _feasible_index_rows(feasible, inner, names, start0, duration)
         body += _feasible_index_rows(feasible, "kanayama", names, start0, duration)
         return [f"### {title}", "", *table(header, body), ""]
@@ -223,7 +229,7 @@ def _parting_lines(result: CircleResult, payload: dict) -> list[str]:
         gap = find_row(payload["closed_loop_gaps"], **keys)
         command, applied = row["max_abs_torque_command"], row["max_abs_torque"]
         body.append([
-            row["torque_setting"], row["inner"].upper(), pose(row["start"]),
+            row["torque_setting"], plots.inner_name(row["inner"]), pose(row["start"]),
             f"{number(command[0], 3)}, {number(command[1], 3)}", f"{number(applied[0], 3)}, {number(applied[1], 3)}",
             number(row["max_wheel_slip"], 3), f"{number(100 * row['time_over_grip_fraction'], 3)} %",
             number(row["diverged_at"], 4), number(gap["max_position_gap_m"], 3), number(gap["path_length_m"], 3),
@@ -250,7 +256,7 @@ def _findings(result: CircleResult, payload: dict) -> list[str]:
         if row["plant"] == "analytic" and row["torque_setting"] == "unlimited" and row["outer"] == outer:
             final = row["final_error"]
             out.append(
-                f"- Analytic plant, unlimited torque, {row['inner'].upper()} from {pose(row['start'])}: final error "
+                f"- Analytic plant, unlimited torque, {plots.inner_name(row['inner'])} from {pose(row['start'])}: final error "
                 f"x_e {number(final['x'], 2)} m, y_e {number(final['y'], 2)} m, theta_e {number(final['theta'], 2)} rad; "
                 f"peak torque {number(max(row['max_abs_torque']), 3)} N m."
             )
@@ -267,7 +273,7 @@ def _findings(result: CircleResult, payload: dict) -> list[str]:
                 else f"final error x_e {number(final['x'], 2)} m, y_e {number(final['y'], 2)} m"
             )
             out.append(
-                f"- MuJoCo, {row['torque_setting']} torque, {row['inner'].upper()} from {pose(row['start'])}: {state}; "
+                f"- MuJoCo, {row['torque_setting']} torque, {plots.inner_name(row['inner'])} from {pose(row['start'])}: {state}; "
                 f"max slip {number(row['max_wheel_slip'], 3)} m/s."
             )
     return out

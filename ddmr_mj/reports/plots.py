@@ -131,7 +131,7 @@ def xy_paths(path, title, reference_xy, runs, start_index):
             color=f"C{n}",
             linestyle=style["linestyle"],
             lw=1.0,
-            label=f"{run.inner.upper()}, {run.torque_setting} torque, {_label(run.plant, run.diverged_at[start_index])}",
+            label=f"{inner_name(run.inner)}, {run.torque_setting} torque, {_label(run.plant, run.diverged_at[start_index])}",
         )
     start = runs[0].traces.pose[0, start_index]
     axis.plot(start[0], start[1], "ko")
@@ -171,7 +171,7 @@ def grip(path, time, runs, starts, wheel_radius, friction):
                 label="mu N R (grip)" if i == 0 else None,
             )
             axes[row, 1].semilogy(time, traces.slip[:, i, 0] + 1e-6, lw=0.7, color=f"C{i}", label=f"start {start}")
-        axes[row, 0].set_ylabel(f"{run.inner.upper()}, {run.torque_setting}\nright torque [N m]")
+        axes[row, 0].set_ylabel(f"{inner_name(run.inner)}, {run.torque_setting}\nright torque [N m]")
         axes[row, 1].set_ylabel("right wheel slip [m/s]")
         for axis in axes[row]:
             axis.grid(alpha=0.3)
@@ -227,6 +227,11 @@ def reference_grid(path, panels):
 LAW_COLOURS = {"gftsmc": "tab:red", "smc": "tab:blue", "kanayama": "tab:green"}
 LAW_NAMES = {"gftsmc": "feasible GFTSMC", "smc": "feasible, SMC inner", "kanayama": "Kanayama + computed torque"}
 _YOURS = ("tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
+
+
+def inner_name(inner: str) -> str:
+    """GFTSMC and SMC as the paper writes them; an inner law of yours as its MODULE:CLASS."""
+    return inner.upper() if ":" not in inner else inner
 
 
 def law_name(law: str) -> str:

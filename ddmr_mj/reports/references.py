@@ -34,7 +34,7 @@ def write_references_report(folder: pathlib.Path, results: list[CircleResult]) -
         for r in rows
     ]  # fmt: skip
     header = ["reference", "outer law", "plant", "torque", "start", "final error [m]", "max error, second half [m]"]
-    inner = results[0].config.inner_laws[0].upper() if results else ""
+    inner = plots.inner_name(results[0].config.inner_laws[0]) if results else ""
     lines = [
         "# Outer laws on four references",
         "",

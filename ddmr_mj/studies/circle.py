@@ -249,10 +249,12 @@ def make_cascade(config: ExperimentConfig, params, outer: str, inner: str, times
 
 
 def inner_surface(result: CircleResult, run: Run) -> np.ndarray:
-    """The inner sliding variable (31) or (37) from measured e and its backward difference, (T, B, 2)."""
+    """The inner sliding variable (31) or (37) from measured e and its backward difference, (T, B, 2);
+    NaN for an inner law of yours that has no ``surface(error, rate)``."""
     error = run.traces.wheel_speed_error
     rate = np.concatenate([np.zeros_like(error[:1]), np.diff(error, axis=0) / result.timestep])
-    return INNER_LAWS[run.inner](result.robot.params, result.config.inner).surface(error, rate)
+    law = INNER_LAWS[run.inner](result.robot.params, result.config.inner)
+    return law.surface(error, rate) if hasattr(law, "surface") else np.full_like(error, np.nan)
 
 
 def summarize(result: CircleResult) -> list[dict]:
