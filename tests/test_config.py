@@ -3,6 +3,7 @@
 import dataclasses
 import json
 
+import numpy as np
 import pytest
 
 from ddmr_mj.cli import config_from_args, config_parser
@@ -84,3 +85,26 @@ def test_overrides_of_related_fields_are_checked_together():
     assert (config.feasible.duration, config.converge_by) == (5.0, 4.0)
     with pytest.raises(DdmrError, match="converge_by must be in"):
         with_overrides(GridConfig(), {"feasible.duration": "5"})
+
+
+def test_the_governors_settings_are_settings_and_reach_its_cascade(robot):
+    """--feasible.governor.share (and every GovernorSettings field) by dotted path, checked, and
+    handed to the feasible cascades' governor."""
+    from ddmr_mj.core.config import ExperimentConfig
+    from ddmr_mj.core.feasible import ReferenceFunction, TractionLimits, stacked_feasible
+    from ddmr_mj.core.references import REFERENCES, sample_reference
+    from ddmr_mj.core.schema import with_overrides
+
+    config = with_overrides(
+        ExperimentConfig(), {"feasible.governor.share": "0.5", "feasible.governor.plan_window": "-1,3"}
+    )
+    assert config.feasible.governor.share == 0.5 and config.feasible.governor.plan_window == (-1.0, 3.0)
+    with pytest.raises(DdmrError, match="governor share must be in"):
+        with_overrides(ExperimentConfig(), {"feasible.governor.share": "1.5"})
+    limits = TractionLimits.from_robot(robot.params, 1.0, np.array([1.3, 1.3]), 1.0, 9.81)
+    function = ReferenceFunction(sample_reference, "circle", speed=1.0, turn_rate=1.0, start=(0.0, 0.0, 0.0),
+                                 period=REFERENCES["circle"].period, row=REFERENCES["circle"].row)  # fmt: skip
+    stacked, _ = stacked_feasible(
+        ("gftsmc", "kanayama"), robot.params, limits, function, 1e-3, 2, config.feasible.governor
+    )
+    assert stacked.cascades[0].governor.settings.share == 0.5

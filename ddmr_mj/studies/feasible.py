@@ -97,7 +97,9 @@ def run_feasible(
         batch = len(laws) * len(initial)
         is_mujoco = plant_name == "mujoco"
         plant = make_plant(plant_name, robot, batch, coriolis=config.analytic_coriolis, contact_terms=(scrub, castors))
-        cascade, order = stacked_feasible(laws, robot.params, limits, function, timestep, len(initial))
+        cascade, order = stacked_feasible(
+            laws, robot.params, limits, function, timestep, len(initial), config.feasible.governor
+        )
         traces = simulate(
             plant,
             cascade,

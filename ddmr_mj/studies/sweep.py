@@ -158,7 +158,7 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
         def make_cascade():
             if run.cascade == CONTROLLER:  # imported again in each worker
                 return make_controller(run.law, told_robot(robot, controller, limit, grip), timestep)
-            return FEASIBLE_LAWS[run.law](controller, limits, function, timestep)
+            return FEASIBLE_LAWS[run.law](controller, limits, function, timestep, config.feasible.governor)
 
     setup = _Setup(plant_robot, reference, make_cascade, limit, factor, grip_coefficient, static_load, disturbance)
     return setup, (scrub, castors)

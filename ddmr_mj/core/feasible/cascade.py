@@ -232,26 +232,32 @@ def feasible_row(i, x, y, theta, right, left, x_d, y_d, theta_d, governor_state,
 FEASIBLE_LAWS = Registry(
     "feasible cascade",
     {
-        "gftsmc": lambda params, limits, reference, period: FeasibleCascade(
-            params, limits, reference, period, inner="gftsmc"
+        "gftsmc": lambda params, limits, reference, period, governor=None: FeasibleCascade(
+            params, limits, reference, period, inner="gftsmc", governor=governor
         ),
-        "smc": lambda params, limits, reference, period: FeasibleCascade(
-            params, limits, reference, period, inner="smc"
+        "smc": lambda params, limits, reference, period, governor=None: FeasibleCascade(
+            params, limits, reference, period, inner="smc", governor=governor
         ),
-        "kanayama": KanayamaComputedTorque,
+        # the baseline has no governor: its gains come from the yaw time scale of the limits alone
+        "kanayama": lambda params, limits, reference, period, governor=None: KanayamaComputedTorque(
+            params, limits, reference, period
+        ),
     },
 )
 
 
-def stacked_feasible(laws, params, limits, reference, period, rows: int) -> tuple[StackedCascade, list[str]]:
+def stacked_feasible(
+    laws, params, limits, reference, period, rows: int, governor=None
+) -> tuple[StackedCascade, list[str]]:
     """The feasible cascades ``laws`` as one batch of ``rows`` robots each: (the cascade, the law of each
     block of ``rows`` in order). The bounded inner laws come first and share one governor (their
-    cascades differ only after it), the others follow, one cascade each."""
+    cascades differ only after it; ``governor``: its :class:`GovernorSettings`), the others follow,
+    one cascade each."""
     shared = [law for law in laws if law in BOUNDED_INNER_LAWS]
     others = [law for law in laws if law not in BOUNDED_INNER_LAWS]
-    cascades = [FEASIBLE_LAWS[law](params, limits, reference, period) for law in others]
+    cascades = [FEASIBLE_LAWS[law](params, limits, reference, period, governor) for law in others]
     sizes = [rows] * len(others)
     if shared:
-        cascades.insert(0, FeasibleCascade(params, limits, reference, period, inner=tuple(shared)))
+        cascades.insert(0, FeasibleCascade(params, limits, reference, period, inner=tuple(shared), governor=governor))
         sizes.insert(0, rows * len(shared))
     return StackedCascade(cascades, sizes), shared + others

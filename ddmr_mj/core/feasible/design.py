@@ -12,7 +12,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.feasible.laws import BoundedKinematicGFTSMC
+from ddmr_mj.core.schema import setting
 
 if TYPE_CHECKING:
     from ddmr_mj.core.feasible.limits import TractionLimits
@@ -53,22 +55,42 @@ class GovernorSettings:
             1, the old measure, dead-locks: s -> s_min makes v_d, hence the lateral approach, small).
     """
 
-    share: float = 0.7
-    lateral_share: float = 0.9
-    catch_up_lateral_share: float = 0.95
-    catch_up: float = 1.5
-    min_speed_factor: float = 0.25
-    slow_error: float | None = None
-    time_scale: float | None = None
-    plan_candidates: int = 12
-    plan_period: float | None = None
-    plan_horizon: float = 20.0
-    plan_window: tuple[float, float] | None = None
-    lateral_exponent: float | None = None
-    catch_up_share: float = 0.9
-    factor_rate: float | None = None
-    approach_angle: float | None = math.pi / 3
-    slow_lateral: float = 0.0
+    share: float = setting(0.7, "fraction of the motor torque the governor's motion may need [-]")
+    lateral_share: float = setting(0.9, "fraction of the lateral budget the governor may use [-]")
+    catch_up_lateral_share: float = setting(0.95, "lateral budget share the time-scaled reference may need at s_max")
+    catch_up: float = setting(1.5, "largest speed factor s_max by design [-] (the limits may lower it)")
+    min_speed_factor: float = setting(0.25, "smallest speed factor s_min [-]")
+    slow_error: float | None = setting(None, "E_0 of the slow-down exp(-E/E_0) [m]; none: the law's length")
+    time_scale: float | None = setting(None, "T [s]; none: the bang-bang time to turn by pi/2 on the yaw budget")
+    plan_candidates: int = setting(12, "join candidates (at least; 0: join at the nearest point)")
+    plan_period: float | None = setting(None, "coarse step of the join search [s]; none: min(10 ms, T/100)")
+    plan_horizon: float = setting(20.0, "horizon of the join search [s]")
+    plan_window: tuple[float, float] | None = setting(None, "LO,HI [s]: a line's join window; none: derived")
+    lateral_exponent: float | None = setting(None, "a of the lateral term [-]; none: e/(2-e), e = 3/5")
+    catch_up_share: float = setting(0.9, "torque share the time-scaled reference may need at s_max [-]")
+    factor_rate: float | None = setting(None, "ds/dt bound [1/s]; none: 0.5 share tau / (A v_n + B omega_n)")
+    approach_angle: float | None = setting(math.pi / 3, "angle of approach to a line far from it [rad]")
+    slow_lateral: float = setting(0.0, "weight of y_e in the slow-down measure E [-]")
+
+    def __post_init__(self):
+        for name in ("share", "lateral_share", "catch_up_lateral_share", "catch_up_share"):
+            if not 0 < getattr(self, name) <= 1:
+                raise DdmrError(f"governor {name.replace('_', ' ')} must be in (0, 1], got {getattr(self, name)}")
+        if not 0 < self.min_speed_factor <= 1 <= self.catch_up:
+            raise DdmrError(
+                f"governor speed factors need 0 < min speed factor <= 1 <= catch up, got {self.min_speed_factor} "
+                f"and {self.catch_up}"
+            )
+        for name in ("slow_error", "time_scale", "plan_period", "plan_horizon", "lateral_exponent", "factor_rate"):
+            value = getattr(self, name)
+            if value is not None and not value > 0:
+                raise DdmrError(f"governor {name.replace('_', ' ')} must be positive, got {value}")
+        if self.plan_candidates < 0:
+            raise DdmrError(f"governor plan candidates must be 0 or more, got {self.plan_candidates}")
+        if self.plan_window is not None and not self.plan_window[0] < self.plan_window[1]:
+            raise DdmrError(f"governor plan window must be LO,HI with LO < HI, got {self.plan_window}")
+        if self.slow_lateral < 0:
+            raise DdmrError(f"governor slow lateral must be 0 or more, got {self.slow_lateral}")
 
 
 @dataclasses.dataclass(frozen=True)
