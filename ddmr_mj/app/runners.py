@@ -19,6 +19,7 @@ import numpy as np
 from ddmr_mj.core.budget import check_robot_steps, sample_count
 from ddmr_mj.core.config import ExperimentConfig, GridConfig, ReferencesConfig, SmcStepConfig, ValidationConfig
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.references import reference_label
 from ddmr_mj.mj.analysis import grip_torque, tyre_friction
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.reports import circle, grid, references, smc_step, validation
@@ -89,7 +90,7 @@ def run_circle_experiment(
     check_stands_and_limits(config, robot)
     stride = _video_stride(robot, fps, size, renderer)
     with (
-        new_run_dir(out, config.reference.name) as run,
+        new_run_dir(out, reference_label(config.reference.name)) as run,
         _quiet_mujoco_warnings() as warnings,
         _video_job(config, run.work / f"{config.reference.name}.mp4", stride, size) as video,
     ):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import pathlib
 from collections.abc import Callable
 
 import numpy as np
@@ -18,6 +19,7 @@ from ddmr_mj.core import kernels
 from ddmr_mj.core.budget import check_samples, sample_count
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.kernels import kernel
+from ddmr_mj.core.recorded import is_recorded, recorded_path
 from ddmr_mj.core.registry import Registry
 from ddmr_mj.core.schema import setting
 
@@ -28,7 +30,11 @@ PAPER_REFERENCE_START = (2.0, 1.0, float(np.pi / 6))
 class ReferenceConfig:
     """Which reference, how fast, and where it starts (Sec. 4: v_d = 2 m/s, omega_d = 2 rad/s)."""
 
-    name: str = setting("circle", "reference: circle (the paper's), circle-cw, line, figure8", flag="--reference")
+    name: str = setting(
+        "circle",
+        "reference: circle (the paper's), circle-cw, line, figure8, or a recorded path PATH.csv",
+        flag="--reference",
+    )
     speed: float = setting(2.0, "v_d [m/s] (the figure-eight's speed at its start)", flag="--speed")
     turn_rate: float = setting(2.0, "|omega_d| of the circles [rad/s]; radius = speed / turn rate", flag="--turn-rate")
     start: tuple[float, float, float] = setting(
@@ -82,6 +88,11 @@ def sample_reference(
         else ReferenceConfig(name, speed, turn_rate, tuple(float(v) for v in start))
     )
     return REFERENCES[config.name].sample(config, sample_times(time, duration, timestep))
+
+
+def reference_label(name: str) -> str:
+    """A reference's name as a file or folder name: a recorded path's file stem (``loop`` for ``paths/loop.csv``)."""
+    return pathlib.Path(name).stem if is_recorded(name) else name
 
 
 def reference_period(name: str, speed: float, turn_rate: float) -> float:
@@ -211,8 +222,35 @@ def _never(speed: float, turn_rate: float) -> float:
     return math.inf
 
 
-#: The shipped references by name (each with its sampler and its period).
-REFERENCES = Registry(
+def _recorded(name: str) -> Reference:
+    """The :class:`Reference` of the recorded path in CSV file ``name`` (:mod:`ddmr_mj.core.recorded`)."""
+    path = recorded_path(name)
+
+    def sample(config: ReferenceConfig, time: np.ndarray) -> ReferenceSamples:
+        pose, velocity = path.sample(time, config.speed)
+        return ReferenceSamples(np.asarray(time, dtype=float), pose, velocity)
+
+    return Reference(sample, lambda speed, turn_rate: path.period(speed), -1)
+
+
+class _References(Registry):
+    """The shipped references by name, and any recorded path by its file name (``PATH.csv``)."""
+
+    def __getitem__(self, name: str) -> Reference:
+        if is_recorded(name):
+            return _recorded(name)
+        try:
+            return super().__getitem__(name)
+        except DdmrError as error:
+            raise DdmrError(f"{error}, or a recorded path PATH.csv (columns t,x,y[,theta])") from None
+
+    def __contains__(self, name) -> bool:
+        return is_recorded(name) or super().__contains__(name)
+
+
+#: The shipped references by name (each with its sampler and its period); a name ``PATH.csv`` is a
+#: recorded path (:mod:`ddmr_mj.core.recorded`).
+REFERENCES = _References(
     "reference",
     {
         "circle": Reference(_sampler(CIRCLE), _circle_period, CIRCLE),
