@@ -154,7 +154,7 @@ def _figure(path: pathlib.Path, config: ScorecardConfig, entries) -> str:
         image = ax.imshow(values, cmap=colours, aspect="auto", vmin=0 if values is share else None)
         ax.set_title(title)
         ax.set_yticks(range(len(names)), names)
-        ax.set_xticks(range(len(cells)), [f"{r}\n{ref}" for r, ref in cells], fontsize=7)
+        ax.set_xticks(range(len(cells)), [f"{r.replace('_', chr(10))}\n{ref}" for r, ref in cells], fontsize=7)
         for i in range(len(names)):
             for j in range(len(cells)):
                 if np.isfinite(values[i, j]):
