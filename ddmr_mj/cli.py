@@ -54,10 +54,20 @@ def config_parser(prog: str, description: str, config_class) -> ArgumentParser:
             default=None,
             action="append" if leaf.repeat else "store",
             metavar=_metavar(leaf.type),
-            help=f"{leaf.help} (default: {_show(leaf.default)})",
+            help=f"{leaf.help}{_installed(leaf.path)} (default: {_show(leaf.default)})",
             **switch,
         )
     return parser
+
+
+def _installed(path: str) -> str:
+    """For a field of controllers of yours: the names installed packages give (entry points)."""
+    if not path.endswith("controllers"):
+        return ""
+    from ddmr_mj.core.plugins import installed_controllers
+
+    names = sorted(installed_controllers())
+    return f"; installed: {', '.join(names)}" if names else ""
 
 
 def config_from_args(args: argparse.Namespace, config_class, experiment: str):

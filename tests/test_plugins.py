@@ -239,3 +239,26 @@ def test_a_law_of_yours_that_does_not_load_is_one_error_line(flag, spec, fragmen
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert line.startswith("error: ") and fragment in line, line
     assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.slow
+def test_the_example_package_pip_installed_names_its_controller(tmp_path, monkeypatch, capsys):
+    """``pip install examples/ddmr-mj-dfl`` as a user would (into a folder of its own): its entry
+    point makes ``--controller dfl`` work, and --help names it."""
+    import subprocess
+
+    from experiments.sweep import main
+
+    site = tmp_path / "site"
+    command = [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site), str(EXAMPLE.parent)]
+    subprocess.run(command, check=True, capture_output=True)
+    monkeypatch.syspath_prepend(str(site))
+    sys.modules.pop("ddmr_mj_dfl", None)
+    importlib.invalidate_caches()
+    assert installed_controllers() == {"dfl": "ddmr_mj_dfl:make"}
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    assert "installed: dfl" in capsys.readouterr().out
+    # by its name it is the same factory a spec names, which the sweeps above run
+    assert load_factory("dfl") is importlib.import_module("ddmr_mj_dfl").make
+    assert importlib.import_module("ddmr_mj_dfl").__file__.startswith(str(site))  # the installed copy
