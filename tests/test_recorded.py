@@ -91,3 +91,21 @@ def test_the_feasible_gftsmc_tracks_a_recorded_loop_on_mujoco_from_the_papers_st
     converged = convergence_time(mujoco.time, mujoco.error, position_tolerance=0.01, heading_tolerance=0.01)
     assert np.all(converged < 20.0), converged
     assert np.max(np.abs(mujoco.torque)) <= limits.motor_torque + 1e-12
+
+
+def test_the_scorecard_runs_a_path_of_yours_on_every_robot_at_its_recorded_pace():
+    """--reference PATH.csv on the scorecard: one more sweep per robot, the path at its recorded
+    pace (the card's own references keep each robot's scale); still scorecard v1, with a path."""
+    from ddmr_mj.studies.scorecard import ROBOTS, ScorecardConfig, sweeps
+
+    config = ScorecardConfig(quick=True, paths=(str(LOOP),))
+    cards = sweeps(config)
+    assert [card.robot.model for card in cards] == [robot for robot in ROBOTS for _ in range(2)]
+    for shipped, yours in zip(cards[::2], cards[1::2]):
+        assert yours.references == (str(LOOP),) and yours.reference.speed == RECORDED_PACE
+        assert (
+            shipped.references == tuple(dd.REFERENCES) and shipped.reference.speed == ROBOTS[shipped.robot.model].speed
+        )
+    assert config.is_v1 and config.title == "scorecard v1 (quick) with 1 path of yours"
+    with pytest.raises(DdmrError, match="a path of yours is a CSV file"):
+        ScorecardConfig(paths=("circle",))

@@ -30,10 +30,11 @@ def run_scorecard(config: ScorecardConfig, *, out="runs", execution: Execution =
     cards = sweeps(config)
     plans, motor_limits = [], {}
     for card in cards:
-        robot = load_robot(card.robot.model, wheels=card.robot.wheels, settings=plant_settings(card))
-        grip = grip_torque(robot)
-        check_controllers(card, robot, grip)
-        motor_limits[card.robot.model] = torque_limits(card, robot, grip)["motor"]
+        if card.robot.model not in motor_limits:  # each robot loads, stands and meets your controllers once
+            robot = load_robot(card.robot.model, wheels=card.robot.wheels, settings=plant_settings(card))
+            grip = grip_torque(robot)
+            check_controllers(card, robot, grip)
+            motor_limits[card.robot.model] = torque_limits(card, robot, grip)["motor"]
         plans.append(plan_runs(card))
     robot_of = {run.run_id: card.robot.model for card, runs in zip(cards, plans) for run in runs}
     total = sum(len(runs) for runs in plans)

@@ -7,6 +7,7 @@ import pathlib
 
 import numpy as np
 
+from ddmr_mj.core.references import reference_label
 from ddmr_mj.reports.format import number, table, write_json
 from ddmr_mj.reports.html import write_report_html
 from ddmr_mj.reports.sweep import TRACES, _schema
@@ -57,7 +58,9 @@ def _markdown(config: ScorecardConfig, rows, entries, best, figure: str, motor_l
         f"# Scorecard: {config.title}",
         "",
         f"{len(rows)} runs: {len(config.robots)} robots ({', '.join(config.robots)}) x {len(config.references)} "
-        f"references ({', '.join(config.references)}) x {len(names)} controllers x both plants, "
+        f"references ({', '.join(config.references)})"
+        + (f" and {len(config.paths)} of yours ({', '.join(config.paths)})" if config.paths else "")
+        + f" x {len(names)} controllers x both plants, "
         f"{'2 starts x 1 seed' if config.quick else '8 starts x 4 seeds'} (a Latin hypercube within 2 reference radii, any heading), {config.duration:g} s each, "
         "under each robot's motor limit (definition: `ddmr_mj/studies/scorecard.py`). Converged: within 1 cm and "
         "0.01 rad to the end of the run. The paper's cascades track the reference as printed; the feasible ones, "
@@ -118,7 +121,7 @@ def _cells(entries, best) -> list[str]:
     header = ["robot", "reference", "controller"] + [heading for heading, _ in SCORE_COLUMNS.values()]
     body = []
     for e in entries:
-        cells = [e["robot"], e["reference"], e["controller"]]
+        cells = [e["robot"], reference_label(e["reference"]), e["controller"]]
         for column in SCORE_COLUMNS:
             text = (
                 f"{e[column]:.0%}"
@@ -154,7 +157,8 @@ def _figure(path: pathlib.Path, config: ScorecardConfig, entries) -> str:
         image = ax.imshow(values, cmap=colours, aspect="auto", vmin=0 if values is share else None)
         ax.set_title(title)
         ax.set_yticks(range(len(names)), names)
-        ax.set_xticks(range(len(cells)), [f"{r.replace('_', chr(10))}\n{ref}" for r, ref in cells], fontsize=7)
+        labels = [f"{r.replace('_', chr(10))}\n{reference_label(ref)}" for r, ref in cells]
+        ax.set_xticks(range(len(cells)), labels, fontsize=7)
         for i in range(len(names)):
             for j in range(len(cells)):
                 if np.isfinite(values[i, j]):

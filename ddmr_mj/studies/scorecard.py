@@ -39,6 +39,7 @@ from ddmr_mj.core.config import FeasibleConfig, RobotConfig, SweepConfig
 from ddmr_mj.core.disturbance import DisturbanceConfig
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.plugins import load_factory
+from ddmr_mj.core.recorded import RECORDED_PACE, is_recorded
 from ddmr_mj.core.references import REFERENCES, ReferenceConfig
 from ddmr_mj.core.schema import setting
 from ddmr_mj.studies.sweep_stats import controller_label, converged
@@ -87,6 +88,13 @@ class ScorecardConfig:
     references: tuple[str, ...] = setting(
         tuple(REFERENCES), "references (v1: the four shipped ones)", flag="--references"
     )
+    paths: tuple[str, ...] = setting(
+        (),
+        "a recorded path of yours (PATH.csv) beside the card's references, at its recorded pace on every robot "
+        "(slowed where the robot's limits ask; repeat for several)",
+        flag="--reference",
+        repeat=True,
+    )
     duration: float = setting(DURATION, "simulated time of every run [s] (v1: 20)", flag="--duration")
     seed: int = setting(0, "root of the disturbance seeds (v1: 0)", flag="--seed")
 
@@ -98,6 +106,12 @@ class ScorecardConfig:
         if not self.robots or not self.references:
             raise DdmrError("a scorecard needs at least one robot and one reference")
         for name in self.references:
+            REFERENCES.check(name)
+        for name in self.paths:
+            if not is_recorded(name):
+                raise DdmrError(
+                    f"--reference {name!r}: a path of yours is a CSV file (PATH.csv); the shipped ones: --references"
+                )
             REFERENCES.check(name)
         if not (isinstance(self.duration, (int, float)) and math.isfinite(self.duration) and self.duration > 0):
             raise DdmrError(f"duration must be a positive number of seconds, got {self.duration!r}")
@@ -115,37 +129,45 @@ class ScorecardConfig:
     @property
     def title(self) -> str:
         kind = "quick" if self.quick else "full"
-        return f"{VERSION} ({kind})" if self.is_v1 else f"a custom card ({kind} design; not {VERSION})"
+        yours = f" with {len(self.paths)} path{'s' if len(self.paths) > 1 else ''} of yours" if self.paths else ""
+        return f"{VERSION} ({kind}){yours}" if self.is_v1 else f"a custom card ({kind} design; not {VERSION}){yours}"
 
 
 def sweeps(config: ScorecardConfig) -> list[SweepConfig]:
-    """The sweep of each robot that the card runs, in its order (a robot not in :data:`ROBOTS`: the
-    paper's robot's settings)."""
-    design = QUICK if config.quick else FULL
+    """The sweeps the card runs, in its order: per robot, one over the shipped references at the
+    robot's scale and, with paths of yours, one over them at their recorded pace (a robot not in
+    :data:`ROBOTS`: the paper's robot's settings)."""
     cards = []
     for robot in config.robots:
         card = ROBOTS.get(robot, CardRobot())
-        reference = ReferenceConfig(speed=card.speed, turn_rate=card.turn_rate)
         cards.append(
-            SweepConfig(
-                robot=RobotConfig(model=robot, wheels=card.wheels, wheel_shape=card.wheel_shape),
-                reference=reference,
-                references=config.references,
-                seeds=design["seeds"],
-                seed=config.seed,
-                cascades=("paper", "feasible"),
-                paper_torque="motor",
-                inner_laws=("gftsmc", "smc", "kanayama"),
-                starts="lhs",
-                start_count=design["start_count"],
-                max_position_error=START_RADII * card.speed / card.turn_rate,
-                duration=config.duration,
-                disturbance=DisturbanceConfig(scaling=card.disturbance_scaling),
-                feasible=FeasibleConfig(laws=("gftsmc",), controllers=config.controllers, duration=config.duration),
-                paths=True,
-            )
+            _sweep(config, robot, card, config.references, ReferenceConfig(speed=card.speed, turn_rate=card.turn_rate))
         )
+        if config.paths:
+            pace = ReferenceConfig(name=config.paths[0], speed=RECORDED_PACE, turn_rate=card.turn_rate)
+            cards.append(_sweep(config, robot, card, config.paths, pace))
     return cards
+
+
+def _sweep(config: ScorecardConfig, robot: str, card: CardRobot, references, reference: ReferenceConfig) -> SweepConfig:
+    design = QUICK if config.quick else FULL
+    return SweepConfig(
+        robot=RobotConfig(model=robot, wheels=card.wheels, wheel_shape=card.wheel_shape),
+        reference=reference,
+        references=references,
+        seeds=design["seeds"],
+        seed=config.seed,
+        cascades=("paper", "feasible"),
+        paper_torque="motor",
+        inner_laws=("gftsmc", "smc", "kanayama"),
+        starts="lhs",
+        start_count=design["start_count"],
+        max_position_error=START_RADII * card.speed / card.turn_rate,
+        duration=config.duration,
+        disturbance=DisturbanceConfig(scaling=card.disturbance_scaling),
+        feasible=FeasibleConfig(laws=("gftsmc",), controllers=config.controllers, duration=config.duration),
+        paths=True,
+    )
 
 
 def controllers(config: ScorecardConfig) -> tuple[str, ...]:
