@@ -9,7 +9,9 @@ that gives the paper's initial errors (1, 2, pi/6) and (2, 1, pi/6) (paper-notes
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import os
 import pathlib
 from collections.abc import Callable
 
@@ -223,7 +225,17 @@ def _never(speed: float, turn_rate: float) -> float:
 
 
 def _recorded(name: str) -> Reference:
-    """The :class:`Reference` of the recorded path in CSV file ``name`` (:mod:`ddmr_mj.core.recorded`)."""
+    """The :class:`Reference` of the recorded path in CSV file ``name`` (:mod:`ddmr_mj.core.recorded`),
+    made again only when the file changes (the governor samples it thousands of times a run)."""
+    try:
+        modified = os.stat(name).st_mtime_ns
+    except OSError:
+        modified = None  # recorded_path says what is wrong
+    return _recorded_at(name, modified)
+
+
+@functools.lru_cache(maxsize=16)
+def _recorded_at(name: str, modified: int | None) -> Reference:
     path = recorded_path(name)
 
     def sample(config: ReferenceConfig, time: np.ndarray) -> ReferenceSamples:
