@@ -39,10 +39,9 @@ def is_recorded(name: str) -> bool:
 
 @dataclasses.dataclass(frozen=True)
 class RecordedPath:
-    """The smoothed path: splines of x(t) and y(t) over [0, duration] [s] (periodic: over one period)."""
+    """The smoothed path: the spline of (x, y)(t) over [0, duration] [s] (periodic: over one period)."""
 
-    x: object  # scipy BSpline
-    y: object
+    xy: object  # scipy BSpline with (x, y) coefficients: xy(t, nu) is (..., 2)
     duration: float  # [s] from the first row to the last
     closed: bool
     lap_turn: float  # [rad] the heading gained over one period of a closed path
@@ -65,15 +64,15 @@ class RecordedPath:
         else:
             local = np.clip(tau, 0.0, self.duration)
             moving = (tau >= 0.0) & (tau <= self.duration)
-        dx, dy = self.x(local, 1), self.y(local, 1)
-        ddx, ddy = self.x(local, 2), self.y(local, 2)
+        position, first, second = self.xy(local), self.xy(local, 1), self.xy(local, 2)
+        dx, dy, ddx, ddy = first[..., 0], first[..., 1], second[..., 0], second[..., 1]
         speed_along = np.hypot(dx, dy)
         on_branch = np.interp(local, self.heading_grid, self.heading)
         raw = np.arctan2(dy, dx)
         theta = raw + 2 * np.pi * np.round((on_branch - raw) / (2 * np.pi))
         theta = np.where(speed_along > 1e-9, theta, on_branch) + laps * self.lap_turn
         omega = np.where(speed_along > 1e-9, (dx * ddy - dy * ddx) / np.maximum(speed_along, 1e-9) ** 2, 0.0)
-        pose = np.stack([self.x(local), self.y(local), theta], axis=-1)
+        pose = np.stack([position[..., 0], position[..., 1], theta], axis=-1)
         velocity = np.stack([np.where(moving, pace * speed_along, 0.0), np.where(moving, pace * omega, 0.0)], axis=-1)
         return pose, velocity
 
@@ -96,10 +95,10 @@ def _smoothed(path: str, modified: int) -> RecordedPath:
     t, x, y, theta = _read(path)
     t = t - t[0]
     closed = bool(np.hypot(x[-1] - x[0], y[-1] - y[0]) <= CLOSED_WITHIN)
-    spline_x, spline_y = _splines(t, x, y, closed)
+    xy = _spline(t, x, y, closed)
     duration = float(t[-1])
     grid = np.linspace(0.0, duration, max(2001, int(duration / 0.005) + 1))
-    dx, dy = spline_x(grid, 1), spline_y(grid, 1)
+    dx, dy = xy(grid, 1).T
     start = theta[0] if theta is not None else math.atan2(dy[0], dx[0])
     heading = np.unwrap(np.arctan2(dy, dx))
     heading += 2 * np.pi * np.round((start - heading[0]) / (2 * np.pi))
@@ -109,7 +108,7 @@ def _smoothed(path: str, modified: int) -> RecordedPath:
     lap_turn = float(heading[-1] - heading[0]) if closed else 0.0
     if closed:  # a whole number of turns per lap, to the precision of the spline
         lap_turn = 2 * np.pi * round(lap_turn / (2 * np.pi))
-    return RecordedPath(spline_x, spline_y, duration, closed, lap_turn, grid, heading)
+    return RecordedPath(xy, duration, closed, lap_turn, grid, heading)
 
 
 def _read(path: str):
@@ -135,15 +134,17 @@ def _read(path: str):
     return columns["t"], columns["x"], columns["y"], columns.get("theta")
 
 
-def _splines(t: np.ndarray, x: np.ndarray, y: np.ndarray, closed: bool):
-    """Smoothing splines of x(t), y(t); a closed path's from three laps, so that it is smooth across its seam."""
-    from scipy.interpolate import make_smoothing_spline
+def _spline(t: np.ndarray, x: np.ndarray, y: np.ndarray, closed: bool):
+    """One spline of (x, y)(t) from a smoothing spline of each coordinate (their knots are the
+    sample times, the same for both); a closed path's from three laps, smooth across its seam."""
+    from scipy.interpolate import BSpline, make_smoothing_spline
 
-    if not closed:
-        return make_smoothing_spline(t, x), make_smoothing_spline(t, y)
-    period = t[-1]
-    lap = slice(0, len(t) - 1)  # the last row repeats the first
-    times = np.concatenate([t[lap] - period, t[lap], t[lap] + period, [2 * period]])
-    x3 = np.concatenate([x[lap], x[lap], x[lap], x[:1]])
-    y3 = np.concatenate([y[lap], y[lap], y[lap], y[:1]])
-    return make_smoothing_spline(times, x3), make_smoothing_spline(times, y3)
+    if closed:
+        period, lap = t[-1], slice(0, len(t) - 1)  # the last row repeats the first
+        t = np.concatenate([t[lap] - period, t[lap], t[lap] + period, [2 * period]])
+        x = np.concatenate([x[lap], x[lap], x[lap], x[:1]])
+        y = np.concatenate([y[lap], y[lap], y[lap], y[:1]])
+    spline_x, spline_y = make_smoothing_spline(t, x), make_smoothing_spline(t, y)
+    if not np.array_equal(spline_x.t, spline_y.t):  # not expected: each coordinate on its own
+        raise AssertionError("the smoothing splines of x and y have different knots")
+    return BSpline(spline_x.t, np.column_stack([spline_x.c, spline_y.c]), spline_x.k)
