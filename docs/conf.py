@@ -6,9 +6,14 @@ Built offline with warnings as errors by ``tests/test_docs.py``::
 """
 
 import os
+import pathlib
 import re
+import shutil
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # autodoc imports the package's modules
+# autosummary writes a stub per module into api/ and never removes one: a stub left by a module
+# that has since moved or gone fails the build, so every build starts from none
+shutil.rmtree(pathlib.Path(__file__).parent / "api", ignore_errors=True)
 
 project = "ddmr-mj"
 author = "the ddmr-mj authors"
