@@ -1,6 +1,9 @@
 """Test setup: the GL backend must be chosen before ``mujoco`` is first imported."""
 
+import importlib
 import os
+import pathlib
+import sys
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -64,3 +67,18 @@ class OpaqueCascade:
 def opaque():
     """:class:`OpaqueCascade`, to wrap a cascade with."""
     return OpaqueCascade
+
+
+EXAMPLE_PLUGIN = pathlib.Path(__file__).resolve().parents[1] / "examples" / "ddmr-mj-dfl" / "src"
+
+
+@pytest.fixture
+def plugin_folder(tmp_path, monkeypatch):
+    """A folder on sys.path (and PYTHONPATH, for workers) to write ``plugin.py`` into."""
+    monkeypatch.syspath_prepend(str(EXAMPLE_PLUGIN))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("PYTHONPATH", f"{tmp_path}:{EXAMPLE_PLUGIN}")
+    sys.modules.pop("plugin", None)
+    yield tmp_path
+    sys.modules.pop("plugin", None)
+    importlib.invalidate_caches()

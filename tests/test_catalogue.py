@@ -216,6 +216,7 @@ TEXT_VALUES = {  # the field's last name -> (a bad value, the fragment of its li
     "solref": ("0.02", "{path} takes 2 values, got 1"),
     "solimp": ("0.9,0.95", "{path} takes 3 values, got 2"),
     "plan_window": ("3,1", "governor plan window must be LO,HI with LO < HI"),
+    "paths": ("circle", "a path of yours is a CSV file"),  # the scorecard's (the sweep's is a yes/no)
     "starts": ("spiral", "unknown start design 'spiral'"),  # the sweep's start design (text)
 }
 NUMBER_VALUES = {  # a field's type -> bad values and their fragments

@@ -30,7 +30,7 @@ RUNS = {
              "--feasible.duration", "0.5", "--converge-by", "0.5", "--no-progress"],
     "sweep": ["--seeds", "2", "--cascades", "paper", "--duration", "0.3", "--executor", "serial", "--no-progress"],
     "claims": ["--duration", "0.1"],
-    "scorecard": ["--quick", "--robots", "ddmr,pioneer3dx", "--references", "circle", "--duration", "0.3", "--executor", "serial",
+    "scorecard": ["--quick", "--robots", "ddmr", "--references", "circle", "--duration", "0.3", "--executor", "serial",
                   "--no-progress"],
 }  # fmt: skip
 

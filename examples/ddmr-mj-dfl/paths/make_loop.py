@@ -25,7 +25,9 @@ def main() -> None:
     x, y = np.interp(t * SPEED, arc, points[:, 0]), np.interp(t * SPEED, arc, points[:, 1])
     rng = np.random.default_rng(0)
     x, y = x + rng.normal(0.0, NOISE, len(t)), y + rng.normal(0.0, NOISE, len(t))
-    rows = np.column_stack([np.append(t, period), np.append(x, x[0]), np.append(y, y[0])])  # closed: the first point again
+    rows = np.column_stack(
+        [np.append(t, period), np.append(x, x[0]), np.append(y, y[0])]
+    )  # closed: the first point again
     out = pathlib.Path(__file__).with_name("loop.csv")
     np.savetxt(out, rows, delimiter=",", header="t,x,y", comments="", fmt="%.6f")
 
