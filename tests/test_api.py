@@ -40,13 +40,13 @@ def test_readme_controller_runs_as_printed(tmp_path, monkeypatch, capsys):
     from ddmr_mj.mj.analysis import grip_torque
 
     motor = 0.75 * float(np.min(grip_torque(robot)))
-    reference = dd.sample_reference("circle", duration=8.0, timestep=robot.timestep, speed=0.5, turn_rate=0.5)
+    reference = dd.sample_reference("circle", duration=5.0, timestep=robot.timestep, speed=0.5, turn_rate=0.5)
     x0, y0, theta0 = reference.pose[0]
     for plant in (dd.AnalyticPlant(robot.params, timestep=robot.timestep), dd.MujocoPlant(robot)):
         controller = dd.make_controller("my_controller:make", dd.controlled_robot(robot, motor), robot.timestep)
         traces = dd.simulate(plant, controller, reference, [[x0, y0 - 0.2, theta0]], torque_limit=motor)
         position = np.hypot(traces.error[:, 0, 0], traces.error[:, 0, 1])
-        assert position[-1] < 0.1 * position[0], position[[0, -1]]  # it tracks: 20 cm to under 2 cm in 8 s
+        assert position[-1] < 0.05 * position[0], position[[0, -1]]  # it tracks: 20 cm to under 1 cm in 5 s
     assert "--controller my_controller:make" in commands
     from experiments.sweep import main
 

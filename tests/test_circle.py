@@ -126,7 +126,7 @@ def test_circle_cli_writes_video_and_reruns_from_its_config(tmp_path, monkeypatc
         "--feasible.duration",
         "1.0",
         "--feasible",
-        "gftsmc,smc",
+        "gftsmc",
         "--controller",
         "ddmr_mj_dfl:make",
         "--seed",

@@ -252,7 +252,7 @@ def test_castor_drag_is_covered_by_the_extended_model(edited_scene, friction, ba
     robot = load_robot(edited_scene(_castor_friction(friction)))
     (castor,) = castor_drags(robot)
     assert castor.friction == pytest.approx(friction) and castor.position[0] == pytest.approx(0.4)
-    result = validate(robot)
+    result = validate(robot, duration=3.0)  # 3 s profiles: the gaps of the 5 s default within 2 % (0.0059, 0.0178)
     extended = [row["position_gap_fraction"] for row in result.rows[EXTENDED]]
     ideal = [row["position_gap_fraction"] for row in result.rows["derived"]]
     assert max(extended) <= bar < 5 * bar < max(ideal), (extended, ideal)
