@@ -6,8 +6,9 @@ process, running the experiment's ``main`` through :func:`ddmr_mj.cli.run_main` 
 line does (the same handler, the same clean-up, without starting an interpreter for each case);
 at the moment each is sent, the out folder is read as a kill -9 would leave it (only a hidden
 folder, marked unfinished or still empty). A few cases are real processes: the validate
-experiment's caught signals and kill -9, and kill -9 (which only another process can send) of the
-circle experiment (its video being written) and of the sweep (its workers and Parquet rows).
+experiment's caught signals and kill -9, kill -9 (which only another process can send) of the
+circle experiment (its video being written) and of the sweep (its workers and Parquet rows), and
+the bench's signals (its timed loops hold the GIL, so a watching thread here could miss its run).
 """
 
 import importlib
@@ -89,6 +90,9 @@ AT_ONCE, A_SECOND_LATER = "as its folder appears", "a second later"
 
 
 KILLED = {"circle": A_SECOND_LATER, "sweep": AT_ONCE}  # kill -9 of a real process: a few kept
+# The bench's timed loops hold the GIL for seconds at a time, so a watching thread in this process
+# may not run until the bench is over: its signals go to a real process.
+IN_A_PROCESS = {"bench"}
 
 
 def _moments(experiment: str) -> list[tuple[int, str]]:
@@ -123,14 +127,14 @@ def _wait_for_partial(process: subprocess.Popen, out: pathlib.Path, timeout: flo
 )
 def test_every_experiment_stopped_by_any_signal_leaves_no_result(tmp_path, capsys, experiment, sig, moment):
     delay = 1.0 if moment == A_SECOND_LATER else 0.0
-    if sig == signal.SIGKILL:
+    if sig == signal.SIGKILL or experiment in IN_A_PROCESS:
         process = _start_experiment(experiment, tmp_path)
         _wait_for_partial(process, tmp_path)
         time.sleep(delay)
         assert process.poll() is None, f"{experiment} finished before the signal: lengthen it"
         process.send_signal(sig)
-        process.communicate(timeout=120)
-        returncode, stderr = process.returncode, None
+        _, stderr = process.communicate(timeout=120)
+        returncode = process.returncode
     else:
         returncode, sent, on_disk = _signal_in_process(experiment, tmp_path, sig, delay)
         assert sent, f"{experiment} finished before the signal: lengthen it"
