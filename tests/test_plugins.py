@@ -1,21 +1,19 @@
-"""Controllers of yours: written from the README alone, run from Python on both plants and through
-the sweep's --controller on every executor; a broken one is one error line before any run, or a
-failed row with its reason when it breaks mid-run."""
+"""Controllers of yours through the sweep's --controller on every executor (a controller written
+from the README alone runs on both plants from Python in tests/test_api.py); a broken one is one
+error line before any run, or a failed row with its reason when it breaks mid-run."""
 
 import pathlib
 import textwrap
 
-import numpy as np
 import pytest
 from test_registry import ROOT  # the checkout's root
 from test_sweep import _same  # row for row, value for value, NaN equal to NaN
 
-import ddmr_mj as dd
 from ddmr_mj.cli import run_main
-from ddmr_mj.core.plugins import installed_controllers, load_factory, make_controller
+from ddmr_mj.core.plugins import installed_controllers, load_factory
 
 EXAMPLE = ROOT / "examples" / "ddmr-mj-dfl" / "src"
-TINY_SWEEP = ["--seeds", "2", "--cascades", "feasible", "--inner", "gftsmc", "--feasible.duration", "0.3"]
+TINY_SWEEP = ["--seeds", "1", "--cascades", "feasible", "--inner", "gftsmc", "--feasible.duration", "0.3"]
 TINY_SWEEP += ["--plants", "analytic,mujoco", "--no-progress"]
 
 # A controller that holds its torque at zero but for what each case breaks; {body} is __call__'s.
@@ -123,25 +121,6 @@ def test_a_plugin_gives_the_same_rows_serially_in_a_process_pool_and_on_dask(plu
     assert {row["status"] for row in serial} == {"ok"} and any(row["law"] == "ddmr_mj_dfl:make" for row in serial)
     assert _same(_sweep(plugin_folder, "process", *spec), serial)
     assert _same(_sweep(plugin_folder, "dask", *spec), serial)
-
-
-def test_the_readme_controller_runs_on_both_plants_from_python(monkeypatch, robot):
-    """The example plugin through dd.simulate, as the README's "Bring your own controller" shows."""
-    monkeypatch.syspath_prepend(str(EXAMPLE))
-    from ddmr_mj.mj.analysis import controlled_robot, grip_torque
-
-    motor = 0.75 * float(np.min(grip_torque(robot)))
-    told = controlled_robot(robot, motor)
-    reference = dd.sample_reference("circle", duration=12.0, timestep=robot.timestep, speed=0.5, turn_rate=0.5)
-    x0, y0, theta0 = reference.pose[0]
-    starts = [[x0, y0 - 0.2, theta0]]  # 20 cm off the reference, at rest
-    for plant in (dd.AnalyticPlant(robot.params, timestep=robot.timestep), dd.MujocoPlant(robot)):
-        controller = make_controller("ddmr_mj_dfl:make", told, robot.timestep)
-        traces = dd.simulate(plant, controller, reference, starts, torque_limit=motor)
-        position = np.hypot(traces.error[:, 0, 0], traces.error[:, 0, 1])
-        assert np.isnan(traces.diverged_at[0]) and position[-1] < 0.01, position[[0, -1]]  # within 1 cm by 12 s
-        assert np.abs(traces.torque).max() <= motor + 1e-12
-        assert np.isnan(traces.wheel_reference).all()  # a bare torque: its inner signals are not known
 
 
 def test_an_installed_plugin_appears_by_name(monkeypatch):

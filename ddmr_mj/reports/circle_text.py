@@ -148,9 +148,18 @@ def _feasible_lines(result: CircleResult, payload: dict) -> list[str]:
         if factor >= 1
         else f"slowed to {factor:.3g} of the configured speed: {need}"
     )
+    yours = (
+        [
+            f"Controllers of yours run beside them on the same reference, under the same motor limit: {', '.join(config.controllers)}.",
+            "",
+        ]
+        if config.controllers
+        else []
+    )
     return [
         "## The paper's experiment within the robot's traction: feasible cascades",
         "",
+        *yours,
         "The paper's cascade asks for far more torque than the tyres carry (above). The feasible cascades "
         "(`docs/feasible-cascade.md`) keep its structure (a sliding-surface outer law with fractional powers, an inner "
         "wheel-speed GFTSMC or SMC) with the limits designed in: a governor plans a motion the robot can realise and the "
