@@ -175,7 +175,7 @@ def controllers(config: ScorecardConfig) -> tuple[str, ...]:
     return BUILT_IN + config.controllers
 
 
-SCORE_COLUMNS = {  # name -> (heading, whether lower is better; None: not ranked)
+SCORE_COLUMNS = {  # name -> (heading, whether lower is better)
     "converged": ("converged", False),
     "median_converged_at": ("median time to converge [s]", True),
     "p95_converged_at": ("95th pct time to converge [s]", True),
