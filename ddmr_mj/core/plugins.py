@@ -17,7 +17,6 @@ from __future__ import annotations
 import importlib
 import importlib.metadata
 import inspect
-import pickle
 
 import numpy as np
 
@@ -89,16 +88,13 @@ def load_factory(spec: str):
     return factory
 
 
-def make_controller(
-    spec: str, robot: ControlledRobot, period: float, *, first: Observation | None = None, picklable: bool = False
-):
+def make_controller(spec: str, robot: ControlledRobot, period: float):
     """The controller of ``spec`` for ``robot`` at ``period`` [s], checked by a dry call.
 
-    The dry call is one step on ``first``, the run's observation at t = 0 (default: one robot at
-    rest at the origin, on a reference passing through it at 1 m/s), then ``reset()`` again: a
-    controller without ``reset``, one that raises, or one whose torque is not a finite (B, 2)
-    array is refused before any run starts. ``picklable``: also refuse one that cannot be sent to
-    a worker process.
+    The dry call is one step of one robot at rest at the origin, on a reference passing through it
+    at 1 m/s, then ``reset()`` again: a controller without ``reset``, one that raises, or one whose
+    torque is not a finite (B, 2) array is refused before any run starts. A worker process makes
+    its own from the spec, so a controller is never pickled.
 
     Raises:
         DdmrError: one line naming the spec and what is wrong.
@@ -115,22 +111,14 @@ def make_controller(
             raise DdmrError(
                 f"controller {spec!r}: what the factory returned ({type(controller).__name__}) has no {method}()"
             )
-    dry_run(spec, controller, first_observation(period) if first is None else first)
-    if picklable:
-        try:
-            pickle.dumps(controller)
-        except Exception as error:
-            raise DdmrError(
-                f"controller {spec!r}: it cannot be sent to a worker process ({type(error).__name__}: {error}); "
-                "run with --executor serial, or keep only picklable state"
-            ) from None
+    dry_run(spec, controller, first_observation(period))
     return controller
 
 
-def first_observation(period: float, batch_size: int = 1) -> Observation:
-    """Robots at rest at the origin, heading along x, on a reference passing through it at 1 m/s."""
-    pose, speeds = np.zeros((batch_size, 3)), np.zeros((batch_size, 2))
-    reference_velocity = np.tile([1.0, 0.0], (batch_size, 1))
+def first_observation(period: float) -> Observation:
+    """One robot at rest at the origin, heading along x, on a reference passing through it at 1 m/s."""
+    pose, speeds = np.zeros((1, 3)), np.zeros((1, 2))
+    reference_velocity = np.array([[1.0, 0.0]])
     return Observation(0.0, pose, speeds, pose.copy(), reference_velocity, speeds.copy(), float(period))
 
 

@@ -245,9 +245,11 @@ def wheel_space_dynamics(robot: RobotModel, pose, wheel_speeds) -> tuple[np.ndar
     return jacobian.T @ mass_matrix @ jacobian, jacobian.T @ (mass_matrix @ drift + bias)
 
 
-def controlled_robot(robot: RobotModel, motor_torque: float) -> ControlledRobot:
+def controlled_robot(robot: RobotModel, motor_torque: float, *, grip=None, params=None) -> ControlledRobot:
     """What a controller factory is told about ``robot``: its name (the MJCF file's stem), the
-    analytic model's parameters, the motor limit ``motor_torque`` [N m] and the tyres' grip at rest
-    (the smaller wheel's mu N R [N m])."""
-    limits = RobotLimits(motor_torque=float(motor_torque), grip_torque=float(np.min(grip_torque(robot))))
-    return ControlledRobot(name=robot.path.stem, params=robot.params, limits=limits)
+    analytic model's parameters (``params``: others, e.g. with a sweep's model error), the motor
+    limit ``motor_torque`` [N m] and the tyres' grip at rest, the smaller wheel's mu N R [N m]
+    (``grip``: per wheel or one value, where the caller has it; measured by settling the robot otherwise)."""
+    grip = grip_torque(robot) if grip is None else grip
+    limits = RobotLimits(motor_torque=float(motor_torque), grip_torque=float(np.min(grip)))
+    return ControlledRobot(name=robot.path.stem, params=robot.params if params is None else params, limits=limits)

@@ -17,7 +17,6 @@ import numpy as np
 from ddmr_mj.core.budget import sample_count
 from ddmr_mj.core.closed_loop import simulate
 from ddmr_mj.core.config import PLANTS, ExperimentConfig
-from ddmr_mj.core.contract import ControlledRobot, RobotLimits
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
 from ddmr_mj.core.feasible import ReferenceFunction, TractionLimits, stacked_feasible
 from ddmr_mj.core.metrics import convergence_time, indices, path_length, position_gap
@@ -25,7 +24,7 @@ from ddmr_mj.core.plugins import GuardedController, make_controller
 from ddmr_mj.core.references import REFERENCES, ReferenceConfig, ReferenceSamples, sample_reference
 from ddmr_mj.core.stacked import split_traces
 from ddmr_mj.core.traces import divergence, robot_warnings
-from ddmr_mj.mj.analysis import extended_terms
+from ddmr_mj.mj.analysis import controlled_robot, extended_terms
 from ddmr_mj.mj.robot import RobotModel
 from ddmr_mj.studies.plants import make_plant
 
@@ -129,7 +128,7 @@ def _controller_runs(spec, config, robot, limits, reference, starts, disturbance
     It is made for each plant and checked on the run's first observation (a dry call); one that
     raises later is a run diverged at that step, its reason the exception (the other runs go on).
     """
-    told = told_robot(robot, limits)
+    told = controlled_robot(robot, limits.motor_torque, grip=limits.grip_torque)
     out = []
     for plant_name in plants:
         is_mujoco = plant_name == "mujoco"
@@ -144,11 +143,6 @@ def _controller_runs(spec, config, robot, limits, reference, starts, disturbance
         controller.explain(traces)
         out.append(FeasibleRun(plant_name, spec, traces))
     return out
-
-
-def told_robot(robot: RobotModel, limits: TractionLimits) -> ControlledRobot:
-    """What a controller of yours is told about ``robot`` under ``limits``."""
-    return ControlledRobot(robot.path.stem, robot.params, RobotLimits(limits.motor_torque, limits.grip_torque))
 
 
 def per_run_progress(progress: Callable[[int], None] | None, runs: int) -> Callable[[int], None] | None:

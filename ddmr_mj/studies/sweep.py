@@ -17,7 +17,6 @@ import math
 import numpy as np
 
 from ddmr_mj.core.config import CONTROLLER, SweepConfig
-from ddmr_mj.core.contract import ControlledRobot, RobotLimits
 from ddmr_mj.core.controllers import Cascade
 from ddmr_mj.core.disturbance import disturbance_samples, for_robot
 from ddmr_mj.core.feasible import FEASIBLE_LAWS
@@ -27,7 +26,7 @@ from ddmr_mj.core.references import sample_reference
 from ddmr_mj.core.schema import from_dict, with_overrides
 from ddmr_mj.core.summary import INDEX_NAMES, SIGNALS, RunSummaries, summarize
 from ddmr_mj.core.sweep_plan import BatchTask, RunSpec, controller_params, parse_model_error, seed_sequences
-from ddmr_mj.mj.analysis import extended_terms, grip_torque, settled, tyre_friction, wheel_contacts
+from ddmr_mj.mj.analysis import controlled_robot, extended_terms, grip_torque, settled, tyre_friction, wheel_contacts
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.settings import ModelSettings
 from ddmr_mj.studies.circle import torque_limits
@@ -83,18 +82,12 @@ def _contact_terms(model: str, wheels: tuple[str, str], settings: ModelSettings)
     return scrub, castors, grip_coefficient, static_load, grip_torque(robot), tyre_friction(robot)
 
 
-def told_robot(robot, params, motor_limit: float, grip: np.ndarray) -> ControlledRobot:
-    """What a controller of yours is told: the robot's name, the ``params`` its model holds (with a
-    sweep's model error), the motor limit [N m] and the smaller wheel's grip mu N R [N m]."""
-    return ControlledRobot(robot.path.stem, params, RobotLimits(float(motor_limit), float(np.min(grip))))
-
-
 def check_controllers(config: SweepConfig, robot, grip: np.ndarray) -> None:
     """Each controller of yours made for ``robot`` and called once at t = 0 (a dry call), so that
     a broken one is refused in one line before any run; each worker makes its own afterwards."""
     limit = torque_limits(config, robot, grip)["motor"]
     for spec in config.feasible.controllers:
-        make_controller(spec, told_robot(robot, robot.params, limit, grip), robot.timestep)
+        make_controller(spec, controlled_robot(robot, limit, grip=grip), robot.timestep)
 
 
 def sweep_point(config: SweepConfig, run: RunSpec) -> SweepConfig:
@@ -157,7 +150,7 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
 
         def make_cascade():
             if run.cascade == CONTROLLER:  # imported again in each worker
-                return make_controller(run.law, told_robot(robot, controller, limit, grip), timestep)
+                return make_controller(run.law, controlled_robot(robot, limit, grip=grip, params=controller), timestep)
             return FEASIBLE_LAWS[run.law](controller, limits, function, timestep, config.feasible.governor)
 
     setup = _Setup(plant_robot, reference, make_cascade, limit, factor, grip_coefficient, static_load, disturbance)
