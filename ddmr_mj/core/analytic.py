@@ -105,7 +105,8 @@ def _rk4_rows(states, torque, h, kinematics, inverse_inertia, coefficient, eq33,
         k2 = _derivative_row(state + 0.5 * h * k1, tau_r, tau_l, *terms)
         k3 = _derivative_row(state + 0.5 * h * k2, tau_r, tau_l, *terms)
         k4 = _derivative_row(state + h * k3, tau_r, tau_l, *terms)
-        out[i] = state + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        for j in range(5):  # element by element: the array expression's arithmetic, without its shape checks
+            out[i, j] = state[j] + (h / 6.0) * (k1[j] + 2 * k2[j] + 2 * k3[j] + k4[j])
     return out
 
 

@@ -167,5 +167,8 @@ def matrix_entries(matrix: np.ndarray) -> tuple[float, float, float, float]:
 
 
 def rows_of(array) -> np.ndarray:
-    """``array`` as float64 for a batch kernel (no copy when it already is)."""
-    return np.asarray(array, dtype=np.float64)
+    """``array`` as a C-ordered, writable float64 array for a batch kernel (no copy when it already is).
+
+    A kernel is compiled once for each layout and writability of its arrays (seconds each): one
+    kind of array in keeps it to one compilation."""
+    return np.require(array, np.float64, ("C", "W"))

@@ -44,6 +44,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from ddmr_mj.core import kernels
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.plant import BAD_TORQUE, MAX_VALUE, as_batch, mark_diverged, torque_input
@@ -321,7 +322,14 @@ class EachRobot:
 
     def __init__(self, plant: RolloutPlant, controller, reference_pose, reference_velocity, disturbance, torque_limit):
         self.plant, self.controller = plant, controller
-        self._inputs = (reference_pose, reference_velocity, disturbance, float(torque_limit))
+        # Each robot's disturbance (T, 2) as its own C-ordered array: the kernels' one layout (kernels.rows_of).
+        per_robot = tuple(kernels.rows_of(np.ascontiguousarray(disturbance[:, i])) for i in range(disturbance.shape[1]))
+        self._inputs = (
+            kernels.rows_of(reference_pose),
+            kernels.rows_of(reference_velocity),
+            per_robot,
+            float(torque_limit),
+        )
         self.steps = len(reference_pose)
         controller.prepare(np.column_stack([plant.pose, plant.wheel_speeds]))
         self._watched = np.array(INSTABILITY_WARNINGS)
@@ -355,7 +363,7 @@ class EachRobot:
         sensors[:] = np.nan  # what no step measures stays NaN: the last sample, and from a stop on
         while k < end:
             k, event = run_steps(
-                k, end, self.steps - 1, begin, arguments, reference_pose, reference_velocity, disturbance[:, i],
+                k, end, self.steps - 1, begin, arguments, reference_pose, reference_velocity, disturbance[i],
                 limit, log, _NO_SNAPSHOTS, 0, robot, seen, state, guard.arguments, data.sensordata, sensors,
                 self._watched,
             )  # fmt: skip

@@ -12,6 +12,7 @@ import math
 import mujoco
 import numpy as np
 
+from ddmr_mj.core import kernels
 from ddmr_mj.core.closed_loop import PROGRESS_EVERY
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import apply_2x2
@@ -288,6 +289,9 @@ class MujocoPlant:
         if self._guard is None:
             self._guard = StepGuard(self.model, self.datas[0])
         steps, chunk = len(log), 1 if contacts is not None else PROGRESS_EVERY
+        reference_pose, reference_velocity, disturbance = map(
+            kernels.rows_of, (reference_pose, reference_velocity, disturbance)
+        )
         snapshots = np.zeros((1, self.model.nq)) if snapshots is None else snapshots
         state, no_sensors = np.empty(5), np.empty((0, self.model.nsensordata))
         controller.prepare(np.array([self.single_state()]))
@@ -301,7 +305,7 @@ class MujocoPlant:
                     self._single_pose = self._pose_of_one()[0]
                 diverged = self.diverged_at[0] == self.diverged_at[0]
                 state[:] = (*self._single_pose, self._single_yaw, self._time, diverged)
-                seen = np.frombuffer(self._warning_bytes[0], dtype=np.int32)
+                seen = np.frombuffer(self._warning_bytes[0], dtype=np.int32).copy()  # writable: one kernel signature
                 stop = min(steps, (k // chunk + 1) * chunk)
                 k, event = run_steps(
                     k, stop, steps - 1, 0, arguments, reference_pose, reference_velocity, disturbance,

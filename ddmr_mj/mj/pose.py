@@ -10,6 +10,7 @@ import math
 import mujoco
 import numpy as np
 
+from ddmr_mj.core import kernels
 from ddmr_mj.core.kernels import kernel
 from ddmr_mj.mj.robot import RobotModel
 
@@ -63,7 +64,7 @@ def poses_of_qpos(qpos, q, midpoint, heading):
 
 def position_and_heading(robot: RobotModel, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """((x, y) of P [m] (B, 2), heading of f in (-pi, pi] [rad] (B,)) from qpos (B, nq)."""
-    poses = poses_of_qpos(np.asarray(qpos, dtype=float), robot.base_qpos_address, *frame(robot))
+    poses = poses_of_qpos(kernels.rows_of(qpos), robot.base_qpos_address, *frame(robot))
     return poses[:, :2], poses[:, 2]
 
 

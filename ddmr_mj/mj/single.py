@@ -64,7 +64,8 @@ def run_steps(begin, end, last, offset, arguments, reference_pose, reference_vel
             row[5 + j] = out[j]
         row[16], row[17] = applied_r, applied_l
         if snapshot_every > 0 and k % snapshot_every == 0:
-            snapshots[k // snapshot_every, :] = qpos
+            for j in range(len(qpos)):  # element by element: an array copy compiles its shape checks (seconds)
+                snapshots[k // snapshot_every, j] = qpos[j]
         if k >= last:
             continue
         if diverged:
@@ -79,7 +80,8 @@ def run_steps(begin, end, last, offset, arguments, reference_pose, reference_vel
             stop, event = k, ENGINE_ERROR
             break
         if len(sensor_log):
-            sensor_log[k - offset, :] = sensordata
+            for j in range(len(sensordata)):
+                sensor_log[k - offset, j] = sensordata[j]
         if _moved(warnings, seen, watched):
             stop, event = k, WARNED
             break

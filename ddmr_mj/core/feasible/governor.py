@@ -75,8 +75,8 @@ class FeasibleGovernor:
     def start(self, pose: np.ndarray, velocity: np.ndarray) -> None:
         """Start the virtual robot at the real robot's pose (B,3) and body velocity (B,2)."""
         batch = len(pose)
-        self.pose = np.array(pose, dtype=float)
-        self.velocity = np.array(velocity, dtype=float)
+        self.pose = np.array(pose, dtype=float, order="C")  # the kernels' one layout (kernels.rows_of)
+        self.velocity = np.array(velocity, dtype=float, order="C")
         self._previous_command, self._has_previous = np.zeros((batch, 2)), False
         self.time = 0.0
         ref = self.reference
