@@ -87,6 +87,24 @@ def _write(tmp_path, text, name="robot.xml"):
     return path
 
 
+def test_a_robot_loaded_again_is_its_own_copy_and_an_edited_include_is_compiled_afresh(tmp_path):
+    """load_robot remembers what it compiled, keyed by the files the compile read: each load gets
+    its own model, and an edit of the included robot file (same scene file) is seen at once."""
+    import shutil
+
+    shutil.copytree(models_dir() / "ddmr", tmp_path / "ddmr")
+    scene = tmp_path / "ddmr" / "scene.xml"
+    first, second = load_robot(scene), load_robot(scene)
+    assert first.model is not second.model
+    first.model.body_mass[:] = 99.0
+    assert load_robot(scene).params.chassis_mass == pytest.approx(paper_table1().chassis_mass)
+    robot_file = tmp_path / "ddmr" / "ddmr.xml"
+    text = robot_file.read_text()
+    assert text.count('mass="6"') == 1  # the chassis' 6 kg of Table 1
+    robot_file.write_text(text.replace('mass="6"', 'mass="7.5"'))
+    assert load_robot(scene).params.chassis_mass == pytest.approx(7.5)
+
+
 def test_missing_file(tmp_path):
     with pytest.raises(DdmrError, match="MJCF file not found: .*nope.xml"):
         load_robot(tmp_path / "nope.xml")

@@ -9,6 +9,8 @@ checked (:class:`~ddmr_mj.mj.robot.RobotModel`); every refusal is one line namin
 
 from __future__ import annotations
 
+import copy
+import functools
 import importlib.resources
 import os
 import pathlib
@@ -68,7 +70,26 @@ def load_robot(
             the named wheels and their torque actuators.
     """
     path = resolve_model(model)
-    _check_is_mjcf(path)
+    root = _check_is_mjcf(path)
+    wheels = tuple(wheels)
+    try:
+        hash(settings)
+    except TypeError:  # a list among the settings: compiled afresh, not remembered
+        compiled, changes = _compile(path, wheels, settings)
+    else:
+        compiled, changes = _compiled(path.resolve(), _file_stamps(path, root), wheels, settings)
+    return RobotModel(copy.copy(compiled), path, wheels, changes=changes)
+
+
+@functools.lru_cache(maxsize=32)
+def _compiled(path: pathlib.Path, stamps: tuple, wheels: tuple[str, str], settings: ModelSettings | None):
+    """:func:`_compile`, remembered while the files it read keep their ``stamps`` (a compile takes
+    ~45 ms; a study loads the same robot for each of its parts, the test suite ~400 times)."""
+    return _compile(path, wheels, settings)
+
+
+def _compile(path: pathlib.Path, wheels: tuple[str, str], settings: ModelSettings | None):
+    """(the compiled, adapted ``mujoco.MjModel``, the changes the adaptation made) of the MJCF file ``path``."""
     try:
         spec = mujoco.MjSpec.from_file(str(path))
     except Exception as error:  # MuJoCo raises ValueError with the parser's message
@@ -86,7 +107,42 @@ def load_robot(
         compiled = spec.compile()
     except Exception as error:
         raise DdmrError(f"{path} does not compile after adaptation: {_one_line(error)}") from None
-    return RobotModel(compiled, path, wheels, changes=tuple(changes))
+    return compiled, tuple(changes)
+
+
+def _file_stamps(path: pathlib.Path, root: ElementTree.Element) -> tuple:
+    """(file, modification time [ns], size [B]) of the MJCF file, of each file it includes (recursively)
+    and of each asset file any of them names: what a compile of ``path`` reads. MuJoCo resolves an
+    include against the main file's folder, an asset against it or the compiler's asset folders."""
+    folder, stamps, seen = path.parent, [], set()
+    pending, asset_folders = [(path, root)], {""}
+    while pending:
+        source, element = pending.pop()
+        stamps.append(_stamp(source))
+        for compiler in element.iter("compiler"):
+            asset_folders.update(compiler.get(key, "") for key in ("assetdir", "meshdir", "texturedir"))
+        for node in element.iter():
+            name = node.get("file")
+            if not name:
+                continue
+            if node.tag == "include":
+                included = folder / name
+                if included not in seen and included.is_file():
+                    seen.add(included)
+                    try:
+                        pending.append((included, ElementTree.parse(included).getroot()))
+                    except ElementTree.ParseError:
+                        stamps.append(_stamp(included))  # MuJoCo will say what is wrong with it
+            else:
+                stamps += [
+                    _stamp(folder / base / name) for base in sorted(asset_folders) if (folder / base / name).is_file()
+                ]
+    return tuple(stamps)
+
+
+def _stamp(path: pathlib.Path) -> tuple[str, int, int]:
+    status = path.stat()
+    return str(path.resolve()), status.st_mtime_ns, status.st_size
 
 
 def _refuse_negative_inertials(spec: mujoco.MjSpec, path: pathlib.Path) -> None:
@@ -103,7 +159,8 @@ def _refuse_negative_inertials(spec: mujoco.MjSpec, path: pathlib.Path) -> None:
             raise DdmrError(f"{path}: body {name} has a negative inertia ({moments} kg m^2)")
 
 
-def _check_is_mjcf(path: pathlib.Path) -> None:
+def _check_is_mjcf(path: pathlib.Path) -> ElementTree.Element:
+    """The file's parsed XML root, refused unless it is MJCF."""
     if path.stat().st_size == 0:
         raise DdmrError(f"{path} is not MJCF: the file is empty")
     try:
@@ -112,6 +169,7 @@ def _check_is_mjcf(path: pathlib.Path) -> None:
         raise DdmrError(f"{path} is not MJCF: malformed XML ({error})") from None
     if root.tag != "mujoco":
         raise DdmrError(f"{path} is not MJCF: its root element is <{root.tag}>, not <mujoco>")
+    return root
 
 
 def _one_line(error: Exception) -> str:
