@@ -203,6 +203,7 @@ TEXT_VALUES = {  # the field's last name -> (a bad value, the fragment of its li
     "inner_laws": ("nope", "unknown inner law 'nope'"),
     "cascades": ("x", "unknown cascade 'x'"),
     "controllers": ("no_such_module:make", "importing 'no_such_module' failed: ModuleNotFoundError"),
+    "controller_settings": ("mine:make.gain=2", "write SPEC.FIELD=VALUE for a controller given with --controller"),
     "compare": ("gftsmc,gftsmc", "--compare takes two different controllers A,B"),
     "plants": ("nope", "unknown plant 'nope'"),
     "vary": ("nope=1", "no config field 'nope'"),

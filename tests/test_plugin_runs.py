@@ -16,8 +16,8 @@ from ddmr_mj.core.plugins import installed_controllers, load_factory
 # experiment -> its tiny flags, and the report that --config reproduces byte for byte (the circle
 # experiment's case: its CLI test, tests/test_circle.py, runs the example plugin too)
 PLUGIN_RUNS = {
-    "references": (["--experiment.duration", "0.2", "--references", "circle,line", "--experiment.feasible.duration", "0.4"],
-                   "references.json"),
+    "references": (["--experiment.duration", "0.2", "--references", "circle,line", "--experiment.feasible.duration", "0.4",
+                    "--controller-set", "ddmr_mj_dfl:make.turn_gain=5"], "references.json"),
     "grid": (["--references", "circle", "--distances", "1", "--bearings", "1", "--heading-errors", "0",
               "--feasible.duration", "0.4", "--converge-by", "0.4"], "grid.json"),
 }  # fmt: skip
@@ -33,6 +33,7 @@ def test_a_plugin_runs_through_each_experiment_and_reruns_from_its_config(experi
     (first,) = (plugin_folder / "runs").iterdir()
     payload = (first / report).read_text()
     assert "ddmr_mj_dfl:make" in payload and "ddmr_mj_dfl:make" in (first / "config.json").read_text()
+    assert ("ddmr_mj_dfl:make.turn_gain=5" in (first / "config.json").read_text()) == ("--controller-set" in flags)
     again = ["--out", str(plugin_folder / "again"), "--config", str(first / "config.json"), "--no-progress"]
     assert run_main(main, again) == 0, capsys.readouterr().err
     (second,) = (plugin_folder / "again").iterdir()

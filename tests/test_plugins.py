@@ -61,6 +61,47 @@ SPECS = [  # (case, spec, fragment): specs that are wrong before any module is r
 ]
 
 
+# A controller with settings: a factory whose keyword ``settings`` is annotated with a dataclass.
+WITH_SETTINGS = """
+import dataclasses
+import numpy as np
+
+@dataclasses.dataclass(frozen=True)
+class Settings:
+    gain: float = 1.0
+    def __post_init__(self):
+        if not self.gain > 0:
+            raise ValueError(f"gain must be > 0, got {self.gain}")
+
+def make(robot, period, settings: Settings | None = None):
+    return Controller()
+
+class Controller:
+    def reset(self):
+        pass
+    def __call__(self, obs):
+        return np.zeros((len(obs.pose), 2))
+"""
+# (case, module text, --controller-set entry, the fragment of the one error line)
+BROKEN_SETTINGS = [
+    ("settings of the wrong type", WITH_SETTINGS, "plugin:make.gain=fast", "setting gain must be a number, got 'fast'"),
+    ("a setting it does not have", WITH_SETTINGS, "plugin:make.speed=2", "has no setting 'speed'; Settings has gain"),
+    ("settings its own checks refuse", WITH_SETTINGS, "plugin:make.gain=-1", "ValueError: gain must be > 0, got -1.0"),
+    ("settings for a factory that takes none", TEMPLATE.format(body=ZERO), "plugin:make.gain=2", "takes no settings"),
+    ("settings annotated with no dataclass", WITH_SETTINGS.replace("settings: Settings |", "settings: dict |"),
+     "plugin:make.gain=2", "must be annotated with a dataclass"),
+    ("settings of a controller not given", WITH_SETTINGS, "other:make.gain=2",
+     "--controller-set 'other:make.gain=2': write SPEC.FIELD=VALUE for a controller given with --controller"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("case, text, entry, fragment", BROKEN_SETTINGS, ids=[c for c, _, _, _ in BROKEN_SETTINGS])
+def test_broken_settings_are_one_error_line_before_any_run(case, text, entry, fragment, plugin_folder, capsys):
+    (plugin_folder / "plugin.py").write_text(textwrap.dedent(text))
+    start = "error: --controller-set" if fragment.startswith("--controller-set") else None
+    _assert_refused("plugin:make", fragment, plugin_folder, capsys, "--controller-set", entry, start=start)
+
+
 @pytest.mark.parametrize("case, text, fragment", BROKEN, ids=[case for case, _, _ in BROKEN])
 def test_a_broken_plugin_is_one_error_line_before_any_run(case, text, fragment, plugin_folder, capsys):
     (plugin_folder / "plugin.py").write_text(textwrap.dedent(text))
@@ -73,14 +114,15 @@ def test_a_wrong_spec_is_one_error_line(case, spec, fragment, plugin_folder, cap
     _assert_refused(spec, fragment, plugin_folder, capsys)
 
 
-def _assert_refused(spec: str, fragment: str, folder: pathlib.Path, capsys) -> None:
+def _assert_refused(spec: str, fragment: str, folder: pathlib.Path, capsys, *extra: str, start=None) -> None:
     from experiments.sweep import main
 
     out = folder / "runs"
-    status = run_main(main, ["--out", str(out), "--controller", spec, *TINY_SWEEP])
+    status = run_main(main, ["--out", str(out), "--controller", spec, *TINY_SWEEP, *extra])
     error = capsys.readouterr().err.strip().splitlines()
     assert status == 2, error
-    assert len(error) == 1 and error[0].startswith(f"error: controller {spec!r}") and fragment in error[0], error
+    start = start or f"error: controller {spec!r}"
+    assert len(error) == 1 and error[0].startswith(start) and fragment in error[0], error
     assert not out.exists() or not any(out.iterdir())  # nothing written
 
 
@@ -108,19 +150,33 @@ def _sweep(folder: pathlib.Path, executor: str, *argv: str) -> list[dict]:
     from experiments.sweep import main
 
     out = folder / f"runs-{executor}"
+    executor = executor.partition("-")[0]
     assert run_main(main, ["--out", str(out), "--executor", executor, "--workers", "2", *TINY_SWEEP, *argv]) == 0
     (run,) = out.iterdir()
     return sorted(read_rows(run), key=lambda row: row["run_id"])
 
 
 @pytest.mark.slow
-def test_a_plugin_gives_the_same_rows_serially_in_a_process_pool_and_on_dask(plugin_folder):
-    """The workers import the spec again (from PYTHONPATH); value for value the same rows."""
-    spec = ("--controller", "ddmr_mj_dfl:make")
-    serial = _sweep(plugin_folder, "serial", *spec)
-    assert {row["status"] for row in serial} == {"ok"} and any(row["law"] == "ddmr_mj_dfl:make" for row in serial)
-    assert _same(_sweep(plugin_folder, "process", *spec), serial)
-    assert _same(_sweep(plugin_folder, "dask", *spec), serial)
+def test_plugins_with_settings_give_the_same_rows_serially_and_on_dask(plugin_folder):
+    """The workers make their own controllers from the spec and its settings (imported again from
+    PYTHONPATH): value for value the same rows. So a controller that cannot be pickled (it holds a
+    lock) runs in workers too; its settings reach it, and change its numbers. (The process pool
+    spawns fresh interpreters as Dask does: tests/test_sweep.py holds the executors equal.)"""
+    (plugin_folder / "locked.py").write_text(TEMPLATE.replace("return Controller()", "return Locked()").format(body=ZERO)
+                                             + "import threading\nclass Locked(Controller):\n    lock = threading.Lock()\n")  # fmt: skip
+    dfl = ("--controller", "ddmr_mj_dfl:make", "--controller", "locked:make")
+    tuned = (*dfl, "--controller-set", "ddmr_mj_dfl:make.turn_gain=0.1")
+    serial = _sweep(plugin_folder, "serial", *tuned)
+    assert {row["status"] for row in serial} == {"ok"} and {"ddmr_mj_dfl:make", "locked:make"} <= {
+        r["law"] for r in serial
+    }
+    assert _same(_sweep(plugin_folder, "dask", *tuned), serial)
+    default = {
+        (r["plant"], r["ITAE_x"])
+        for r in _sweep(plugin_folder, "serial-default", *dfl)
+        if r["law"] == "ddmr_mj_dfl:make"
+    }
+    assert default.isdisjoint((r["plant"], r["ITAE_x"]) for r in serial if r["law"] == "ddmr_mj_dfl:make")
 
 
 def test_an_installed_plugin_appears_by_name(monkeypatch):

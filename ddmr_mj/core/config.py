@@ -20,7 +20,7 @@ from ddmr_mj.core.disturbance import DisturbanceConfig
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.feasible import FEASIBLE_LAWS, GovernorSettings
 from ddmr_mj.core.plant import MAX_VALUE
-from ddmr_mj.core.plugins import load_factory
+from ddmr_mj.core.plugins import load_factory, settings_by_controller
 from ddmr_mj.core.references import REFERENCES, ReferenceConfig
 from ddmr_mj.core.schema import setting
 
@@ -103,6 +103,12 @@ class FeasibleConfig:
         flag="--controller",
         repeat=True,
     )
+    controller_settings: tuple[str, ...] = setting(
+        (),
+        "a setting of a controller of yours, SPEC.FIELD=VALUE (its factory's settings dataclass; repeat for several)",
+        flag="--controller-set",
+        repeat=True,
+    )
     duration: float = setting(20.0, "simulated time of the feasible runs [s] (they converge within it)")
     governor: GovernorSettings = GovernorSettings()
     position_tolerance: float = setting(0.01, "converged: position error below this [m] ...")
@@ -114,6 +120,11 @@ class FeasibleConfig:
             load_factory(spec)  # a spec that does not import is refused here, in one line
         if len(set(self.controllers)) != len(self.controllers) or set(self.controllers) & set(self.laws):
             raise DdmrError("--controller: each controller once, and none named as a feasible cascade")
+        settings_by_controller(self.controller_settings, self.controllers)
+
+    def settings_of(self, spec: str) -> dict[str, str]:
+        """{field: value text} of the settings given to controller ``spec`` (none: its factory's defaults)."""
+        return settings_by_controller(self.controller_settings, self.controllers).get(spec, {})
 
     @property
     def names(self) -> tuple[str, ...]:

@@ -10,19 +10,32 @@ up among the installed packages' entry points of the group :data:`ENTRY_POINT_GR
 
 Every problem is one :class:`~ddmr_mj.core.errors.DdmrError` line naming the spec. A spec is
 text, so a process-pool or Dask worker loads it again on its side.
+
+A factory that takes a keyword ``settings`` annotated with a dataclass declares its settings::
+
+    def make(robot, period, settings: Settings | None = None): ...
+
+Each run's values for them are text from the command line or ``config.json``
+(``--controller-set SPEC.FIELD=VALUE``): :func:`controller_settings` reads them into that
+dataclass, field by field as the configuration's own fields are read (a value of the wrong type is
+one line naming the setting), and :func:`make_controller` hands the factory the result.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import importlib.metadata
 import inspect
+import types
+import typing
 
 import numpy as np
 
 from ddmr_mj.core.contract import ControlledRobot, Observation, control_step
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.plant import BAD_TORQUE
+from ddmr_mj.core.schema import coerce
 
 ENTRY_POINT_GROUP = "ddmr_mj.controllers"
 
@@ -88,8 +101,83 @@ def load_factory(spec: str):
     return factory
 
 
-def make_controller(spec: str, robot: ControlledRobot, period: float):
-    """The controller of ``spec`` for ``robot`` at ``period`` [s], checked by a dry call.
+def settings_class(spec: str, factory) -> type | None:
+    """The dataclass the factory's keyword ``settings`` is annotated with, or None if it takes none."""
+    try:
+        parameter = inspect.signature(factory).parameters.get("settings")
+    except (TypeError, ValueError):
+        return None
+    if parameter is None:
+        return None
+    try:
+        hint = typing.get_type_hints(factory).get("settings")
+    except Exception as error:  # an annotation that does not resolve is the plugin's
+        raise DdmrError(f"controller {spec!r}: its settings annotation does not resolve: {error}") from None
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        hint = next((a for a in typing.get_args(hint) if a is not type(None)), None)
+    if not (isinstance(hint, type) and dataclasses.is_dataclass(hint)):
+        raise DdmrError(f"controller {spec!r}: its keyword settings must be annotated with a dataclass, got {hint!r}")
+    return hint
+
+
+def controller_settings(spec: str, values: dict[str, object]):
+    """``values`` ({field: value or its text}) read into the settings dataclass of ``spec``'s factory;
+    None where none are given (the factory keeps its defaults).
+
+    Raises:
+        DdmrError: one line: the factory takes no settings, a field it does not have, a value of
+            the wrong type, or one the dataclass's own checks refuse.
+    """
+    if not values:
+        return None
+    kind = settings_class(spec, load_factory(spec))
+    if kind is None:
+        raise DdmrError(
+            f"controller {spec!r} takes no settings (its factory has no keyword settings), got {', '.join(values)}"
+        )
+    fields = {field.name: field for field in dataclasses.fields(kind)}
+    unknown = [name for name in values if name not in fields]
+    if unknown:
+        raise DdmrError(f"controller {spec!r} has no setting {unknown[0]!r}; {kind.__name__} has {', '.join(fields)}")
+    hints = typing.get_type_hints(kind)
+    try:
+        parsed = {name: coerce(hints[name], value, f"setting {name}") for name, value in values.items()}
+        return kind(**parsed)
+    except DdmrError as error:
+        raise DdmrError(f"controller {spec!r}: {error}") from None
+    except Exception as error:  # the dataclass's own checks
+        raise DdmrError(
+            f"controller {spec!r}: its settings refused {parsed}: {type(error).__name__}: {error}"
+        ) from None
+
+
+def settings_by_controller(entries: tuple[str, ...], controllers: tuple[str, ...]) -> dict[str, dict[str, str]]:
+    """{spec: {field: value text}} of ``--controller-set`` entries ``SPEC.FIELD=VALUE``, each checked
+    against its controller's settings (:func:`controller_settings`), so a bad one is refused before any run.
+
+    ``SPEC`` is one of ``controllers`` (the longest that fits, so a spec's own dots are no trouble).
+    """
+    found: dict[str, dict[str, str]] = {}
+    for entry in entries:
+        target, equals, value = entry.partition("=")
+        owner = max((spec for spec in controllers if target.startswith(spec + ".")), key=len, default=None)
+        if not equals or owner is None or not target[len(owner) + 1 :]:
+            given = ", ".join(controllers) or "none"
+            raise DdmrError(
+                f"--controller-set {entry!r}: write SPEC.FIELD=VALUE for a controller given with --controller ({given})"
+            )
+        field = target[len(owner) + 1 :]
+        if field in found.setdefault(owner, {}):
+            raise DdmrError(f"--controller-set: {owner}.{field} is set twice")
+        found[owner][field] = value
+    for spec, values in found.items():
+        controller_settings(spec, values)
+    return found
+
+
+def make_controller(spec: str, robot: ControlledRobot, period: float, settings: dict[str, object] | None = None):
+    """The controller of ``spec`` for ``robot`` at ``period`` [s], checked by a dry call;
+    ``settings`` ({field: value}) are its factory's (:func:`controller_settings`).
 
     The dry call is one step of one robot at rest at the origin, on a reference passing through it
     at 1 m/s, then ``reset()`` again: a controller without ``reset``, one that raises, or one whose
@@ -100,8 +188,9 @@ def make_controller(spec: str, robot: ControlledRobot, period: float):
         DdmrError: one line naming the spec and what is wrong.
     """
     factory = load_factory(spec)
+    chosen = controller_settings(spec, settings or {})
     try:
-        controller = factory(robot, period)
+        controller = factory(robot, period) if chosen is None else factory(robot, period, settings=chosen)
     except DdmrError as error:
         raise DdmrError(f"controller {spec!r}: {error}") from None
     except Exception as error:

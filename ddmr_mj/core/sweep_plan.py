@@ -208,7 +208,8 @@ def run_identity(config: SweepConfig) -> dict:
     table = to_dict(config)
     for name in NOT_IN_A_RUN:
         table.pop(name)
-    table["feasible"].pop("controllers")  # a run of one is keyed by its spec (its law)
+    table["feasible"].pop("controllers")  # a run of one is keyed by its spec (its law) ...
+    table["feasible"].pop("controller_settings")  # ... and its settings (plan_runs), not the others' runs
     return table
 
 
@@ -226,7 +227,9 @@ def plan_runs(config: SweepConfig) -> list[RunSpec]:
     seeds, _ = seed_sequences(config)
     runs = []
     for point in sweep_points(config):
-        identity = run_identity(with_overrides(config, dict(point)))
+        at_point = with_overrides(config, dict(point))
+        identity = run_identity(at_point)
+        own_settings = {spec: at_point.feasible.settings_of(spec) for spec in at_point.feasible.controllers}
         for error, reference, (cascade, law), plant in itertools.product(
             errors, config.references, _cascade_laws(config), config.plants
         ):
@@ -235,6 +238,8 @@ def plan_runs(config: SweepConfig) -> list[RunSpec]:
             for start_index, start in enumerate(starts):
                 for seed_index, seed in enumerate(seeds):
                     key = dict(point=point, model_error=error, reference=reference, cascade=cascade, law=law)
+                    if cascade == CONTROLLER and own_settings[law]:
+                        key["settings"] = own_settings[law]
                     key.update(plant=plant, start=[float(v) for v in start], seed=[seed.entropy, list(seed.spawn_key)])
                     runs.append(
                         RunSpec(

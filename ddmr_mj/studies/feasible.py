@@ -135,7 +135,7 @@ def _controller_runs(spec, config, robot, limits, reference, starts, disturbance
         plant = make_plant(
             plant_name, robot, len(starts), coriolis=config.analytic_coriolis, contact_terms=contact_terms
         )
-        controller = GuardedController(make_controller(spec, told, robot.timestep))
+        controller = GuardedController(make_controller(spec, told, robot.timestep, config.feasible.settings_of(spec)))
         traces = simulate(
             plant, controller, reference, starts, disturbance, torque_limit=limits.motor_torque,
             measure_contacts=is_mujoco, snapshot_every=snapshot_every if is_mujoco else None, progress=progress,

@@ -38,7 +38,7 @@ import numpy as np
 from ddmr_mj.core.config import FeasibleConfig, RobotConfig, SweepConfig
 from ddmr_mj.core.disturbance import DisturbanceConfig
 from ddmr_mj.core.errors import DdmrError
-from ddmr_mj.core.plugins import load_factory
+from ddmr_mj.core.plugins import load_factory, settings_by_controller
 from ddmr_mj.core.recorded import RECORDED_PACE, is_recorded
 from ddmr_mj.core.references import REFERENCES, ReferenceConfig
 from ddmr_mj.core.schema import setting
@@ -95,6 +95,12 @@ class ScorecardConfig:
         flag="--reference",
         repeat=True,
     )
+    controller_settings: tuple[str, ...] = setting(
+        (),
+        "a setting of a controller of yours, SPEC.FIELD=VALUE (its factory's settings dataclass; repeat for several)",
+        flag="--controller-set",
+        repeat=True,
+    )
     duration: float = setting(DURATION, "simulated time of every run [s] (v1: 20)", flag="--duration")
     seed: int = setting(0, "root of the disturbance seeds (v1: 0)", flag="--seed")
 
@@ -103,6 +109,7 @@ class ScorecardConfig:
             load_factory(spec)
         if len(set(self.controllers)) != len(self.controllers):
             raise DdmrError("--controller: each controller once")
+        settings_by_controller(self.controller_settings, self.controllers)
         if not self.robots or not self.references:
             raise DdmrError("a scorecard needs at least one robot and one reference")
         for name in self.references:
@@ -165,7 +172,12 @@ def _sweep(config: ScorecardConfig, robot: str, card: CardRobot, references, ref
         max_position_error=START_RADII * card.speed / card.turn_rate,
         duration=config.duration,
         disturbance=DisturbanceConfig(scaling=card.disturbance_scaling),
-        feasible=FeasibleConfig(laws=("gftsmc",), controllers=config.controllers, duration=config.duration),
+        feasible=FeasibleConfig(
+            laws=("gftsmc",),
+            controllers=config.controllers,
+            controller_settings=config.controller_settings,
+            duration=config.duration,
+        ),
         paths=True,
     )
 

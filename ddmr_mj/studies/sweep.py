@@ -87,7 +87,9 @@ def check_controllers(config: SweepConfig, robot, grip: np.ndarray) -> None:
     a broken one is refused in one line before any run; each worker makes its own afterwards."""
     limit = torque_limits(config, robot, grip)["motor"]
     for spec in config.feasible.controllers:
-        make_controller(spec, controlled_robot(robot, limit, grip=grip), robot.timestep)
+        make_controller(
+            spec, controlled_robot(robot, limit, grip=grip), robot.timestep, config.feasible.settings_of(spec)
+        )
 
 
 def sweep_point(config: SweepConfig, run: RunSpec) -> SweepConfig:
@@ -150,7 +152,8 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
 
         def make_cascade():
             if run.cascade == CONTROLLER:  # imported again in each worker
-                return make_controller(run.law, controlled_robot(robot, limit, grip=grip, params=controller), timestep)
+                told = controlled_robot(robot, limit, grip=grip, params=controller)
+                return make_controller(run.law, told, timestep, config.feasible.settings_of(run.law))
             return FEASIBLE_LAWS[run.law](controller, limits, function, timestep, config.feasible.governor)
 
     setup = _Setup(plant_robot, reference, make_cascade, limit, factor, grip_coefficient, static_load, disturbance)
