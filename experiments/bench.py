@@ -1,6 +1,6 @@
 """How fast each way of stepping the robot runs, as ratios taken in one run on this machine.
 
-    python -m experiments.bench [--out runs] [--no-sweep]
+    python -m experiments.bench [--out runs] [--no-sweep] [--scorecard]
 
 Prints, and writes to bench.json in its run folder, one JSON object on its last line:
 raw_step_us (a plain mj_step loop), rollout_step_us (open-loop mujoco.rollout, all cores, per
@@ -15,8 +15,10 @@ robot-steps, end to end, over open-loop rollout of as many robot-steps at rest),
 (the same sweep over open-loop rollout of its own robot-steps: 64 of its runs replayed from their
 recorded torques) and sweep_physics_over_rollout_* (the second floor over the first; 3 interleaved
 rounds: about 7 of the bench's 9 minutes), and circle_end_to_end_s
-(python -m experiments.circle --renderer egl in a process of its own, video included). Not a
-test: the figures depend on the machine; the ratios less so.
+(python -m experiments.circle --renderer egl in a process of its own, video included); with
+--scorecard, scorecard_quick_s and scorecard_full_s (python -m experiments.scorecard --quick and
+the full scorecard v1, each in a process of its own: the card's budgets are about 3 and 30
+minutes). Not a test: the figures depend on the machine; the ratios less so.
 """
 
 from __future__ import annotations
@@ -36,11 +38,18 @@ def main(argv=None) -> None:
     parser.add_argument(
         "--no-sweep", action="store_true", help="skip the end-to-end figures (the sweeps and the circle experiment)"
     )
+    parser.add_argument(
+        "--scorecard",
+        action="store_true",
+        help="also time python -m experiments.scorecard --quick and the full card, each in a process of its own",
+    )
     args = parser.parse_args(argv)
     select_renderer("none")
     from ddmr_mj.app.bench import run_bench_experiment
 
-    folder, result = run_bench_experiment(EXPERIMENT.config_class(), out=args.out, sweep=not args.no_sweep)
+    folder, result = run_bench_experiment(
+        EXPERIMENT.config_class(), out=args.out, sweep=not args.no_sweep, scorecard=args.scorecard
+    )
     print(f"run folder: {folder}")
     print(json.dumps(result))
 

@@ -170,3 +170,30 @@ def test_references_at_arbitrary_times_equal_a_grid_from_zero(name):
     rows = np.round(times / 1e-3).astype(int)
     np.testing.assert_allclose(some.pose, grid.pose[rows], atol=1e-9)
     np.testing.assert_allclose(some.velocity, grid.velocity[rows], atol=1e-9)
+
+
+def test_a_built_in_law_is_named_in_one_place_and_reaches_the_command_line(monkeypatch):
+    """The registries are the tuples at the end of core/inner.py and core/outer.py: a law class added
+    there (its own module, nothing else) is a law by name, runs in the paper cascade and is checked
+    by the configuration; --inner's and --outer's help list the tuples' names."""
+    import dataclasses
+
+    from ddmr_mj.core import config, controllers, inner, outer
+    from ddmr_mj.core.registry import Registry
+
+    assert list(INNER_LAWS) == [law.name for law in inner.BUILT_IN_INNER_LAWS]
+    assert list(OUTER_LAWS) == [law.name for law in outer.BUILT_IN_OUTER_LAWS]
+    helps = {field.name: field.metadata.get("help", "") for field in dataclasses.fields(config.ExperimentConfig)}
+    assert all(law.name in helps["inner_laws"] for law in inner.BUILT_IN_INNER_LAWS)
+    assert all(law.name in helps["outer_laws"] for law in outer.BUILT_IN_OUTER_LAWS)
+
+    class HalfSMC(WheelSpeedSMC):  # stands for a law added to core/inner.py's tuple
+        name = "half-smc"
+
+    laws = Registry("inner law", {law.name: law for law in (*inner.BUILT_IN_INNER_LAWS, HalfSMC)}, open_to="CLASS")
+    monkeypatch.setattr(controllers, "INNER_LAWS", laws)
+    monkeypatch.setattr(config, "INNER_LAWS", laws)
+    assert isinstance(Cascade.from_names(PARAMS, inner="half-smc", period=1e-3).inner, HalfSMC)
+    assert dataclasses.replace(config.ExperimentConfig(), inner_laws=("half-smc",)).inner_laws == ("half-smc",)
+    with pytest.raises(DdmrError, match="unknown inner law 'quarter-smc'; choose one of gftsmc, smc, half-smc"):
+        dataclasses.replace(config.ExperimentConfig(), inner_laws=("quarter-smc",))

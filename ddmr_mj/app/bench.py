@@ -22,9 +22,11 @@ from ddmr_mj.studies.bench import (
 )
 
 
-def run_bench_experiment(config: BenchConfig, *, out, sweep: bool = True) -> tuple[pathlib.Path, dict]:
-    """(the run folder, the figures); the sweeps and the circle experiment (where ``sweep``) run end to
-    end inside the folder."""
+def run_bench_experiment(
+    config: BenchConfig, *, out, sweep: bool = True, scorecard: bool = False
+) -> tuple[pathlib.Path, dict]:
+    """(the run folder, the figures); the sweeps and the circle experiment (where ``sweep``) and the
+    quick and full scorecards (where ``scorecard``) run end to end inside the folder."""
     with new_run_dir(out, "bench") as run:
         write_config(run.work, "bench", config)
         result = bench(config)
@@ -34,27 +36,30 @@ def run_bench_experiment(config: BenchConfig, *, out, sweep: bool = True) -> tup
             result["sweep_runs"] = ran
             result["sweep_runs_per_s"] = ran / (time.perf_counter() - begin)
             result.update(sweep_over_rollout(config, run.work))
-            result["circle_end_to_end_s"] = circle_end_to_end_s(run.work / "circle")
+            result["circle_end_to_end_s"] = end_to_end_s(run.work / "circle", "circle", "--renderer", "egl")
+        if scorecard:
+            result["scorecard_quick_s"] = end_to_end_s(run.work / "scorecard-quick", "scorecard", "--quick")
+            result["scorecard_full_s"] = end_to_end_s(run.work / "scorecard-full", "scorecard")
         write_json(run.work / "bench.json", result)
     return run.final, json.loads(json.dumps(json_ready(result)))
 
 
-def circle_end_to_end_s(out: pathlib.Path) -> float:
-    """Wall time [s] of the README's first command, ``python -m experiments.circle --renderer egl``,
-    in a process of its own as a user starts it (the interpreter, the imports, the runs, the figures
-    and the video), its run folder under ``out``."""
+def end_to_end_s(out: pathlib.Path, experiment: str, *flags: str) -> float:
+    """Wall time [s] of ``python -m experiments.EXPERIMENT FLAGS`` in a process of its own, as a user
+    starts it (the interpreter, the imports, the runs, the figures and, for the circle, the video),
+    its run folder under ``out``."""
     import subprocess
     import sys
 
     from ddmr_mj.core.errors import DdmrError
 
-    command = [sys.executable, "-m", "experiments.circle", "--renderer", "egl", "--out", str(out), "--no-progress"]
+    command = [sys.executable, "-m", f"experiments.{experiment}", *flags, "--out", str(out), "--no-progress"]
     begin = time.perf_counter()
     done = subprocess.run(command, capture_output=True, text=True)
     elapsed = time.perf_counter() - begin
     if done.returncode != 0:
         last = (done.stderr.strip().splitlines() or ["no message"])[-1]
-        raise DdmrError(f"the end-to-end circle run failed (exit status {done.returncode}): {last}")
+        raise DdmrError(f"the end-to-end {experiment} run failed (exit status {done.returncode}): {last}")
     return elapsed
 
 

@@ -152,8 +152,12 @@ class ExperimentConfig:
     )
     duration: float = setting(10.0, "simulated time [s] (ours: the paper's figures show 10 s)", flag="--duration")
     seed: int = setting(0, "seed of the Gaussian disturbance", flag="--seed")
-    outer_laws: tuple[str, ...] = setting(("paper",), "outer laws to run: paper, corrected", flag="--outer")
-    inner_laws: tuple[str, ...] = setting(("gftsmc", "smc"), "inner laws to run: gftsmc, smc", flag="--inner")
+    outer_laws: tuple[str, ...] = setting(
+        ("paper",), f"outer laws to run: {', '.join(OUTER_LAWS)}, or MODULE:CLASS of yours", flag="--outer"
+    )
+    inner_laws: tuple[str, ...] = setting(
+        ("gftsmc", "smc"), f"inner laws to run: {', '.join(INNER_LAWS)}, or MODULE:CLASS of yours", flag="--inner"
+    )
     outer: OuterLawConfig = OuterLawConfig()
     inner: InnerLawConfig = InnerLawConfig()
     disturbance: DisturbanceConfig = DisturbanceConfig()
@@ -320,13 +324,13 @@ class SweepConfig:
     seeds: int = setting(20, "number of disturbance seeds (spawned from --seed)", flag="--seeds")
     seed: int = setting(0, "root of the numpy SeedSequence every run's seeds are spawned from", flag="--seed")
     cascades: tuple[str, ...] = setting(SWEEP_CASCADES, "cascades: paper (as printed), feasible", flag="--cascades")
-    outer_law: str = setting("paper", "outer law of the paper cascade: paper, corrected")
+    outer_law: str = setting("paper", f"outer law of the paper cascade: {', '.join(OUTER_LAWS)}")
     paper_torque: str = setting(
         "unlimited", "torque of the paper cascade: unlimited (as the paper ran it) or motor (the motor limit)"
     )
     inner_laws: tuple[str, ...] = setting(
         ("gftsmc", "smc"),
-        "inner laws to compare: gftsmc, smc (kanayama: the feasible cascade's baseline)",
+        f"inner laws to compare: {', '.join(INNER_LAWS)} (kanayama: the feasible cascade's baseline)",
         flag="--inner",
     )
     compare: tuple[str, str] = setting(

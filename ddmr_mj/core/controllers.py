@@ -33,6 +33,7 @@ import numpy as np
 
 from ddmr_mj.core.contract import ControlStep, Observation
 from ddmr_mj.core.inner import (
+    BUILT_IN_INNER_LAWS,
     InnerLawConfig,
     ModelInversion,
     WheelSpeedGFTSMC,
@@ -41,6 +42,7 @@ from ddmr_mj.core.inner import (
     smc_inner_row,
 )
 from ddmr_mj.core.outer import (
+    BUILT_IN_OUTER_LAWS,
     CorrectedKinematicGFTSMC,
     OuterCommand,
     OuterLawConfig,
@@ -76,11 +78,11 @@ __all__ = [
 
 #: The outer (kinematic) laws by name: "paper" (Eqs. (12)-(24)) and "corrected" (docs/corrected-outer-law.md).
 OUTER_LAWS: Registry[type[PaperKinematicGFTSMC]] = Registry(
-    "outer law", {law.name: law for law in (PaperKinematicGFTSMC, CorrectedKinematicGFTSMC)}, open_to="CLASS"
+    "outer law", {law.name: law for law in BUILT_IN_OUTER_LAWS}, open_to="CLASS"
 )
 #: The inner (wheel-speed) laws by name: "gftsmc" (Eqs. (29)-(34)) and "smc" (Eqs. (36)-(40)).
 INNER_LAWS: Registry[type[ModelInversion]] = Registry(
-    "inner law", {law.name: law for law in (WheelSpeedGFTSMC, WheelSpeedSMC)}, open_to="CLASS"
+    "inner law", {law.name: law for law in BUILT_IN_INNER_LAWS}, open_to="CLASS"
 )
 
 

@@ -172,3 +172,9 @@ class WheelSpeedSMC(ModelInversion):
 
     def surface(self, error: np.ndarray, error_rate: np.ndarray) -> np.ndarray:
         return error
+
+
+#: The inner (wheel-speed) laws the package ships, in their order on the command line: a law
+#: defined above and named here is in :data:`~ddmr_mj.core.controllers.INNER_LAWS`, ``--inner``,
+#: its help and the sweeps (its gains: fields of :class:`InnerLawConfig`).
+BUILT_IN_INNER_LAWS = (WheelSpeedGFTSMC, WheelSpeedSMC)

@@ -170,3 +170,9 @@ class CorrectedKinematicGFTSMC(PaperKinematicGFTSMC):
         super().__init__(config)
         self.lateral_gain = config.lateral_gain
         self.gains += (float(self.lateral_gain),)
+
+
+#: The outer (kinematic) laws the package ships, in their order on the command line: a law defined
+#: above and named here is in :data:`~ddmr_mj.core.controllers.OUTER_LAWS`, ``--outer`` and its help
+#: (its gains: fields of :class:`OuterLawConfig`).
+BUILT_IN_OUTER_LAWS = (PaperKinematicGFTSMC, CorrectedKinematicGFTSMC)
