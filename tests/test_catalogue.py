@@ -149,6 +149,10 @@ CATALOGUE = [
     ("grid", "--feasible gftsmc,smc", "the grid runs one feasible cascade"),
     ("smc_step", "--timesteps 0", "timesteps must be positive"),
     ("claims", "--inner.eta -1", "smc eta must be a positive"),
+    ("circle", "--feasible.bounded.outer-p 3", "bounded outer p, q must be positive odd integers with p > q"),
+    ("circle", "--feasible.bounded.inner-q 2", "bounded inner p, q must be positive odd integers"),
+    ("grid", "--feasible.bounded.inner-alpha -1", "bounded inner alpha must be a positive number"),
+    ("sweep", "--feasible.bounded.tracking-time 0", "bounded tracking time must be a positive number"),
     # the sweep
     ("sweep", "--seeds 0", "seeds must be a positive integer"),
     ("sweep", "--starts spiral", "unknown start design 'spiral'"),

@@ -39,7 +39,7 @@ def test_dotted_overrides_reach_nested_fields_and_parse_text():
 @pytest.mark.parametrize(
     "overrides, message",
     [
-        ({"outer.alpah": "5"}, "unknown config field 'outer.alpah'; outer has alpha, beta, p, q, lateral_gain"),
+        ({"outer.alpah": "5"}, "unknown config field 'outer.alpah'; outer has alpha, beta, p, q, corrected"),
         ({"outer": "5"}, "config field 'outer' is a section; name one of its fields"),
         ({"seed.x": "5"}, "config field 'seed' has no field 'x'"),
         ({"seed": "1.5"}, "seed must be a whole number, got '1.5'"),
@@ -87,16 +87,24 @@ def test_overrides_of_related_fields_are_checked_together():
         with_overrides(GridConfig(), {"feasible.duration": "5"})
 
 
-def test_the_governors_settings_are_settings_and_reach_its_cascade(robot):
-    """--feasible.governor.share (and every GovernorSettings field) by dotted path, checked, and
-    handed to the feasible cascades' governor."""
+def test_the_governors_and_the_bounded_laws_settings_are_settings_and_reach_their_cascade(robot):
+    """--feasible.governor.share and --feasible.bounded.inner-beta (every GovernorSettings and
+    BoundedLawSettings field) by dotted path, checked, and handed to the feasible cascades'
+    governor, outer law and inner laws."""
     from ddmr_mj.core.config import ExperimentConfig
     from ddmr_mj.core.feasible import ReferenceFunction, TractionLimits, stacked_feasible
     from ddmr_mj.core.references import REFERENCES, sample_reference
     from ddmr_mj.core.schema import with_overrides
 
     config = with_overrides(
-        ExperimentConfig(), {"feasible.governor.share": "0.5", "feasible.governor.plan_window": "-1,3"}
+        ExperimentConfig(),
+        {
+            "feasible.governor.share": "0.5",
+            "feasible.governor.plan_window": "-1,3",
+            "feasible.bounded.inner_beta": "4",
+            "feasible.bounded.outer_alpha": "2",
+            "feasible.bounded.filter_time": "0.05",
+        },
     )
     assert config.feasible.governor.share == 0.5 and config.feasible.governor.plan_window == (-1.0, 3.0)
     with pytest.raises(DdmrError, match="governor share must be in"):
@@ -104,7 +112,25 @@ def test_the_governors_settings_are_settings_and_reach_its_cascade(robot):
     limits = TractionLimits.from_robot(robot.params, 1.0, np.array([1.3, 1.3]), 1.0, 9.81)
     function = ReferenceFunction(sample_reference, "circle", speed=1.0, turn_rate=1.0, start=(0.0, 0.0, 0.0),
                                  period=REFERENCES["circle"].period, row=REFERENCES["circle"].row)  # fmt: skip
+    feasible = config.feasible
     stacked, _ = stacked_feasible(
-        ("gftsmc", "kanayama"), robot.params, limits, function, 1e-3, 2, config.feasible.governor
+        ("gftsmc", "smc", "kanayama"), robot.params, limits, function, 1e-3, 2, feasible.governor, feasible.bounded
     )
-    assert stacked.cascades[0].governor.settings.share == 0.5
+    cascade = stacked.cascades[0]
+    assert cascade.governor.settings.share == 0.5
+    assert [law.beta for law in cascade.inner_laws] == [4.0, 4.0] and cascade.outer.alpha == 2.0
+    assert cascade.filter_time == 0.05
+
+
+def test_a_field_an_older_version_kept_elsewhere_is_read_where_it_is_now(tmp_path):
+    """k_y was among the outer laws' shared gains (outer.lateral_gain); an older config.json keeps
+    its value, now under outer.corrected, for the circle and the references (nested) alike."""
+    from ddmr_mj.reports.rundir import read_config
+
+    old = {"outer": {"alpha": 8.0, "lateral_gain": 3.5}}
+    (tmp_path / "circle.json").write_text(json.dumps({"experiment": "circle", "config": old}))
+    (tmp_path / "references.json").write_text(json.dumps({"experiment": "references", "config": {"experiment": old}}))
+    circle = read_config(tmp_path / "circle.json", ExperimentConfig, "circle", flag="--config")
+    assert (circle.outer.alpha, circle.outer.corrected.lateral_gain) == (8.0, 3.5)
+    references = read_config(tmp_path / "references.json", ReferencesConfig, "references", flag="--config")
+    assert references.experiment.outer.corrected.lateral_gain == 3.5

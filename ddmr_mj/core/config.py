@@ -18,7 +18,7 @@ from ddmr_mj.core.analytic import CORIOLIS_MODELS
 from ddmr_mj.core.controllers import INNER_LAWS, OUTER_LAWS, InnerLawConfig, OuterLawConfig
 from ddmr_mj.core.disturbance import DisturbanceConfig
 from ddmr_mj.core.errors import DdmrError
-from ddmr_mj.core.feasible import FEASIBLE_LAWS, GovernorSettings
+from ddmr_mj.core.feasible import FEASIBLE_LAWS, BoundedLawSettings, GovernorSettings
 from ddmr_mj.core.plant import MAX_VALUE
 from ddmr_mj.core.plugins import load_factory, settings_by_controller
 from ddmr_mj.core.references import REFERENCES, ReferenceConfig
@@ -111,6 +111,7 @@ class FeasibleConfig:
     )
     duration: float = setting(20.0, "simulated time of the feasible runs [s] (they converge within it)")
     governor: GovernorSettings = GovernorSettings()
+    bounded: BoundedLawSettings = BoundedLawSettings()
     position_tolerance: float = setting(0.01, "converged: position error below this [m] ...")
     heading_tolerance: float = setting(0.01, "... and heading error below this [rad], to the end of the run")
 

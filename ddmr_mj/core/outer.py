@@ -18,20 +18,30 @@ from ddmr_mj.core.sliding import check_exponent, check_positive
 
 
 @dataclasses.dataclass(frozen=True)
+class CorrectedLawSettings:
+    """What only the corrected outer law (:class:`CorrectedKinematicGFTSMC`) adds to the shared gains."""
+
+    lateral_gain: float = setting(6.0, "k_y of the corrected outer law [1/m^2] (ours)")
+
+    def __post_init__(self):
+        check_positive("lateral gain", self.lateral_gain)
+
+
+@dataclasses.dataclass(frozen=True)
 class OuterLawConfig:
-    """Gains of the outer kinematic laws, Eqs. (13)-(24) (Sec. 4: alpha = 10, beta = 1, q = 3, p = 5)."""
+    """Gains of the outer kinematic laws, Eqs. (13)-(24) (Sec. 4: alpha = 10, beta = 1, q = 3, p = 5),
+    which both laws share, and in its own section what one law alone uses."""
 
     alpha: float = setting(10.0, "outer alpha, Eqs. (13), (19) [1/s]")
     beta: float = setting(1.0, "outer beta, Eqs. (13), (19)")
     p: int = setting(5, "outer p (odd, > q); the exponent is q/p")
     q: int = setting(3, "outer q (odd)")
-    lateral_gain: float = setting(6.0, "k_y of the corrected outer law [1/m^2] (ours)")
+    corrected: CorrectedLawSettings = CorrectedLawSettings()
 
     def __post_init__(self):
         check_positive("outer alpha", self.alpha)
         check_positive("outer beta", self.beta)
         check_exponent("outer ", self.p, self.q)
-        check_positive("lateral gain", self.lateral_gain)
 
     @property
     def exponent(self) -> float:
@@ -157,7 +167,7 @@ class CorrectedKinematicGFTSMC(PaperKinematicGFTSMC):
     for any sign of :math:`\omega_d`; :math:`y_e \to 0` follows while :math:`v_d \ne 0`.
 
     Args:
-        config: as :class:`PaperKinematicGFTSMC`, plus ``lateral_gain`` k_y [1/m^2]; alpha^2 / (4 v_d^2)
+        config: as :class:`PaperKinematicGFTSMC`, plus ``corrected.lateral_gain`` k_y [1/m^2]; alpha^2 / (4 v_d^2)
             makes the linear part of the straight-line lateral mode critically damped
             (docs/corrected-outer-law.md).
     """
@@ -168,7 +178,7 @@ class CorrectedKinematicGFTSMC(PaperKinematicGFTSMC):
 
     def __init__(self, config: OuterLawConfig = OuterLawConfig()):
         super().__init__(config)
-        self.lateral_gain = config.lateral_gain
+        self.lateral_gain = config.corrected.lateral_gain
         self.gains += (float(self.lateral_gain),)
 
 

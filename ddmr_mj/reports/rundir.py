@@ -166,7 +166,7 @@ def read_config(path, config_class, experiment: str, *, flag: str):
     if saved.get("experiment") != experiment:
         raise DdmrError(f"{flag} {path} is the configuration of {saved.get('experiment')!r}, not of {experiment!r}")
     try:
-        return from_dict(config_class, saved["config"])
+        return from_dict(config_class, _moved_fields(saved["config"]))
     except DdmrError as error:
         raise DdmrError(f"{flag} {path}{_written_by(saved)}: {error}") from None
 
@@ -182,3 +182,23 @@ def _written_by(saved: dict) -> str:
         return ""
     words = [f"ddmr-mj {version}" if version else None, f"commit {str(commit)[:10]}" if commit else None]
     return f" (written by {', '.join(w for w in words if w) or 'an unknown version'}, not this version)"
+
+
+# Fields an older version kept elsewhere: (section, field) -> the section's subsection that holds it now.
+MOVED = {("outer", "lateral_gain"): "corrected"}  # k_y, among the outer laws' shared gains until 2026-12
+
+
+def _moved_fields(tree):
+    """The saved configuration ``tree`` with each field of :data:`MOVED` where this version keeps it."""
+    if not isinstance(tree, dict):
+        return tree
+    out = {key: _moved_fields(value) for key, value in tree.items()}
+    for (section, field), subsection in MOVED.items():
+        table = out.get(section)
+        if isinstance(table, dict) and field in table and isinstance(table.get(subsection, {}), dict):
+            table = dict(table)
+            moved = dict(table.get(subsection, {}))
+            moved.setdefault(field, table.pop(field))
+            table[subsection] = moved
+            out[section] = table
+    return out

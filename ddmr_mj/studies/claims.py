@@ -73,8 +73,8 @@ def lyapunov_at_the_paper_start(config: ExperimentConfig) -> dict:
         dx, dy = x0 - start[0], y0 - start[1]
         cos, sin = np.cos(start[2]), np.sin(start[2])
         x_e, y_e, theta_e = cos * dx + sin * dy, -sin * dx + cos * dy, t0 - start[2]
-        value = 0.5 * (x_e**2 + y_e**2) + (1 - np.cos(theta_e)) / config.outer.lateral_gain
-        rows.append({"start": list(start), "V0": value, "bound_2_over_k_y": 2 / config.outer.lateral_gain})
+        value = 0.5 * (x_e**2 + y_e**2) + (1 - np.cos(theta_e)) / config.outer.corrected.lateral_gain
+        rows.append({"start": list(start), "V0": value, "bound_2_over_k_y": 2 / config.outer.corrected.lateral_gain})
     # (x_e, y_e, theta_e) = (0, 0, pi) is an equilibrium: the law's error rates vanish there
     outer = OUTER_LAWS["corrected"](config.outer)
     reference = sample_reference(config.reference, np.array([0.0]))

@@ -96,9 +96,8 @@ def run_feasible(
         batch = len(laws) * len(initial)
         is_mujoco = plant_name == "mujoco"
         plant = make_plant(plant_name, robot, batch, coriolis=config.analytic_coriolis, contact_terms=(scrub, castors))
-        cascade, order = stacked_feasible(
-            laws, robot.params, limits, function, timestep, len(initial), config.feasible.governor
-        )
+        settings = (config.feasible.governor, config.feasible.bounded)
+        cascade, order = stacked_feasible(laws, robot.params, limits, function, timestep, len(initial), *settings)
         traces = simulate(
             plant,
             cascade,

@@ -154,7 +154,8 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
             if run.cascade == CONTROLLER:  # imported again in each worker
                 told = controlled_robot(robot, limit, grip=grip, params=controller)
                 return make_controller(run.law, told, timestep, config.feasible.settings_of(run.law))
-            return FEASIBLE_LAWS[run.law](controller, limits, function, timestep, config.feasible.governor)
+            feasible = config.feasible
+            return FEASIBLE_LAWS[run.law](controller, limits, function, timestep, feasible.governor, feasible.bounded)
 
     setup = _Setup(plant_robot, reference, make_cascade, limit, factor, grip_coefficient, static_load, disturbance)
     return setup, (scrub, castors)

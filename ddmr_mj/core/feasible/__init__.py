@@ -72,7 +72,7 @@ See ``docs/feasible-cascade.md`` for the argument and the assumptions.
 """
 
 from ddmr_mj.core.feasible.cascade import FEASIBLE_LAWS, FeasibleCascade, stacked_feasible
-from ddmr_mj.core.feasible.design import GovernorGains, GovernorSettings, governor_gains
+from ddmr_mj.core.feasible.design import BoundedLawSettings, GovernorGains, GovernorSettings, governor_gains
 from ddmr_mj.core.feasible.governor import FeasibleGovernor
 from ddmr_mj.core.feasible.laws import (
     BOUNDED_INNER_LAWS,
@@ -94,6 +94,7 @@ __all__ = [
     "FeasibleCascade",
     "FeasibleGovernor",
     "GovernorGains",
+    "BoundedLawSettings",
     "GovernorSettings",
     "ReferenceFunction",
     "TractionLimits",

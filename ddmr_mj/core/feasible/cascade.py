@@ -9,6 +9,7 @@ import numpy as np
 from ddmr_mj.core import kernels
 from ddmr_mj.core.baselines import KanayamaComputedTorque
 from ddmr_mj.core.contract import ControlStep, Observation
+from ddmr_mj.core.feasible.design import BoundedLawSettings
 from ddmr_mj.core.feasible.governor import _NO_POSE, _NO_VELOCITY, FeasibleGovernor, _governor_row
 from ddmr_mj.core.feasible.laws import (
     BOUNDED_INNER_LAWS,
@@ -38,29 +39,18 @@ class FeasibleCascade:
         inner: "gftsmc" or "smc", or several of them: one per equal block of the batch's rows. The
             laws then share one governor, whose motion depends on nothing but the start.
         governor: :class:`~ddmr_mj.core.feasible.design.GovernorSettings` (default: the design).
-        tracking_time: time scale of the outer correction about the governor [s] (default 20 x the
-            filter time); filter_time: T_f [s] (default 20 periods).
+        bounded: :class:`~ddmr_mj.core.feasible.design.BoundedLawSettings`, the bounded laws' gains,
+            the correction's filter time T_f (default 20 periods) and tracking time (default 20 T_f).
     """
 
-    def __init__(
-        self,
-        params,
-        limits,
-        reference,
-        period,
-        *,
-        inner="gftsmc",
-        governor=None,
-        tracking_time=None,
-        filter_time=None,
-        lateral_exponent=1.0,
-    ):
+    def __init__(self, params, limits, reference, period, *, inner="gftsmc", governor=None, bounded=None, lateral_exponent=1.0):  # fmt: skip
         self.params, self.limits, self.period = params, limits, _positive("period", period)
         self.governor = FeasibleGovernor(limits, reference, period, governor)
-        self.filter_time = 20 * period if filter_time is None else filter_time
+        bounded = BoundedLawSettings() if bounded is None else bounded
+        self.filter_time = 20 * period if bounded.filter_time is None else bounded.filter_time
         # 20 filter times: at 10 (0.2 s) the correction bounds (spare acceleration x t_track) were too
         # small for the disturbance on a line (heading error > 0.01 rad, 80 % of a line grid)
-        t_track = 20 * self.filter_time if tracking_time is None else tracking_time
+        t_track = 20 * self.filter_time if bounded.tracking_time is None else bounded.tracking_time
         # Correction bounds: what the torque left over by the governor can do in one tracking time.
         spare = (1 - self.governor.settings.share) * limits.motor_torque
         dv = 0.5 * spare / limits.torque_per_acceleration * t_track
@@ -72,10 +62,15 @@ class FeasibleCascade:
             length=length,
             lateral_gain=length * (2.0 / t_track) ** 2 / (4 * max(reference.max_speed, 1e-6) ** 2),
             lateral_exponent=self.governor.law.lateral_exponent if lateral_exponent is None else lateral_exponent,
+            alpha=bounded.outer_alpha,
+            beta=bounded.outer_beta,
+            p=bounded.outer_p,
+            q=bounded.outer_q,
         )
         self._inverse_kinematics = kernels.matrix_entries(params.inverse_kinematics)
         names = (inner,) if isinstance(inner, str) else tuple(inner)
-        self.inner_laws = [BOUNDED_INNER_LAWS[name](params, limits.motor_torque, period) for name in names]
+        gains = dict(alpha=bounded.inner_alpha, beta=bounded.inner_beta, p=bounded.inner_p, q=bounded.inner_q)
+        self.inner_laws = [BOUNDED_INNER_LAWS[name](params, limits.motor_torque, period, **gains) for name in names]
         self.reset()
 
     def reset(self):
@@ -232,14 +227,14 @@ def feasible_row(i, x, y, theta, right, left, x_d, y_d, theta_d, governor_state,
 FEASIBLE_LAWS = Registry(
     "feasible cascade",
     {
-        "gftsmc": lambda params, limits, reference, period, governor=None: FeasibleCascade(
-            params, limits, reference, period, inner="gftsmc", governor=governor
+        "gftsmc": lambda params, limits, reference, period, governor=None, bounded=None: FeasibleCascade(
+            params, limits, reference, period, inner="gftsmc", governor=governor, bounded=bounded
         ),
-        "smc": lambda params, limits, reference, period, governor=None: FeasibleCascade(
-            params, limits, reference, period, inner="smc", governor=governor
+        "smc": lambda params, limits, reference, period, governor=None, bounded=None: FeasibleCascade(
+            params, limits, reference, period, inner="smc", governor=governor, bounded=bounded
         ),
         # the baseline has no governor: its gains come from the yaw time scale of the limits alone
-        "kanayama": lambda params, limits, reference, period, governor=None: KanayamaComputedTorque(
+        "kanayama": lambda params, limits, reference, period, governor=None, bounded=None: KanayamaComputedTorque(
             params, limits, reference, period
         ),
     },
@@ -247,17 +242,20 @@ FEASIBLE_LAWS = Registry(
 
 
 def stacked_feasible(
-    laws, params, limits, reference, period, rows: int, governor=None
+    laws, params, limits, reference, period, rows: int, governor=None, bounded=None
 ) -> tuple[StackedCascade, list[str]]:
     """The feasible cascades ``laws`` as one batch of ``rows`` robots each: (the cascade, the law of each
     block of ``rows`` in order). The bounded inner laws come first and share one governor (their
-    cascades differ only after it; ``governor``: its :class:`GovernorSettings`), the others follow,
-    one cascade each."""
+    cascades differ only after it; ``governor``: its :class:`GovernorSettings`; ``bounded``: the bounded
+    laws' :class:`BoundedLawSettings`), the others follow, one cascade each."""
     shared = [law for law in laws if law in BOUNDED_INNER_LAWS]
     others = [law for law in laws if law not in BOUNDED_INNER_LAWS]
-    cascades = [FEASIBLE_LAWS[law](params, limits, reference, period, governor) for law in others]
+    cascades = [FEASIBLE_LAWS[law](params, limits, reference, period, governor, bounded) for law in others]
     sizes = [rows] * len(others)
     if shared:
-        cascades.insert(0, FeasibleCascade(params, limits, reference, period, inner=tuple(shared), governor=governor))
+        shared_cascade = FeasibleCascade(
+            params, limits, reference, period, inner=tuple(shared), governor=governor, bounded=bounded
+        )
+        cascades.insert(0, shared_cascade)
         sizes.insert(0, rows * len(shared))
     return StackedCascade(cascades, sizes), shared + others

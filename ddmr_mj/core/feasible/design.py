@@ -94,6 +94,44 @@ class GovernorSettings:
 
 
 @dataclasses.dataclass(frozen=True)
+class BoundedLawSettings:
+    """The gains of the feasible cascade's bounded laws about the governor (None: derived).
+
+    The outer law's bounds V, W and k come from the torque the governor leaves over one tracking
+    time (:class:`~ddmr_mj.core.feasible.cascade.FeasibleCascade`); these shape it and the inner laws.
+
+    Attributes:
+        outer_alpha, outer_beta, outer_p, outer_q: the shape of the bounded GFTSMC function g of the
+            outer law (:class:`~ddmr_mj.core.feasible.laws.BoundedKinematicGFTSMC`) [-].
+        inner_alpha: [1/s] of the bounded inner GFTSMC; None: 1/(20 period) (50/s at 1 ms, the paper's).
+        inner_beta, inner_p, inner_q: its fractional term [(rad/s)^(1-q/p)/s] and exponent q/p.
+        filter_time: T_f of the outer correction's filter [s]; None: 20 periods.
+        tracking_time: time scale of the outer correction [s]; None: 20 filter times.
+    """
+
+    outer_alpha: float = setting(1.0, "alpha of the bounded outer law's sliding function g [-]")
+    outer_beta: float = setting(1.0, "beta of the bounded outer law's sliding function g [-]")
+    outer_p: int = setting(5, "p of g (odd, > q)")
+    outer_q: int = setting(3, "q of g (odd); the exponent is q/p")
+    inner_alpha: float | None = setting(None, "alpha of the bounded inner GFTSMC [1/s]; none: 1/(20 period)")
+    inner_beta: float = setting(2.0, "beta of the bounded inner GFTSMC")
+    inner_p: int = setting(5, "p of the bounded inner GFTSMC (odd, > q)")
+    inner_q: int = setting(3, "q of the bounded inner GFTSMC (odd)")
+    filter_time: float | None = setting(None, "T_f of the outer correction's filter [s]; none: 20 periods")
+    tracking_time: float | None = setting(None, "time scale of the outer correction [s]; none: 20 filter times")
+
+    def __post_init__(self):
+        for name in ("outer_alpha", "outer_beta", "inner_alpha", "inner_beta", "filter_time", "tracking_time"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value > 0):
+                raise DdmrError(f"bounded {name.replace('_', ' ')} must be a positive number, got {value}")
+        for side in ("outer", "inner"):
+            p, q = getattr(self, f"{side}_p"), getattr(self, f"{side}_q")
+            if not (p > q > 0 and p % 2 and q % 2):
+                raise DdmrError(f"bounded {side} p, q must be positive odd integers with p > q, got p={p}, q={q}")
+
+
+@dataclasses.dataclass(frozen=True)
 class GovernorGains:
     """What :func:`governor_gains` derives: the governor's constants.
 
