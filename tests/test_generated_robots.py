@@ -395,14 +395,18 @@ def test_cylinder_tyre_robot_validates_with_its_scrub(design):
     assert all(math.isfinite(row["position_gap_fraction"]) for row in result.rows[result.headline])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known defect, outside this file: default_torque_scale (ddmr_mj/core/open_loop.py) bounds the torque by "
-    "tipping over the wheels' contact line with m_c g |a|, which is 0 for a COM over the axle, although castors in "
-    "front and behind keep the robot from tipping either way; validate then drives with 0 N m and reports an "
-    "infinite gap",
-)
 def test_castors_in_front_and_behind_with_the_com_over_the_axle_get_a_torque(tmp_path):
+    """The robot tips over its rear castor accelerating and its front one braking, not over the
+    wheels' line: a COM over the axle still gets a torque (it got 0 N m while the bound assumed one
+    castor on the COM's side), and the shipped robots keep theirs."""
+    from ddmr_mj.mj.analysis import support_span
+
+    for name in ("ddmr", "pioneer3dx"):  # one castor on the COM's side: the same bound either way
+        shipped = load_robot(name)
+        span = support_span(shipped)
+        assert default_torque_scale(shipped.params, shipped.com_height, span) == pytest.approx(
+            default_torque_scale(shipped.params, shipped.com_height), rel=1e-12
+        )
     design = DiffDriveDesign(com_offset=0.0, castors=((0.4, 0.0), (-0.4, 0.0)))
     robot = load_robot(generated.write_robot(design, tmp_path / "robot.xml"))
     result = validate(robot, duration=0.5)

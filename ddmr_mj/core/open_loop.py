@@ -47,25 +47,36 @@ PROFILES = (
 )
 
 
-def default_torque_scale(params, com_height: float | None = None) -> float:
+def default_torque_scale(params, com_height: float | None = None, support: tuple[float, float] | None = None) -> float:
     """A wheel torque [N m] that keeps the wheels rolling and the robot on its wheels.
 
     A third of the smaller of (i) what friction mu = 1 carries with half the weight on each wheel,
     mu N R, and (ii), given the COM height h [m] above the floor, the torque whose acceleration
-    tips the robot over its wheels' contact line (the castor lies on the COM's side of it).
-    Moments about that line: m_c g |a| = (m h + 2 I_w / R) A at the tipping acceleration A.
+    tips the robot over an edge of what it stands on. ``support`` (x_rear, x_front) [m] along the
+    heading from P spans the wheels' contact line (0) and the castors' contacts
+    (:func:`ddmr_mj.mj.analysis.support_span`); accelerating, the robot pitches back over x_rear,
+    braking forward over x_front. Moments about the edge x_e of gravity (the chassis' COM at a, the
+    wheels at 0, total mass m) against inertia and the wheels' spin at acceleration A:
+    g |m_c a - m x_e| = (m h + 2 I_w / R) A. Without ``support``: one castor on the COM's side, the
+    edge is the wheels' line and the moment m_c g |a| (0 for a COM over the axle: give the support).
     """
     g = 9.81
     radius = params.wheel_radius
     limit = 0.5 * params.total_mass * g * radius
     if com_height is not None and com_height > 0:
-        tipping = (
-            params.chassis_mass
-            * g
-            * abs(params.com_offset)
-            / (params.total_mass * com_height + 2 * params.wheel_spin_inertia / radius)
-        )
-        effective_mass = params.total_mass + 2 * params.wheel_spin_inertia / radius**2
+        m_c, a, m = params.chassis_mass, params.com_offset, params.total_mass
+        if support is None:
+            holding = m_c * abs(a)
+        else:
+            rear, front = min(support[0], 0.0), max(support[1], 0.0)
+            holding = min(m_c * a - m * rear, m * front - m_c * a)
+            if not holding > 0:
+                raise DdmrError(
+                    f"the robot's weight acts outside what it stands on (from {rear:g} to {front:g} m along "
+                    f"its heading, the chassis' COM at {a:g} m): it cannot stand on its wheels and castors"
+                )
+        tipping = g * holding / (m * com_height + 2 * params.wheel_spin_inertia / radius)
+        effective_mass = m + 2 * params.wheel_spin_inertia / radius**2
         limit = min(limit, 0.5 * effective_mass * tipping * radius)
     return limit / 3.0
 

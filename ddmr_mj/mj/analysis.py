@@ -143,6 +143,25 @@ def castor_drags(robot: RobotModel, data: mujoco.MjData | None = None) -> tuple[
     taken from P in the robot's frame, its load from the contact force at rest (``data``, default
     :func:`settled`). Empty for frictionless castors.
     """
+    return tuple(
+        CastorDrag(friction=float(contact.friction[0]), normal_force=load, position=position)
+        for contact, load, position in _castor_contacts(robot, data)
+        if contact.dim >= 3 and contact.friction[0] > 0
+    )
+
+
+def support_span(robot: RobotModel, data: mujoco.MjData | None = None) -> tuple[float, float]:
+    """(rearmost, foremost) point the robot stands on at rest, along its heading from P [m]: the
+    wheels' contact line (0) and every castor's floor contact that carries load, with or without
+    friction. The robot tips over one of these two edges (:func:`~ddmr_mj.core.open_loop.default_torque_scale`)."""
+    along = [position[0] for _, _, position in _castor_contacts(robot, data)]
+    return min([0.0, *along]), max([0.0, *along])
+
+
+def _castor_contacts(robot: RobotModel, data: mujoco.MjData | None):
+    """(contact, its normal force [N], its position (x, y) from P along the heading and to the left
+    [m]) of each contact between one of the robot's own non-wheel bodies and the world carrying load at
+    rest (``data``, default :func:`settled`)."""
     model = robot.model
     data = settled(robot) if data is None else data
     wheel_geoms = {g for wheel in robot.wheels for g in wheel.collision_geoms}
@@ -151,26 +170,18 @@ def castor_drags(robot: RobotModel, data: mujoco.MjData | None = None) -> tuple[
     heading = rotation @ robot.heading
     lateral = np.cross(_UP, heading)
     midpoint = data.xpos[robot.base_body_id] + rotation @ robot.axle_midpoint
-    castors, wrench = [], np.zeros(6)
+    found, wrench = [], np.zeros(6)
     for index in range(data.ncon):
         contact = data.contact[index]
         bodies = {int(model.geom_bodyid[contact.geom1]), int(model.geom_bodyid[contact.geom2])}
         if {int(contact.geom1), int(contact.geom2)} & wheel_geoms or 0 not in bodies or not bodies & robot_bodies:
             continue  # only the robot's own non-wheel geoms against the world (the floor)
-        if contact.dim < 3 or contact.friction[0] <= 0:
-            continue
         mujoco.mj_contactForce(model, data, index, wrench)
         if wrench[0] <= 0:
             continue
         offset = contact.pos - midpoint
-        castors.append(
-            CastorDrag(
-                friction=float(contact.friction[0]),
-                normal_force=float(wrench[0]),
-                position=(float(offset @ heading), float(offset @ lateral)),
-            )
-        )
-    return tuple(castors)
+        found.append((contact, float(wrench[0]), (float(offset @ heading), float(offset @ lateral))))
+    return found
 
 
 def extended_terms(

@@ -22,7 +22,7 @@ from ddmr_mj.core.metrics import path_length, position_gap
 from ddmr_mj.core.open_loop import PROFILES, Profile, default_torque_scale, run_open_loop
 from ddmr_mj.core.scrub import TyreScrub
 from ddmr_mj.core.traces import Traces
-from ddmr_mj.mj.analysis import extended_terms, wheel_space_dynamics
+from ddmr_mj.mj.analysis import extended_terms, support_span, wheel_space_dynamics
 from ddmr_mj.mj.loading import DEFAULT_ROBOT, DEFAULT_WHEELS, load_robot
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.robot import RobotModel
@@ -132,7 +132,9 @@ def validate(
     profiles = list(profiles)
     direction = castor_first(robot.params) if direction is None else float(direction)
     scale = direction * (
-        default_torque_scale(robot.params, robot.com_height) if torque_scale is None else float(torque_scale)
+        default_torque_scale(robot.params, robot.com_height, support_span(robot))
+        if torque_scale is None
+        else float(torque_scale)
     )
     start = time.perf_counter()
     mujoco_traces = run_open_loop(
