@@ -66,6 +66,9 @@ def test_validate_cli_writes_a_complete_run_folder(tmp_path):
         assert set(row) >= {"max_position_gap_m", "path_length_m", "max_heading_gap_rad", "max_wheel_speed_gap_rad_s"}
     errors = report["structure"]["max_relative_coriolis_error"]
     assert errors["derived"] < 1e-9 < 0.5 < errors["eq10"]
+    # the headline at the top level: the model the report leads with and its worst profile
+    headline = report["analytic_variants"][report["headline_model"]]
+    assert report["worst_gap_percent"] == pytest.approx(100 * max(headline.values()), rel=1e-12)
 
 
 def test_validate_cli_bad_model_leaves_nothing(tmp_path, capsys):

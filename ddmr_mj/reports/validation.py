@@ -26,12 +26,14 @@ def write_report(folder: pathlib.Path, result: Validation, structure: dict, stud
         timings["study_wall_time_vs_default"] = {row["variant"]: row["wall_time_ratio"] for row in study}
         study = [{key: value for key, value in row.items() if key != "wall_time_ratio"} for row in study]
     write_json(folder / "timings.json", timings)
+    worst = 100 * max(row["position_gap_fraction"] for row in result.rows[result.headline])
     payload = {
         "model": str(robot.path),
         "params": dataclasses.asdict(robot.params),
         "joint_terms": dataclasses.asdict(robot.joint_terms),
         "extended_terms": result.extended_terms,
-        "analytic_model": result.headline,
+        "headline_model": result.headline,  # the analytic model the report leads with
+        "worst_gap_percent": worst,  # its worst profile [% of path length]
         "assumptions_broken": list(robot.assumptions),
         "timestep_s": robot.timestep,
         "duration_s": result.duration,
@@ -76,10 +78,10 @@ def _markdown(payload: dict) -> str:
         f"Model `{payload['model']}`, timestep {payload['timestep_s'] * 1e3:g} ms, {payload['duration_s']:g} s per profile, "
         f"torque scale {payload['torque_scale_Nm']:.4g} N m, driving {payload['direction']}. Both plants start at rest at the origin and take the same torque at every step.",
         "",
-        f"Analytic model: `{payload['analytic_model']}`"
+        f"Analytic model: `{payload['headline_model']}`"
         + (
             " (the derived Lagrange model with the robot's own terms: " + "; ".join(payload["extended_terms"]) + ")."
-            if payload["analytic_model"] == "extended"
+            if payload["headline_model"] == "extended"
             else " (the derived Lagrange model; the robot adds nothing to it)."
         ),
         "",
