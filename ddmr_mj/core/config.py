@@ -83,6 +83,17 @@ def _check_names(kind: str, names: tuple[str, ...], registry, *, allow_none: boo
         registry.check(name)
 
 
+def controller_settings_field():
+    """The ``--controller-set`` field of a configuration that runs controllers of yours (each entry
+    SPEC.FIELD=VALUE, read by :func:`~ddmr_mj.core.plugins.settings_by_controller`)."""
+    return setting(
+        (),
+        "a setting of a controller of yours, SPEC.FIELD=VALUE (its factory's settings dataclass; repeat for several)",
+        flag="--controller-set",
+        repeat=True,
+    )
+
+
 @dataclasses.dataclass(frozen=True)
 class FeasibleConfig:
     """The traction-feasible cascades (ours: docs/feasible-cascade.md), run under the motor limit.
@@ -103,12 +114,7 @@ class FeasibleConfig:
         flag="--controller",
         repeat=True,
     )
-    controller_settings: tuple[str, ...] = setting(
-        (),
-        "a setting of a controller of yours, SPEC.FIELD=VALUE (its factory's settings dataclass; repeat for several)",
-        flag="--controller-set",
-        repeat=True,
-    )
+    controller_settings: tuple[str, ...] = controller_settings_field()
     duration: float = setting(20.0, "simulated time of the feasible runs [s] (they converge within it)")
     governor: GovernorSettings = GovernorSettings()
     bounded: BoundedLawSettings = BoundedLawSettings()

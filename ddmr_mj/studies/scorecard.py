@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-from ddmr_mj.core.config import FeasibleConfig, RobotConfig, SweepConfig
+from ddmr_mj.core.config import FeasibleConfig, RobotConfig, SweepConfig, controller_settings_field
 from ddmr_mj.core.disturbance import DisturbanceConfig
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.plugins import load_factory, settings_by_controller
@@ -95,12 +95,7 @@ class ScorecardConfig:
         flag="--reference",
         repeat=True,
     )
-    controller_settings: tuple[str, ...] = setting(
-        (),
-        "a setting of a controller of yours, SPEC.FIELD=VALUE (its factory's settings dataclass; repeat for several)",
-        flag="--controller-set",
-        repeat=True,
-    )
+    controller_settings: tuple[str, ...] = controller_settings_field()
     duration: float = setting(DURATION, "simulated time of every run [s] (v1: 20)", flag="--duration")
     seed: int = setting(0, "root of the disturbance seeds (v1: 0)", flag="--seed")
 
