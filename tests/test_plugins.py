@@ -90,6 +90,8 @@ BROKEN_SETTINGS = [
     ("settings for a factory that takes none", TEMPLATE.format(body=ZERO), "plugin:make.gain=2", "takes no settings"),
     ("settings annotated with no dataclass", WITH_SETTINGS.replace("settings: Settings |", "settings: dict |"),
      "plugin:make.gain=2", "must be annotated with a dataclass"),
+    ("a setting of a type no command line gives", WITH_SETTINGS.replace("gain: float = 1.0", "gain: list = None"),
+     "plugin:make.gain=2", "its settings cannot be read: TypeError"),
     ("settings of a controller not given", WITH_SETTINGS, "other:make.gain=2",
      "--controller-set 'other:make.gain=2': write SPEC.FIELD=VALUE for a controller given with --controller"),
 ]  # fmt: skip

@@ -139,12 +139,15 @@ def controller_settings(spec: str, values: dict[str, object]):
     unknown = [name for name in values if name not in fields]
     if unknown:
         raise DdmrError(f"controller {spec!r} has no setting {unknown[0]!r}; {kind.__name__} has {', '.join(fields)}")
-    hints = typing.get_type_hints(kind)
     try:
+        hints = typing.get_type_hints(kind)
         parsed = {name: coerce(hints[name], value, f"setting {name}") for name, value in values.items()}
-        return kind(**parsed)
     except DdmrError as error:
         raise DdmrError(f"controller {spec!r}: {error}") from None
+    except Exception as error:  # an annotation that does not resolve, or a type no setting can take
+        raise DdmrError(f"controller {spec!r}: its settings cannot be read: {type(error).__name__}: {error}") from None
+    try:
+        return kind(**parsed)
     except Exception as error:  # the dataclass's own checks
         raise DdmrError(
             f"controller {spec!r}: its settings refused {parsed}: {type(error).__name__}: {error}"
