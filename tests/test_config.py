@@ -134,3 +134,10 @@ def test_a_field_an_older_version_kept_elsewhere_is_read_where_it_is_now(tmp_pat
     assert (circle.outer.alpha, circle.outer.corrected.lateral_gain) == (8.0, 3.5)
     references = read_config(tmp_path / "references.json", ReferencesConfig, "references", flag="--config")
     assert references.experiment.outer.corrected.lateral_gain == 3.5
+    from ddmr_mj.core.config import SweepConfig
+
+    (tmp_path / "sweep.json").write_text(
+        json.dumps({"experiment": "sweep", "config": {"vary": ["outer.lateral_gain=2,4"]}})
+    )
+    sweep = read_config(tmp_path / "sweep.json", SweepConfig, "sweep", flag="--resume")
+    assert sweep.vary == ("outer.corrected.lateral_gain=2,4",)

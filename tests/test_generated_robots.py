@@ -404,9 +404,9 @@ def test_castors_in_front_and_behind_with_the_com_over_the_axle_get_a_torque(tmp
     for name in ("ddmr", "pioneer3dx"):  # one castor on the COM's side: the same bound either way
         shipped = load_robot(name)
         span = support_span(shipped)
-        assert default_torque_scale(shipped.params, shipped.com_height, span) == pytest.approx(
-            default_torque_scale(shipped.params, shipped.com_height), rel=1e-12
-        )
+        assert default_torque_scale(shipped.params, shipped.com_height, span) == default_torque_scale(
+            shipped.params, shipped.com_height
+        )  # the same bits
     design = DiffDriveDesign(com_offset=0.0, castors=((0.4, 0.0), (-0.4, 0.0)))
     robot = load_robot(generated.write_robot(design, tmp_path / "robot.xml"))
     result = validate(robot, duration=0.5)

@@ -1,6 +1,7 @@
 """The shipped MJCF: Table 1 exactly, Menagerie's smoke test, and clear errors for bad robots."""
 
 import dataclasses
+import pathlib
 
 import mujoco
 import numpy as np
@@ -170,3 +171,24 @@ def test_mujoco_batch_equals_single_runs():
         np.testing.assert_array_equal(single.pose[0], batch.pose[i])
         np.testing.assert_array_equal(single.wheel_speeds[0], batch.wheel_speeds[i])
         np.testing.assert_array_equal(single.snapshot()[0], batch.snapshot()[i])
+
+
+def test_the_remembered_compile_is_keyed_by_every_file_it_reads(tmp_path):
+    """An asset named in the main file is looked for in an asset folder an included file sets; a
+    cube texture's six files and a file attached as a model count too."""
+    import xml.etree.ElementTree as ElementTree
+
+    from ddmr_mj.mj.loading import _file_stamps
+
+    (tmp_path / "meshes").mkdir()
+    for name in ("meshes/wheel.obj", "meshes/right.png", "sub.xml", "inner.xml"):
+        (tmp_path / name).write_text("<mujoco/>" if name.endswith(".xml") else "v 0 0 0\n")
+    (tmp_path / "sub.xml").write_text('<mujoco><include file="inner.xml"/></mujoco>')
+    (tmp_path / "robot.xml").write_text('<mujoco><compiler meshdir="meshes" texturedir="meshes"/></mujoco>')
+    main = tmp_path / "scene.xml"
+    main.write_text(
+        '<mujoco><include file="robot.xml"/><asset><mesh file="wheel.obj"/>'
+        '<texture type="cube" fileright="right.png"/><model name="s" file="sub.xml"/></asset></mujoco>'
+    )
+    stamped = {pathlib.Path(name).name for name, _, _ in _file_stamps(main, ElementTree.parse(main).getroot())}
+    assert stamped == {"scene.xml", "robot.xml", "sub.xml", "inner.xml", "wheel.obj", "right.png"}

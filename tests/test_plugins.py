@@ -190,3 +190,31 @@ def test_an_installed_plugin_appears_by_name(monkeypatch):
     monkeypatch.setattr(importlib.metadata, "entry_points", lambda group: [point] if group == point.group else [])
     assert installed_controllers() == {"dfl": "ddmr_mj_dfl:make"}
     assert load_factory("dfl") is importlib.import_module("ddmr_mj_dfl").make
+
+
+def test_a_class_or_a_partial_declares_settings_as_a_function_does_and_a_run_id_reads_their_values(plugin_folder):
+    """The settings annotation is read from a class's __init__ and a partial's function; the same
+    values written differently ("1", "1.0") are the same runs of a sweep."""
+    from ddmr_mj.core.config import FeasibleConfig, SweepConfig
+    from ddmr_mj.core.plugins import controller_settings
+    from ddmr_mj.core.sweep_plan import plan_runs
+
+    as_class = WITH_SETTINGS.replace(
+        "def make(robot, period, settings: Settings | None = None):\n    return Controller()\n", ""
+    )
+    as_class = as_class.replace(
+        "class Controller:",
+        "class make:\n    def __init__(self, robot, period, settings: Settings | None = None):\n        pass",
+    )
+    (plugin_folder / "plugin.py").write_text(textwrap.dedent(as_class))
+    assert controller_settings("plugin:make", {"gain": "2"}).gain == 2.0
+    (plugin_folder / "partial.py").write_text(
+        textwrap.dedent(WITH_SETTINGS) + "import functools\nmade = functools.partial(make)\n"
+    )
+    assert controller_settings("partial:made", {"gain": "3"}).gain == 3.0
+
+    def ids(value: str) -> list[str]:
+        feasible = FeasibleConfig(controllers=("plugin:make",), controller_settings=(f"plugin:make.gain={value}",))
+        return [run.run_id for run in plan_runs(SweepConfig(seeds=1, feasible=feasible))]
+
+    assert ids("1") == ids("1.0") != ids("2")

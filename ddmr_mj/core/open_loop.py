@@ -66,16 +66,16 @@ def default_torque_scale(params, com_height: float | None = None, support: tuple
     if com_height is not None and com_height > 0:
         m_c, a, m = params.chassis_mass, params.com_offset, params.total_mass
         if support is None:
-            holding = m_c * abs(a)
-        else:
+            holding = m_c * g * abs(a)  # [N m], the moment of the weight that holds the robot down
+        else:  # written so that an edge at 0 gives the bits m_c g |a| gives
             rear, front = min(support[0], 0.0), max(support[1], 0.0)
-            holding = min(m_c * a - m * rear, m * front - m_c * a)
+            holding = min(m_c * g * a - m * g * rear, m * g * front - m_c * g * a)
             if not holding > 0:
                 raise DdmrError(
                     f"the robot's weight acts outside what it stands on (from {rear:g} to {front:g} m along "
                     f"its heading, the chassis' COM at {a:g} m): it cannot stand on its wheels and castors"
                 )
-        tipping = g * holding / (m * com_height + 2 * params.wheel_spin_inertia / radius)
+        tipping = holding / (m * com_height + 2 * params.wheel_spin_inertia / radius)
         effective_mass = m + 2 * params.wheel_spin_inertia / radius**2
         limit = min(limit, 0.5 * effective_mass * tipping * radius)
     return limit / 3.0

@@ -24,6 +24,7 @@ one line naming the setting), and :func:`make_controller` hands the factory the 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib
 import importlib.metadata
 import inspect
@@ -110,7 +111,7 @@ def settings_class(spec: str, factory) -> type | None:
     if parameter is None:
         return None
     try:
-        hint = typing.get_type_hints(factory).get("settings")
+        hint = typing.get_type_hints(_annotated(factory)).get("settings")
     except Exception as error:  # an annotation that does not resolve is the plugin's
         raise DdmrError(f"controller {spec!r}: its settings annotation does not resolve: {error}") from None
     if typing.get_origin(hint) in (typing.Union, types.UnionType):
@@ -118,6 +119,18 @@ def settings_class(spec: str, factory) -> type | None:
     if not (isinstance(hint, type) and dataclasses.is_dataclass(hint)):
         raise DdmrError(f"controller {spec!r}: its keyword settings must be annotated with a dataclass, got {hint!r}")
     return hint
+
+
+def _annotated(factory):
+    """The function whose annotations a factory's parameters carry: a class's ``__init__``, a
+    partial's function, a callable object's ``__call__``, or the factory itself."""
+    if isinstance(factory, type):
+        return factory.__init__
+    if isinstance(factory, functools.partial):
+        return _annotated(factory.func)
+    if not inspect.isroutine(factory):
+        return type(factory).__call__
+    return factory
 
 
 def controller_settings(spec: str, values: dict[str, object]):

@@ -24,6 +24,7 @@ from ddmr_mj.core.controllers import INNER_LAWS
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.feasible import FEASIBLE_LAWS
 from ddmr_mj.core.params import RobotParams
+from ddmr_mj.core.plugins import controller_settings
 from ddmr_mj.core.schema import leaves, to_dict, with_overrides
 
 # Model errors: the controller's parameter that is off, by its short name.
@@ -229,7 +230,9 @@ def plan_runs(config: SweepConfig) -> list[RunSpec]:
     for point in sweep_points(config):
         at_point = with_overrides(config, dict(point))
         identity = run_identity(at_point)
-        own_settings = {spec: at_point.feasible.settings_of(spec) for spec in at_point.feasible.controllers}
+        own_settings = {
+            spec: _settings_key(spec, at_point.feasible.settings_of(spec)) for spec in at_point.feasible.controllers
+        }
         for error, reference, (cascade, law), plant in itertools.product(
             errors, config.references, _cascade_laws(config), config.plants
         ):
@@ -256,6 +259,15 @@ def plan_runs(config: SweepConfig) -> list[RunSpec]:
                         )
                     )
     return runs
+
+
+def _settings_key(spec: str, texts: dict[str, str]) -> dict:
+    """The settings given to controller ``spec`` as the values they are read as (``gain=1`` and
+    ``gain=1.0`` are the same run), for its run ids."""
+    if not texts:
+        return {}
+    values = to_dict(controller_settings(spec, texts))
+    return {name: values[name] for name in sorted(texts)}
 
 
 def _cascade_laws(config: SweepConfig) -> list[tuple[str, str]]:

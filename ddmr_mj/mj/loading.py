@@ -77,7 +77,7 @@ def load_robot(
     except TypeError:  # a list among the settings: compiled afresh, not remembered
         compiled, changes = _compile(path, wheels, settings)
     else:
-        compiled, changes = _compiled(path.resolve(), _file_stamps(path, root), wheels, settings)
+        compiled, changes = _compiled(path, _file_stamps(path, root), wheels, settings)
     return RobotModel(copy.copy(compiled), path, wheels, changes=changes)
 
 
@@ -111,32 +111,38 @@ def _compile(path: pathlib.Path, wheels: tuple[str, str], settings: ModelSetting
 
 
 def _file_stamps(path: pathlib.Path, root: ElementTree.Element) -> tuple:
-    """(file, modification time [ns], size [B]) of the MJCF file, of each file it includes (recursively)
-    and of each asset file any of them names: what a compile of ``path`` reads. MuJoCo resolves an
-    include against the main file's folder, an asset against it or the compiler's asset folders."""
-    folder, stamps, seen = path.parent, [], set()
-    pending, asset_folders = [(path, root)], {""}
-    while pending:
-        source, element = pending.pop()
-        stamps.append(_stamp(source))
-        for compiler in element.iter("compiler"):
-            asset_folders.update(compiler.get(key, "") for key in ("assetdir", "meshdir", "texturedir"))
+    """(file, modification time [ns], size [B]) of each file a compile of ``path`` reads: the MJCF
+    file, every file it includes or attaches as a model (recursively), and every asset file any of
+    them names (``file``, and a cube texture's ``fileright`` ... ``fileback``). MuJoCo resolves these
+    against the main file's folder, an asset also against the compiler's asset folders, which any of
+    the files may set (so every file is read before any asset is looked for)."""
+    folder, documents, seen = path.parent, [(path, root)], {path}
+    for _, element in documents:  # grows as includes are found
         for node in element.iter():
             name = node.get("file")
-            if not name:
+            included = folder / name if name and node.tag in ("include", "model") else None
+            if included is None or included in seen or not included.is_file():
                 continue
-            if node.tag == "include":
-                included = folder / name
-                if included not in seen and included.is_file():
-                    seen.add(included)
-                    try:
-                        pending.append((included, ElementTree.parse(included).getroot()))
-                    except ElementTree.ParseError:
-                        stamps.append(_stamp(included))  # MuJoCo will say what is wrong with it
-            else:
-                stamps += [
-                    _stamp(folder / base / name) for base in sorted(asset_folders) if (folder / base / name).is_file()
-                ]
+            seen.add(included)
+            try:
+                documents.append((included, ElementTree.parse(included).getroot()))
+            except ElementTree.ParseError:
+                documents.append((included, ElementTree.Element("mujoco")))  # MuJoCo will say what is wrong
+    asset_folders = {""} | {
+        compiler.get(key, "")
+        for _, element in documents
+        for compiler in element.iter("compiler")
+        for key in ("assetdir", "meshdir", "texturedir")
+    }
+    stamps = [_stamp(source) for source, _ in documents]
+    for _, element in documents:
+        for node in element.iter():
+            if node.tag in ("include", "model"):
+                continue
+            for key, name in node.attrib.items():
+                if key.startswith("file") and name:
+                    candidates = (folder / base / name for base in sorted(asset_folders))
+                    stamps += [_stamp(candidate) for candidate in candidates if candidate.is_file()]
     return tuple(stamps)
 
 

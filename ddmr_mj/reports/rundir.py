@@ -189,10 +189,13 @@ MOVED = {("outer", "lateral_gain"): "corrected"}  # k_y, among the outer laws' s
 
 
 def _moved_fields(tree):
-    """The saved configuration ``tree`` with each field of :data:`MOVED` where this version keeps it."""
+    """The saved configuration ``tree`` with each field of :data:`MOVED` where this version keeps it,
+    also where a sweep's ``vary`` names it (``outer.lateral_gain=...``)."""
     if not isinstance(tree, dict):
         return tree
     out = {key: _moved_fields(value) for key, value in tree.items()}
+    if isinstance(out.get("vary"), list):
+        out["vary"] = [_moved_path(text) if isinstance(text, str) else text for text in out["vary"]]
     for (section, field), subsection in MOVED.items():
         table = out.get(section)
         if isinstance(table, dict) and field in table and isinstance(table.get(subsection, {}), dict):
@@ -202,3 +205,11 @@ def _moved_fields(tree):
             table[subsection] = moved
             out[section] = table
     return out
+
+
+def _moved_path(text: str) -> str:
+    """``SECTION.FIELD=VALUES`` with a field of :data:`MOVED` written where it is now."""
+    for (section, field), subsection in MOVED.items():
+        if text.startswith(f"{section}.{field}="):
+            return f"{section}.{subsection}.{field}=" + text.partition("=")[2]
+    return text
