@@ -20,7 +20,7 @@ from ddmr_mj.core.disturbance import DisturbanceConfig
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.feasible import FEASIBLE_LAWS, BoundedLawSettings, GovernorSettings
 from ddmr_mj.core.plant import MAX_VALUE
-from ddmr_mj.core.plugins import load_factory, settings_by_controller
+from ddmr_mj.core.plugins import controller_settings_field, load_factory, settings_by_controller
 from ddmr_mj.core.references import REFERENCES, ReferenceConfig
 from ddmr_mj.core.schema import setting
 
@@ -81,17 +81,6 @@ def _check_names(kind: str, names: tuple[str, ...], registry, *, allow_none: boo
         raise DdmrError(f"give at least one {kind}")
     for name in names:
         registry.check(name)
-
-
-def controller_settings_field():
-    """The ``--controller-set`` field of a configuration that runs controllers of yours (each entry
-    SPEC.FIELD=VALUE, read by :func:`~ddmr_mj.core.plugins.settings_by_controller`)."""
-    return setting(
-        (),
-        "a setting of a controller of yours, SPEC.FIELD=VALUE (its factory's settings dataclass; repeat for several)",
-        flag="--controller-set",
-        repeat=True,
-    )
 
 
 @dataclasses.dataclass(frozen=True)

@@ -36,7 +36,7 @@ import numpy as np
 from ddmr_mj.core.contract import ControlledRobot, Observation, control_step
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.plant import BAD_TORQUE
-from ddmr_mj.core.schema import coerce
+from ddmr_mj.core.schema import coerce, setting
 
 ENTRY_POINT_GROUP = "ddmr_mj.controllers"
 
@@ -189,6 +189,17 @@ def settings_by_controller(entries: tuple[str, ...], controllers: tuple[str, ...
     for spec, values in found.items():
         controller_settings(spec, values)
     return found
+
+
+def controller_settings_field():
+    """The ``--controller-set`` field of a configuration that runs controllers of yours (each entry
+    SPEC.FIELD=VALUE, read by :func:`settings_by_controller`)."""
+    return setting(
+        (),
+        "a setting of a controller of yours, SPEC.FIELD=VALUE (its factory's settings dataclass; repeat for several)",
+        flag="--controller-set",
+        repeat=True,
+    )
 
 
 def make_controller(spec: str, robot: ControlledRobot, period: float, settings: dict[str, object] | None = None):

@@ -35,10 +35,10 @@ import math
 
 import numpy as np
 
-from ddmr_mj.core.config import FeasibleConfig, RobotConfig, SweepConfig, controller_settings_field
+from ddmr_mj.core.config import FeasibleConfig, RobotConfig, SweepConfig
 from ddmr_mj.core.disturbance import DisturbanceConfig
 from ddmr_mj.core.errors import DdmrError
-from ddmr_mj.core.plugins import load_factory, settings_by_controller
+from ddmr_mj.core.plugins import controller_settings_field, load_factory, settings_by_controller
 from ddmr_mj.core.recorded import RECORDED_PACE, is_recorded
 from ddmr_mj.core.references import REFERENCES, ReferenceConfig
 from ddmr_mj.core.schema import setting
