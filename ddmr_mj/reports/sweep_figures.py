@@ -58,6 +58,20 @@ def _note_failures(ax, rows, laws, **match):
             )
 
 
+def _note_unmeasured(ax, rows, laws, metric, **match):
+    """Write under each law's place where its runs ended but give no value of ``metric`` (a controller
+    of yours reports no wheel-speed reference, so no wheel-speed error)."""
+    unmeasured = 0
+    for i, law in enumerate(laws):
+        values = [r[metric] for r in _ok(rows, law=law, **match)]
+        if values and not any(np.isfinite(v) for v in values):
+            unmeasured += 1
+            ax.text(i + 1, 0.5, "not measured", transform=ax.get_xaxis_transform(), ha="center", va="center",
+                    fontsize=7, color="0.4")  # fmt: skip
+    if laws and unmeasured == len(laws):
+        ax.set_yticks([])  # an axis with no value on it has no scale either
+
+
 def write_figures(folder: pathlib.Path, config, rows: list[dict], ranking: list[dict]) -> list[tuple[str, str]]:
     """Write the figures; returns (file name, caption) of each."""
     nominal = [row for row in rows if row["model_error"] == "nominal"]
@@ -79,17 +93,23 @@ def _distributions(folder, rows, laws):
         squeeze=False,
     )
     for j, (cascade, plant) in enumerate(cells):
+        ran = [
+            law
+            for law in laws
+            if any(r["cascade"] == cascade and r["plant"] == plant and r["law"] == law for r in rows)
+        ]
         for i, (metric, label) in enumerate(DISTRIBUTION_METRICS):
             ax = axes[i, j]
-            data = [[r[metric] for r in _ok(rows, cascade=cascade, plant=plant, law=law)] for law in laws]
+            data = [[r[metric] for r in _ok(rows, cascade=cascade, plant=plant, law=law)] for law in ran]
             data = [np.asarray(d, dtype=float)[np.isfinite(d)] if len(d) else np.array([np.nan]) for d in data]
-            parts = ax.boxplot(data, tick_labels=laws, patch_artist=True, widths=0.6, showfliers=True)
-            for patch, law in zip(parts["boxes"], laws):
+            parts = ax.boxplot(data, tick_labels=ran, patch_artist=True, widths=0.6, showfliers=True)
+            for patch, law in zip(parts["boxes"], ran):
                 patch.set_facecolor(LAW_COLOURS.get(law, "tab:gray"))
                 patch.set_alpha(0.6)
             if all(len(d) and np.all(d > 0) for d in data):
                 ax.set_yscale("log")
-            _note_failures(ax, rows, laws, cascade=cascade, plant=plant)
+            _note_failures(ax, rows, ran, cascade=cascade, plant=plant)
+            _note_unmeasured(ax, rows, ran, metric, cascade=cascade, plant=plant)
             if j == 0:
                 ax.set_ylabel(label, fontsize=8)
             if i == 0:
