@@ -52,6 +52,7 @@ _EXPORTS = {
     "Observation": "ddmr_mj.core.contract",
     "OuterLaw": "ddmr_mj.core.contract",
     "RobotLimits": "ddmr_mj.core.contract",
+    "RowController": "ddmr_mj.core.row_controller",
     "OuterCommand": "ddmr_mj.core.outer",
     "posture_error": "ddmr_mj.core.outer",
     "ReferenceSamples": "ddmr_mj.core.references",

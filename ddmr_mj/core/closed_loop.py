@@ -68,7 +68,8 @@ def simulate(
         progress: called with the number of steps done since the last call.
     """
     starts, disturbance = _check_inputs(plant, reference, starts, disturbance, torque_limit)
-    controller = compiled_controller(cascade) if plant.batch_size == 1 and hasattr(plant, "run_single") else None
+    one = plant.batch_size == 1 and hasattr(plant, "run_single")
+    controller = compiled_controller(cascade, 1, reference) if one else None
     if controller is not None:
         return _simulate_one(
             plant, controller, reference, starts, disturbance, torque_limit, measure_contacts, snapshot_every, progress

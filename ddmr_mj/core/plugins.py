@@ -248,9 +248,16 @@ def dry_run(spec: str, controller, obs: Observation) -> None:
     except DdmrError:
         raise
     except Exception as error:
-        raise DdmrError(f"{who} raised {type(error).__name__} at t = {obs.time:g} s: {error}") from None
+        raise DdmrError(f"{who} raised {type(error).__name__} at t = {obs.time:g} s: {one_line(error)}") from None
     if not np.all(np.isfinite(step.torque)):
         raise DdmrError(f"{who} returned a torque that is not finite at t = {obs.time:g} s")
+
+
+def one_line(error: BaseException, most: int = 400) -> str:
+    """``error``'s message on one line (a compiled step's Numba typing error spans many), at most
+    ``most`` characters."""
+    text = " ".join(str(error).split())
+    return text if len(text) <= most else text[: most - 3] + "..."
 
 
 def _signature(factory) -> str:
@@ -280,7 +287,7 @@ class GuardedController:
             try:
                 return self.controller(obs)
             except Exception as error:
-                self.failure = f"the controller raised {type(error).__name__} at t = {obs.time:g} s: {error}"
+                self.failure = f"the controller raised {type(error).__name__} at t = {obs.time:g} s: {one_line(error)}"
         return np.full((len(obs.pose), 2), np.nan)
 
     def explain(self, traces) -> None:

@@ -34,6 +34,7 @@ from ddmr_mj.core.controllers import (
 )
 from ddmr_mj.core.feasible.cascade import FeasibleCascade, feasible_step
 from ddmr_mj.core.kernels import kernel, matrix_entries
+from ddmr_mj.core.row_controller import RowController, RowLoop
 
 # The columns of a single-robot run's log (ddmr_mj.mj.single.run_steps): the state the controller
 # read, its outputs in their order, the torque applied after the limit.
@@ -187,13 +188,20 @@ class FeasibleController:
         governor._has_previous, governor.time = bool(self.clocks[0, 0]), float(self.clocks[0, 1])
 
 
-def compiled_controller(cascade, batch: int = 1) -> CascadeController | FeasibleController | None:
-    """The compiled controller of ``cascade`` for ``batch`` robots, or ``None`` where it is neither a
-    Cascade of the laws of :data:`OUTER_ROWS` and :data:`INNER_ROWS` nor a feasible cascade with a
-    compiled reference (a subclass may change what the call does: it runs its own code); ``None`` for
-    every cascade where ``NUMBA_DISABLE_JIT=1`` (the loop calls MuJoCo's C step, which needs compiled code)."""
+def compiled_controller(
+    cascade, batch: int = 1, reference=None
+) -> CascadeController | FeasibleController | RowLoop | None:
+    """The compiled controller of ``cascade`` for ``batch`` robots on ``reference`` (its
+    :class:`~ddmr_mj.core.references.ReferenceSamples`), or ``None`` where it is neither a
+    Cascade of the laws of :data:`OUTER_ROWS` and :data:`INNER_ROWS`, nor a feasible cascade with a
+    compiled reference, nor a :class:`~ddmr_mj.core.row_controller.RowController` (a subclass may
+    change what the call does: it runs its own code); ``None`` for every cascade where
+    ``NUMBA_DISABLE_JIT=1`` (the loop calls MuJoCo's C step, which needs compiled code)."""
     if numba.config.DISABLE_JIT:
         return None
+    if isinstance(cascade, RowController):  # yours, opted in: its step in the loop (ddmr_mj.mj.single.loop_for)
+        runs_its_step = type(cascade).__call__ is RowController.__call__ and reference is not None
+        return RowLoop(cascade, batch, reference) if runs_its_step else None
     if type(cascade) is FeasibleCascade:  # with a compiled reference (one sampled in Python takes the batch path)
         return FeasibleController(cascade, batch) if cascade.governor.reference.row >= 0 else None
     if type(cascade) is not Cascade:

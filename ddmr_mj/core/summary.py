@@ -236,7 +236,7 @@ def summarize(
     def record_contacts(k):
         on_contacts(k, plant.wheel_slip(), plant.wheel_normal_force())
 
-    controller = compiled_controller(cascade, plant.batch_size) if hasattr(plant, "each_robot") else None
+    controller = compiled_controller(cascade, plant.batch_size, reference) if hasattr(plant, "each_robot") else None
     if controller is not None:  # every robot's loop compiled whole, then the same records
         contacts = on_contacts if measure_contacts else None
         run_each_compiled(plant, controller, reference, starts, disturbance, torque_limit, record, contacts, progress)

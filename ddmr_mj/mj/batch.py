@@ -53,7 +53,7 @@ from ddmr_mj.mj.plant import INSTABILITY_WARNINGS, engine_error, instability
 from ddmr_mj.mj.pose import axle_position, frame, place_robot, position_and_heading, unwrap_yaw
 from ddmr_mj.mj.robot import RobotModel
 from ddmr_mj.mj.settings import CONTACT_SENSORS, SENSOR_SIDES, contact_sensor_name
-from ddmr_mj.mj.single import DONE, ENGINE_ERROR, REFUSED_TORQUE, run_steps
+from ddmr_mj.mj.single import DONE, ENGINE_ERROR, REFUSED_TORQUE, loop_for
 
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _CONTROL = mujoco.mjtState.mjSTATE_CTRL.value | mujoco.mjtState.mjSTATE_QFRC_APPLIED.value
@@ -330,7 +330,7 @@ class EachRobot:
             per_robot,
             float(torque_limit),
         )
-        self.steps = len(reference_pose)
+        self.steps, self._run_steps = len(reference_pose), loop_for(controller)
         controller.prepare(np.column_stack([plant.pose, plant.wheel_speeds]))
         self._watched = np.array(INSTABILITY_WARNINGS)
         constants = (tuple(int(w.dof) for w in plant.robot.wheels), tuple(int(a) for a in plant._ctrl_columns))
@@ -362,7 +362,7 @@ class EachRobot:
         seen, k = np.zeros(len(self._watched), np.int32), begin
         sensors[:] = np.nan  # what no step measures stays NaN: the last sample, and from a stop on
         while k < end:
-            k, event = run_steps(
+            k, event = self._run_steps(
                 k, end, self.steps - 1, begin, arguments, reference_pose, reference_velocity, disturbance[i],
                 limit, log, _NO_SNAPSHOTS, 0, robot, seen, state, guard.arguments, data.sensordata, sensors,
                 self._watched,

@@ -20,7 +20,7 @@ from ddmr_mj.core.plant import BAD_TORQUE, MAX_VALUE, as_batch, mark_diverged, t
 from ddmr_mj.mj.native import StepGuard
 from ddmr_mj.mj.pose import axle_position, frame, place_robot, pose_of_qpos, poses_of_qpos, unwrap_yaw
 from ddmr_mj.mj.robot import RobotModel
-from ddmr_mj.mj.single import DONE, ENGINE_ERROR, REFUSED_TORQUE, WARNED, run_steps
+from ddmr_mj.mj.single import DONE, ENGINE_ERROR, REFUSED_TORQUE, WARNED, loop_for
 
 INSTABILITY_WARNINGS = tuple(
     int(w)
@@ -295,7 +295,7 @@ class MujocoPlant:
         snapshots = np.zeros((1, self.model.nq)) if snapshots is None else snapshots
         state, no_sensors = np.empty(5), np.empty((0, self.model.nsensordata))
         controller.prepare(np.array([self.single_state()]))
-        arguments = controller.arguments(0)
+        arguments, run_steps = controller.arguments(0), loop_for(controller)
         k = reported = 0
         try:
             while k < steps:

@@ -9,12 +9,19 @@ itself called through :class:`~ddmr_mj.mj.native.StepGuard`: the same bits as th
 (``tests/test_single.py``, ``tests/test_summary.py``).
 
 The controller is :func:`~ddmr_mj.core.single.controller_step` with the ``arguments`` of a
-:class:`~ddmr_mj.core.single.CompiledController`'s robot, its state in their arrays.
+:class:`~ddmr_mj.core.single.CompiledController`'s robot, its state in their arrays; for a
+controller of yours that brings its own compiled step (a ``loop_step``: a
+:class:`~ddmr_mj.core.row_controller.RowController`), :func:`loop_for` gives this same loop's code
+compiled with that step in place of ``controller_step``.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+import types
+
+import numba
 
 from ddmr_mj.core.kernels import NAN, clip, kernel
 from ddmr_mj.core.plant import MAX_VALUE
@@ -99,3 +106,19 @@ def _moved(counts, seen, watched) -> bool:
         if counts[watched[j]] != seen[j]:
             return True
     return False
+
+
+def loop_for(controller):
+    """:func:`run_steps` for ``controller`` (a :class:`~ddmr_mj.core.single.CompiledController`):
+    the cached loop of the built-in cascades, or for one with its own ``loop_step`` the same code
+    compiled around that step (once per step and process; not cached on disk, the step being in it)."""
+    step = getattr(controller, "loop_step", None)
+    return run_steps if step is None else _run_steps_around(step)
+
+
+@functools.cache
+def _run_steps_around(step):
+    source = run_steps.py_func
+    names = dict(source.__globals__, controller_step=step)
+    code = types.FunctionType(source.__code__, names, source.__name__, source.__defaults__, source.__closure__)
+    return numba.njit(nogil=True)(code)
