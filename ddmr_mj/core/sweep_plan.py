@@ -80,11 +80,17 @@ NOT_IN_A_RUN = (
 )  # fmt: skip
 
 
+# --vary feasible.controller_settings.SPEC.FIELD=V1,V2: one setting of a controller of yours, the others
+# as --controller-set gives them.
+SETTING_PREFIX = "feasible.controller_settings."
+
+
 def parse_vary(config: SweepConfig) -> list[tuple[str, list[str]]]:
     """(dotted field, values) of each ``--vary``, checked against the configuration's fields.
 
     Values are separated by commas, or by semicolons for a field that holds several numbers
-    (``contact.solref=0.02,1;0.004,1``).
+    (``contact.solref=0.02,1;0.004,1``). A setting of a controller of yours is reached by its
+    dotted path, :data:`SETTING_PREFIX` + ``SPEC.FIELD`` (see :func:`point_overrides`).
     """
     import typing
 
@@ -92,28 +98,54 @@ def parse_vary(config: SweepConfig) -> list[tuple[str, list[str]]]:
     parsed, seen = [], set()
     for text in config.vary:
         field, sep, values = text.partition("=")
-        field = field.strip().replace("-", "_")
+        field = field.strip()
+        setting = field.startswith(SETTING_PREFIX)
+        field = field if setting else field.replace("-", "_")
         if not sep or not values.strip():
             raise DdmrError(f"--vary {text!r}: write FIELD=V1,V2,...")
-        if field not in kinds:
+        if field not in kinds and not setting:
             raise DdmrError(f"--vary {text!r}: no config field {field!r}")
         if field in PLAN_FIELDS:
             raise DdmrError(f"--vary {text!r}: {field} defines which runs the sweep has; give it as its own flag")
         if field in seen:
             raise DdmrError(f"--vary {text!r}: {field} is varied twice")
+        whole = SETTING_PREFIX.rstrip(".")
+        if (setting and whole in seen) or (field == whole and any(f.startswith(SETTING_PREFIX) for f in seen)):
+            raise DdmrError(f"--vary {text!r}: vary {whole} as a whole or its settings one by one, not both")
         seen.add(field)
-        kind = kinds[field]
+        kind = kinds.get(field, str)
         several = "tuple" in str(kind) or any(typing.get_origin(a) is tuple for a in typing.get_args(kind))
-        values = [v.strip() for v in values.split(";" if several else ",")]
+        values = [v.strip() for v in values.split(";" if several and not setting else ",")]
         if len(set(values)) != len(values):
             raise DdmrError(f"--vary {text!r}: a value is given twice")
         for value in values:
-            try:
-                with_overrides(config, {field: value})  # a bad value fails here, before any run
+            try:  # a bad value fails here, before any run
+                at_point = with_overrides(config, point_overrides(config, ((field, value),)))
+                if setting:
+                    spec = field[len(SETTING_PREFIX) :].rpartition(".")[0]
+                    controller_settings(spec, at_point.feasible.settings_of(spec))
             except DdmrError as error:
                 raise DdmrError(f"--vary {text!r}: {error}") from None
         parsed.append((field, values))
     return parsed
+
+
+def point_overrides(config: SweepConfig, point) -> dict[str, object]:
+    """The overrides (:func:`~ddmr_mj.core.schema.with_overrides`) of a sweep point ((field, value
+    text), ...): a varied setting of a controller of yours (:data:`SETTING_PREFIX` +
+    ``SPEC.FIELD``) joins the settings ``--controller-set`` gives, in place of that setting's value
+    there."""
+    overrides, entries = {}, None
+    for field, value in point:
+        if not field.startswith(SETTING_PREFIX):
+            overrides[field] = value
+            continue
+        entry = field[len(SETTING_PREFIX) :]
+        entries = list(config.feasible.controller_settings if entries is None else entries)
+        entries = [given for given in entries if given.partition("=")[0].strip() != entry] + [f"{entry}={value}"]
+    if entries is not None:
+        overrides[SETTING_PREFIX.rstrip(".")] = tuple(entries)
+    return overrides
 
 
 def sweep_points(config: SweepConfig) -> list[tuple[tuple[str, str], ...]]:
@@ -228,7 +260,7 @@ def plan_runs(config: SweepConfig) -> list[RunSpec]:
     seeds, _ = seed_sequences(config)
     runs = []
     for point in sweep_points(config):
-        at_point = with_overrides(config, dict(point))
+        at_point = with_overrides(config, point_overrides(config, point))
         identity = run_identity(at_point)
         own_settings = {
             spec: _settings_key(spec, at_point.feasible.settings_of(spec)) for spec in at_point.feasible.controllers

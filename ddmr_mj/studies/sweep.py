@@ -25,7 +25,14 @@ from ddmr_mj.core.plugins import make_controller
 from ddmr_mj.core.references import sample_reference
 from ddmr_mj.core.schema import from_dict, with_overrides
 from ddmr_mj.core.summary import INDEX_NAMES, SIGNALS, RunSummaries, summarize
-from ddmr_mj.core.sweep_plan import BatchTask, RunSpec, controller_params, parse_model_error, seed_sequences
+from ddmr_mj.core.sweep_plan import (
+    BatchTask,
+    RunSpec,
+    controller_params,
+    parse_model_error,
+    point_overrides,
+    seed_sequences,
+)
 from ddmr_mj.mj.analysis import controlled_robot, extended_terms, grip_torque, settled, tyre_friction, wheel_contacts
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.settings import ModelSettings
@@ -94,7 +101,7 @@ def check_controllers(config: SweepConfig, robot, grip: np.ndarray) -> None:
 
 def sweep_point(config: SweepConfig, run: RunSpec) -> SweepConfig:
     """The configuration of ``run``'s point: its ``vary`` values applied."""
-    return with_overrides(config, dict(run.point)) if run.point else config
+    return with_overrides(config, point_overrides(config, run.point)) if run.point else config
 
 
 def plant_settings(config: SweepConfig) -> ModelSettings:
