@@ -10,6 +10,7 @@ from test_registry import ROOT  # the checkout's root
 from test_sweep import _same  # row for row, value for value, NaN equal to NaN
 
 from ddmr_mj.cli import run_main
+from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.plugins import installed_controllers, load_factory
 
 EXAMPLE = ROOT / "examples" / "ddmr-mj-dfl" / "src"
@@ -136,15 +137,44 @@ def test_a_plugin_that_breaks_mid_run_is_a_failed_row_and_the_others_go_on(plugi
     (plugin_folder / "nan_later.py").write_text(
         TEMPLATE.format(body="        return np.full((len(obs.pose), 2), np.nan if obs.time > 0.1 else 0.0)")
     )
-    rows = _sweep(plugin_folder, "serial", "--controller", "plugin:make", "--controller", "nan_later:make")
+    (plugin_folder / "compiled.py").write_text(COMPILED_BREAKING)  # the same two, on the compiled loops
+    laws = ("plugin:make", "nan_later:make", "compiled:raising", "compiled:nan_later")
+    rows = _sweep(plugin_folder, "serial", *(f"--controller={law}" for law in laws))
     by_law = {}
     for row in rows:
         by_law.setdefault(row["law"], []).append(row)
-    assert {row["status"] for row in by_law["plugin:make"]} == {"error"}
-    assert all("RuntimeError: lost the map" in row["reason"] for row in by_law["plugin:make"])
-    assert {row["status"] for row in by_law["nan_later:make"]} == {"diverged"}
-    assert all("torque asked for was not finite" in row["reason"] for row in by_law["nan_later:make"])
+    for law in ("plugin:make", "compiled:raising"):
+        assert {row["status"] for row in by_law[law]} == {"error"}, law
+        assert all("RuntimeError: lost the map" in row["reason"] for row in by_law[law]), law
+    for law in ("nan_later:make", "compiled:nan_later"):
+        assert {row["status"] for row in by_law[law]} == {"diverged"}, law
+        assert all("torque asked for was not finite" in row["reason"] for row in by_law[law]), law
+        assert {row["plant"] for row in by_law[law]} == {"analytic", "mujoco"}
     assert {row["status"] for row in by_law["gftsmc"]} == {"ok"}  # the built-in runs went on
+
+
+COMPILED_BREAKING = """
+import numba
+import ddmr_mj as dd
+
+@numba.njit
+def raising_step(time, x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, dv_d, domega_d, gains, memory):
+    if time > 0.1:
+        raise RuntimeError("lost the map")
+    return 0.0, 0.0
+
+@numba.njit
+def nan_step(time, x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, dv_d, domega_d, gains, memory):
+    return (gains[0], gains[0]) if time > 0.1 else (0.0, 0.0)
+
+def raising(robot, period):
+    return dd.RowController(raising_step)
+
+def nan_later(robot, period):
+    controller = dd.RowController(nan_step, [0.0])
+    controller.gains[0] = float("nan")  # after the constructor's check: NaN from t > 0.1 s on
+    return controller
+"""
 
 
 def _sweep(folder: pathlib.Path, executor: str, *argv: str) -> list[dict]:
@@ -218,3 +248,41 @@ def test_a_class_or_a_partial_declares_settings_as_a_function_does_and_a_run_id_
         return [run.run_id for run in plan_runs(SweepConfig(seeds=1, feasible=feasible))]
 
     assert ids("1") == ids("1.0") != ids("2")
+
+
+def test_one_setting_of_yours_is_varied_by_its_dotted_path_the_others_held(plugin_folder):
+    """``--vary feasible.controller_settings.SPEC.FIELD=A,B``: one point per value, each with the
+    settings ``--controller-set`` gives and that one in place; a bad value is one line before any run."""
+    from ddmr_mj.core.config import FeasibleConfig, SweepConfig
+    from ddmr_mj.core.sweep_plan import parse_vary, plan_runs, sweep_points
+    from ddmr_mj.studies.sweep import sweep_point
+
+    (plugin_folder / "plugin.py").write_text(
+        WITH_SETTINGS.replace("gain: float = 1.0", "gain: float = 1.0\n    speed: float = 1.0")
+    )
+    given = ("plugin:make.speed=3", "plugin:make.gain=5")
+
+    def sweep(*vary):
+        feasible = FeasibleConfig(controllers=("plugin:make",), controller_settings=given)
+        return SweepConfig(seeds=1, feasible=feasible, vary=vary)
+
+    config = sweep("feasible.controller_settings.plugin:make.gain=1,2")
+    points = sweep_points(config)
+    assert points == [(("feasible.controller_settings.plugin:make.gain", "1"),),
+                      (("feasible.controller_settings.plugin:make.gain", "2"),)]  # fmt: skip
+    runs = plan_runs(config)
+    settings = {sweep_point(config, run).feasible.settings_of("plugin:make")["gain"] for run in runs}
+    assert settings == {"1", "2"}
+    assert {sweep_point(config, run).feasible.settings_of("plugin:make")["speed"] for run in runs} == {"3"}
+    ids = {run.run_id for run in runs if run.law == "plugin:make"}
+    assert len(ids) == len([run for run in runs if run.law == "plugin:make"])  # each point its own runs
+    for vary, fragment in [
+        (("feasible.controller_settings.plugin:make.gain=1,fast",), "setting gain must be a number, got 'fast'"),
+        (("feasible.controller_settings.plugin:make.pace=1,2",), "has no setting 'pace'"),
+        (("feasible.controller_settings.other:make.gain=1,2",), "for a controller given with --controller"),
+        (("feasible.controller_settings=plugin:make.gain=1;plugin:make.gain=2",
+          "feasible.controller_settings.plugin:make.speed=1,2"), "as a whole or its settings one by one, not both"),
+    ]:  # fmt: skip
+        with pytest.raises(DdmrError) as error:
+            parse_vary(sweep(*vary))
+        assert fragment in str(error.value) and "\n" not in str(error.value), (vary, error.value)
