@@ -6,10 +6,12 @@ Prints, and writes to bench.json in its run folder, one JSON object on its last 
 raw_step_us (a plain mj_step loop), rollout_step_us (open-loop mujoco.rollout, all cores, per
 robot-step), closed_loop_step_us (one closed-loop MuJoCo run with the cascade and full traces, per
 step), feasible_step_us (the same with the feasible GFTSMC cascade under the motor limit, less its
-planned join) and feasible_join_ms (that join, once a run), batch_step_us (the closed-loop MuJoCo
+planned join) and feasible_join_ms (that join, once a run), row_controller_step_us and
+stepwise_controller_step_us (a controller of yours, Kanayama's law as a ddmr_mj.RowController, on
+the compiled loop and called a step at a time), batch_step_us (the closed-loop MuJoCo
 batch of 256 on mujoco.rollout, all cores, per robot-step), analytic_step_us (the analytic plant,
-batch of 1024, per robot-step), the ratios closed_loop_over_raw, feasible_over_raw and
-batch_over_rollout, sweep_runs_per_s (a 200-run sweep of 10 s runs, end to end), and
+batch of 1024, per robot-step), the ratios closed_loop_over_raw, feasible_over_raw,
+batch_over_rollout and stepwise_over_row_controller, sweep_runs_per_s (a 200-run sweep of 10 s runs, end to end), and
 sweep_over_rollout_paper / sweep_over_rollout_feasible (each cascade's 1000-run MuJoCo sweep, 10^7
 robot-steps, end to end, over open-loop rollout of as many robot-steps at rest), sweep_over_replay_*
 (the same sweep over open-loop rollout of its own robot-steps: 64 of its runs replayed from their

@@ -10,6 +10,7 @@ Nothing here writes a file.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import time
 
@@ -17,6 +18,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from ddmr_mj.core import kernels
 from ddmr_mj.core.analytic import AnalyticPlant
 from ddmr_mj.core.budget import sample_count
 from ddmr_mj.core.closed_loop import simulate
@@ -26,6 +28,7 @@ from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.feasible import FEASIBLE_LAWS
 from ddmr_mj.core.references import sample_reference
+from ddmr_mj.core.row_controller import RowController
 from ddmr_mj.core.summary import summarize
 from ddmr_mj.mj.analysis import grip_torque, tyre_friction
 from ddmr_mj.mj.batch import _CONTROL, RolloutPlant
@@ -55,6 +58,7 @@ RATIOS = {
     "closed_loop_over_raw": ("closed_loop_step_us", "raw_step_us"),
     "feasible_over_raw": ("feasible_step_us", "raw_step_us"),
     "batch_over_rollout": ("batch_step_us", "rollout_step_us"),
+    "stepwise_over_row_controller": ("stepwise_controller_step_us", "row_controller_step_us"),
 }
 
 
@@ -139,6 +143,44 @@ def feasible_step_us(robot, limits, steps: int) -> tuple[float, float]:
     return (time.perf_counter() - begin - join) / steps * 1e6, join * 1e3
 
 
+@kernels.kernel
+def _kanayama_step(time, x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, dv_d, domega_d, gains, memory):
+    """Kanayama's law with a P torque on the wheel-speed error: the controller of yours the bench runs."""
+    cos, sin = math.cos(theta), math.sin(theta)
+    x_e, y_e, theta_e = cos * (x_d - x) + sin * (y_d - y), -sin * (x_d - x) + cos * (y_d - y), theta_d - theta
+    v = v_d * math.cos(theta_e) + gains[0] * x_e
+    omega = omega_d + v_d * (gains[1] * y_e + gains[2] * math.sin(theta_e))
+    gain, radius, half_track = gains[5], gains[3], gains[4]
+    return gain * ((v + half_track * omega) / radius - right), gain * ((v - half_track * omega) / radius - left)
+
+
+class _StepByStep:
+    """A controller behind a wrapper, which the harness can only call a step at a time."""
+
+    def __init__(self, controller):
+        self.controller = controller
+
+    def reset(self) -> None:
+        self.controller.reset()
+
+    def __call__(self, obs):
+        return self.controller(obs)
+
+
+def row_controller_step_us(robot, steps: int, *, stepwise: bool) -> float:
+    """One closed-loop MuJoCo run of a controller of yours written as a :class:`RowController`
+    (Kanayama's law), per step, full traces: on the compiled loop, or (``stepwise``) called a step
+    at a time as any controller of yours that does not opt in is."""
+    p = robot.params
+    controller = RowController(_kanayama_step, [1.0, 10.0, 3.0, p.wheel_radius, p.half_track, 2.0])
+    reference = sample_reference("circle", duration=(steps - 1) * robot.timestep, timestep=robot.timestep)
+    disturbance = _disturbance(steps, 1, robot.timestep)
+    begin = time.perf_counter()
+    simulate(MujocoPlant(robot), _StepByStep(controller) if stepwise else controller, reference, _starts(1),
+             disturbance, torque_limit=1.0)  # fmt: skip
+    return (time.perf_counter() - begin) / steps * 1e6
+
+
 def bench(config: BenchConfig = BenchConfig()) -> dict:
     """Every figure of ``python -m experiments.bench`` (see its docstring)."""
     threads = os.cpu_count() or 1
@@ -153,6 +195,7 @@ def bench(config: BenchConfig = BenchConfig()) -> dict:
     analytic = AnalyticPlant(params, timestep=warm.timestep, batch_size=config.analytic_batch)
     limited, limits = feasible_robot()
     feasible_step_us(limited, limits, 200)
+    row_controller_step_us(warm, 200, stepwise=False), row_controller_step_us(warm, 200, stepwise=True)
     # The machine's speed drifts (a shared host, by up to 50 % over minutes): each round takes every
     # figure once, the two of a ratio close together; a ratio is the median of its rounds' ratios.
     figures: dict[str, list[float]] = {}
@@ -161,6 +204,8 @@ def bench(config: BenchConfig = BenchConfig()) -> dict:
             (("raw_step_us",), lambda: raw_step_us(warm, 5 * steps)),
             (("closed_loop_step_us",), lambda: _closed_loop(MujocoPlant(warm), params, steps, full_traces=True)),
             (("feasible_step_us", "feasible_join_ms"), lambda: feasible_step_us(limited, limits, steps)),
+            (("row_controller_step_us",), lambda: row_controller_step_us(warm, steps, stepwise=False)),
+            (("stepwise_controller_step_us",), lambda: row_controller_step_us(warm, steps, stepwise=True)),
             (("rollout_step_us",), lambda: rollout_step_us(cold, config.batch, steps, threads)),
             (("batch_step_us",), lambda: _closed_loop(batch, params, steps, full_traces=False)),
             (("analytic_step_us",), lambda: _closed_loop(analytic, params, steps // 4, full_traces=False)),
