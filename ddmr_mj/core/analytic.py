@@ -38,6 +38,7 @@ from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.friction import DryFriction, stuck_target
 from ddmr_mj.core.joint_terms import WheelJointTerms
 from ddmr_mj.core.kernels import kernel
+from ddmr_mj.core.matched import matched_rows, matched_terms
 from ddmr_mj.core.params import RobotParams, apply_2x2
 from ddmr_mj.core.plant import BAD_TORQUE, MAX_VALUE, as_batch, check_timestep, mark_diverged, torque_input
 from ddmr_mj.core.registry import Registry
@@ -49,6 +50,14 @@ CORIOLIS_MODELS = Registry(
         "derived": "c (w_r - w_l) (w_l, -w_r), c = R^3 m_c a / (4 L^2): the Lagrangian's",
         "eq10": "Eqs. (10)-(11) as printed: the same form with V = 2c",
         "eq33": "Eq. (33) as printed: V (w_r - w_l) (w_r, -w_l), which does work",
+    },
+)
+
+INTEGRATORS = Registry(
+    "integrator",
+    {
+        "rk4": "fixed-step RK4 of Eqs. (10)-(11) and (3)-(4): the paper's model, integrated accurately",
+        "mujoco": "MuJoCo's scheme at its timestep: semi-implicit Euler, rolling held at each step's start (core/matched.py)",
     },
 )
 
@@ -127,6 +136,14 @@ class AnalyticPlant:
             (:class:`~ddmr_mj.core.scrub.TyreScrub`); none is the point-contact model.
         castors: castors with friction (:class:`~ddmr_mj.core.castor.CastorDrag`); none is the
             frictionless castor of the paper's model.
+        integrator: one of :data:`INTEGRATORS`: ``"rk4"`` (the default), or ``"mujoco"``, the
+            same mechanics integrated as MuJoCo integrates them (:mod:`ddmr_mj.core.matched`;
+            its Coriolis term is the derived one, which it does not take as a term).
+        origin_offset: with ``integrator="mujoco"``, P's position (forward, left) [m] from the
+            MuJoCo base body's origin, whose position MuJoCo moves along its velocity.
+        rolling_radius: with ``integrator="mujoco"``, the radius [m] at which the tyres roll
+            (default R): MuJoCo's contact point lies midway through the tyre's sink into the
+            floor, so a tyre sunk by d rolls at R - d/2 (the gap budget's "contact sink").
     """
 
     def __init__(
@@ -139,6 +156,9 @@ class AnalyticPlant:
         joint_terms: WheelJointTerms | None = None,
         scrub: TyreScrub | None = None,
         castors: tuple[CastorDrag, ...] | CastorDrag = (),
+        integrator: str = "rk4",
+        origin_offset: tuple[float, float] = (0.0, 0.0),
+        rolling_radius: float | None = None,
     ):
         if not isinstance(batch_size, int) or batch_size < 1:
             raise DdmrError(f"batch_size must be a positive integer, got {batch_size!r}")
@@ -146,6 +166,8 @@ class AnalyticPlant:
         self.timestep = check_timestep(timestep)
         self.batch_size = batch_size
         self.coriolis = CORIOLIS_MODELS.check(coriolis)
+        self._choose_integrator(integrator, origin_offset, rolling_radius)
+        self._velocity_heading = np.zeros(batch_size)  # [rad]: where the velocity rolls (integrator "mujoco")
         self.joint_terms = WheelJointTerms() if joint_terms is None else joint_terms
         present = self.joint_terms.present
         self._damping = np.array(self.joint_terms.damping) if "damping" in present else None
@@ -176,17 +198,42 @@ class AnalyticPlant:
         self._dry_friction = (
             DryFriction(params.inverse_wheel_space_inertia, self._friction_rows, self._disks) if rows else None
         )
+        self._rk4_terms = self._terms_of_rk4()
+        self._state = np.zeros((batch_size, 5))
+        self._time = 0.0
+        self.diverged_at = np.full(batch_size, np.nan)  # [s], NaN while the state stays finite
+        self.diverged_reason: list[str | None] = [None] * batch_size
+
+    def _terms_of_rk4(self) -> tuple:
+        """:func:`_rk4_rows`'s terms: kinematics, inverse inertia, Coriolis coefficient and form, damping."""
+        params = self.params
         params_terms = (
             kernels.matrix_entries(params.forward_kinematics),
             kernels.matrix_entries(params.inverse_wheel_space_inertia),
         )
         coefficient = params.coriolis_coefficient if self.coriolis == "derived" else params.paper_coriolis_coefficient
         damping = (math.nan, math.nan) if self._damping is None else tuple(float(d) for d in self._damping)
-        self._rk4_terms = params_terms + (float(coefficient), self.coriolis == "eq33") + damping
-        self._state = np.zeros((batch_size, 5))
-        self._time = 0.0
-        self.diverged_at = np.full(batch_size, np.nan)  # [s], NaN while the state stays finite
-        self.diverged_reason: list[str | None] = [None] * batch_size
+        return params_terms + (float(coefficient), self.coriolis == "eq33") + damping
+
+    def _choose_integrator(self, integrator: str, origin_offset, rolling_radius: float | None) -> None:
+        """The integrator and, for MuJoCo's scheme, its terms (checked: one-line errors)."""
+        params = self.params
+        self.integrator = INTEGRATORS.check(integrator)
+        if self.integrator == "mujoco" and self.coriolis != "derived":
+            raise DdmrError(
+                f"integrator 'mujoco' integrates the mechanics, whose Coriolis term is the derived one, not {self.coriolis!r}"
+            )
+        offset = tuple(float(v) for v in np.asarray(origin_offset, dtype=float).reshape(-1))
+        if len(offset) != 2 or not all(math.isfinite(v) for v in offset):
+            raise DdmrError(f"origin_offset is (forward, left) [m], two finite numbers, got {origin_offset!r}")
+        self._matched_terms = matched_terms(params, offset)
+        radius = params.wheel_radius if rolling_radius is None else rolling_radius
+        if not (isinstance(radius, (int, float)) and 0 < radius <= params.wheel_radius):
+            raise DdmrError(f"rolling_radius must be in (0, R = {params.wheel_radius:g}] m, got {rolling_radius!r}")
+        if rolling_radius is not None and self.integrator != "mujoco":
+            raise DdmrError("rolling_radius is a term of the matched plant (integrator 'mujoco')")
+        half_track = params.half_track
+        self._rolling = (radius / 2, radius / 2, radius / (2 * half_track), -radius / (2 * half_track))
 
     @property
     def time(self) -> float:
@@ -209,6 +256,7 @@ class AnalyticPlant:
         self._state[:, 3:] = as_batch(
             np.zeros(2) if wheel_speeds is None else wheel_speeds, self.batch_size, 2, "wheel_speeds"
         )
+        self._velocity_heading[:] = self._state[:, 2]
         self._time = 0.0
         self.diverged_at[:] = np.nan
         self.diverged_reason = [None] * self.batch_size
@@ -227,11 +275,11 @@ class AnalyticPlant:
         if disturbance_torque is not None:
             torque = torque + as_batch(disturbance_torque, self.batch_size, 2, "disturbance_torque")
         with np.errstate(over="ignore", invalid="ignore"):  # a diverging run becomes NaN, flagged below
-            state = self._rk4(self._state, torque)
+            state, heading = self._advance(self._state, torque)
             if self._friction_rows is not None:
                 impulse = self._friction(self._state[:, 3:], state[:, 3:])
-                state = self._rk4(self._state, torque - impulse / self.timestep)
-        self._state = state
+                state, heading = self._advance(self._state, torque - impulse / self.timestep)
+        self._state, self._velocity_heading = state, heading
         self._time += self.timestep
         if bad_torque is not None:
             mark_diverged(self.diverged_at, self.diverged_reason, bad_torque, self._time, BAD_TORQUE)
@@ -249,7 +297,21 @@ class AnalyticPlant:
         target = np.where(self._soft_rows, soft, 0.0)
         return self._dry_friction.impulse(free_speeds, self._friction_limits, target) @ rows
 
-    def _rk4(self, state: np.ndarray, torque: np.ndarray) -> np.ndarray:
-        """One RK4 step of :func:`_derivative_row` for every robot (compiled: :func:`_rk4_rows`)."""
+    def _advance(self, state: np.ndarray, torque: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(state, heading at which its velocity rolls) after one step of every robot: RK4 of
+        :func:`_derivative_row` (compiled: :func:`_rk4_rows`) or MuJoCo's scheme
+        (:func:`~ddmr_mj.core.matched.matched_rows`)."""
         torque = np.ascontiguousarray(np.broadcast_to(torque, (len(state), 2)), dtype=float)
-        return _rk4_rows(state, torque, self.timestep, *self._rk4_terms)
+        if self.integrator == "rk4":
+            return _rk4_rows(state, torque, self.timestep, *self._rk4_terms), state[:, 2]
+        _, _, _, _, damping_r, damping_l = self._rk4_terms
+        return matched_rows(
+            state,
+            self._velocity_heading,
+            torque,
+            self.timestep,
+            self._rolling,
+            self._matched_terms,
+            damping_r,
+            damping_l,
+        )
