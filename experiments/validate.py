@@ -23,7 +23,7 @@ def main(argv=None) -> None:
         config_from_args(args, EXPERIMENT.config_class, EXPERIMENT.name), out=args.out
     )
     worst = max(row["position_gap_fraction"] for row in payload["profiles"].values())
-    print(f"worst open-loop gap {worst * 100:.3f} % of path length; report: {folder / 'validation.md'}")
+    print(f"worst open-loop gap {worst * 100:.4f} % of path length; report: {folder / 'validation.md'}")
 
 
 if __name__ == "__main__":

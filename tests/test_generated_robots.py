@@ -390,7 +390,7 @@ def test_cylinder_tyre_robot_validates_with_its_scrub(design):
     with tempfile.TemporaryDirectory() as folder:
         robot = load_robot(_write(design, folder), wheels=design.names.wheels)
     result = validate(robot, duration=DURATION)
-    assert result.headline == "extended"
+    assert result.physics == "extended"
     assert any(line.startswith("tyre scrub:") for line in result.extended_terms)
     assert all(math.isfinite(row["position_gap_fraction"]) for row in result.rows[result.headline])
 

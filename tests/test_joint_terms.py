@@ -21,7 +21,7 @@ from ddmr_mj.core.scrub import TyreScrub
 from ddmr_mj.mj.analysis import castor_drags, settled, tyre_scrub
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.plant import MujocoPlant
-from ddmr_mj.studies.validation import EXTENDED, validate
+from ddmr_mj.studies.validation import EXTENDED, MATCHED, validate
 
 BAR = 0.005
 WHEELS = ("right_wheel", "left_wheel")
@@ -91,11 +91,13 @@ def test_each_term_is_read_off_the_compiled_model(edited_scene, case):
 def test_extended_model_meets_the_bar_where_the_ideal_one_does_not(edited_scene, case):
     edit = _everything if case == "everything" else CASES[case][0]
     result = validate(load_robot(edited_scene(edit)), duration=3.0)
-    assert result.headline == EXTENDED
+    assert result.physics == EXTENDED and result.headline == MATCHED
     extended = [row["position_gap_fraction"] for row in result.rows[EXTENDED]]
     ideal = [row["position_gap_fraction"] for row in result.rows["derived"]]
+    matched = [row["position_gap_fraction"] for row in result.rows[MATCHED]]
     assert max(extended) <= BAR, (case, extended)
     assert max(ideal) > 10 * BAR, (case, ideal)
+    assert max(matched) <= BAR, (case, matched)  # its terms on MuJoCo's scheme
 
 
 def test_gain_gear_ctrlrange_forcerange_and_actuatorfrcrange_compose_to_their_intersection(edited_scene):
@@ -204,7 +206,7 @@ def test_scrub_of_cylinder_tyres_is_covered_by_the_extended_model(edited_scene):
     ]
     assert len(points) == 2 and scrub.tyre_widths == pytest.approx((max(points) - min(points),) * 2, rel=1e-6)
     result = validate(robot)
-    assert result.headline == EXTENDED and any("tyre scrub" in line for line in result.extended_terms)
+    assert result.physics == EXTENDED and any("tyre scrub" in line for line in result.extended_terms)
     extended = [row["position_gap_fraction"] for row in result.rows[EXTENDED]]
     ideal = [row["position_gap_fraction"] for row in result.rows["derived"]]
     assert max(extended) <= 0.01 < 0.1 < max(ideal), (extended, ideal)

@@ -36,9 +36,12 @@ def test_open_loop_agreement_meets_the_documented_bar(scene):
     wheels, bars = _readme_settings(scene)
     robot = load_robot(scene, wheels=wheels)
     result = validate(robot)
-    for profile, row in zip(result.profiles, result.rows[result.headline]):
+    for profile, row in zip(result.profiles, result.rows[result.physics]):  # the robot's equations on RK4
         bar = bars.get(profile.name, 0.005)
         assert row["position_gap_fraction"] <= bar, (profile.name, row["position_gap_fraction"], bar)
+    # the headline, the same equations on MuJoCo's own scheme: within 0.1 % of path on every profile
+    assert result.headline == "matched"
+    assert all(row["position_gap_fraction"] <= 0.001 for row in result.rows[result.headline]), result.rows["matched"]
 
 
 @pytest.mark.parametrize("scene", SCENES, ids=lambda p: p.parent.name)

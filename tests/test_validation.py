@@ -58,6 +58,7 @@ def test_validate_cli_writes_a_complete_run_folder(tmp_path):
         "report.html",
         "paths.png",
         "gaps.png",
+        "gap_budget.png",
         "timings.json",
     }
     report = json.loads((run / "validation.json").read_text())
@@ -69,6 +70,17 @@ def test_validate_cli_writes_a_complete_run_folder(tmp_path):
     # the headline at the top level: the model the report leads with and its worst profile
     headline = report["analytic_variants"][report["headline_model"]]
     assert report["worst_gap_percent"] == pytest.approx(100 * max(headline.values()), rel=1e-12)
+    # the gap budget: the robot's own model on RK4 is the total; on MuJoCo's scheme (the headline) it
+    # is the total less what integration explains; the listed causes explain at least 90 % of each
+    budget, physics = report["gap_budget"], report["analytic_variants"][report["physics_model"]]
+    assert report["headline_model"] == "matched" and set(budget["causes"]) == {
+        "integration", "contact sink", "contact softness", "friction creep"
+    }  # fmt: skip
+    for name, row in budget["profiles"].items():
+        assert row["total"] == physics[name] and row["gap_matched"] == headline[name]
+        assert row["total"] - row["integration"] == pytest.approx(headline[name], rel=1e-9)
+        assert row["explained_share"] >= 0.9 and row["residual"] <= 0.1 * row["total"], (name, row)
+    assert 0 < budget["tyre_sink_m"] < 1e-4
 
 
 def test_validate_cli_bad_model_leaves_nothing(tmp_path, capsys):

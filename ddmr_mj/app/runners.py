@@ -28,6 +28,7 @@ from ddmr_mj.reports.plots import law_name
 from ddmr_mj.reports.rundir import new_run_dir, write_config
 from ddmr_mj.studies.circle import CircleResult, robot_settings, run_circle, torque_limits, total_steps
 from ddmr_mj.studies.feasible import traction_limits
+from ddmr_mj.studies.gap_budget import gap_budget
 from ddmr_mj.studies.grid import grid_steps, run_grid
 from ddmr_mj.studies.references import references_steps, run_references
 from ddmr_mj.studies.smc_step import smc_step_study
@@ -272,6 +273,11 @@ def run_validation_experiment(config: ValidationConfig, *, out) -> tuple[pathlib
         write_config(run.work, "validate", config)
         result = validate(robot, duration=config.duration, torque_scale=config.torque_scale)
         structure = structural_check(robot)
+        budget = (
+            gap_budget(result, config.robot.model, config.robot.wheels, robot_settings(config))
+            if config.budget
+            else None
+        )
         study = (
             settings_study(
                 config.robot.model, wheels=config.robot.wheels, duration=config.duration, base=robot_settings(config)
@@ -279,7 +285,7 @@ def run_validation_experiment(config: ValidationConfig, *, out) -> tuple[pathlib
             if config.study
             else None
         )
-        payload = validation.write_report(run.work, result, structure, study)
+        payload = validation.write_report(run.work, result, structure, study, budget)
     return run.final, payload
 
 

@@ -202,6 +202,7 @@ class ValidationConfig:
         None, "profile torque scale [N m]; none takes a third of the friction and tipping limits", flag="--torque-scale"
     )
     study: bool = setting(True, "run the study of contact and solver settings")
+    budget: bool = setting(True, "the gap budget: each cause of the gap switched off on its own (3 more MuJoCo runs)")
 
     def __post_init__(self):
         if not self.duration > 0:

@@ -264,3 +264,27 @@ def controlled_robot(robot: RobotModel, motor_torque: float, *, grip=None, param
     grip = grip_torque(robot) if grip is None else grip
     limits = RobotLimits(motor_torque=float(motor_torque), grip_torque=float(np.min(grip)))
     return ControlledRobot(name=robot.path.stem, params=robot.params if params is None else params, limits=limits)
+
+
+def origin_offset(robot: RobotModel) -> tuple[float, float]:
+    """P's position (forward, left) [m] from the base body's origin, the point whose position
+    MuJoCo's free joint moves along its velocity (the analytic plant's ``integrator="mujoco"``)."""
+    data = mujoco.MjData(robot.model)
+    data.qpos[:] = robot.home_qpos
+    mujoco.mj_kinematics(robot.model, data)
+    rotation = data.xmat[robot.base_body_id].reshape(3, 3)
+    forward = rotation @ robot.heading
+    forward = forward[:2] / np.linalg.norm(forward[:2])
+    offset = (rotation @ robot.axle_midpoint)[:2]
+    return float(offset @ forward), float(offset @ np.array([-forward[1], forward[0]]))
+
+
+def tyre_sink(robot: RobotModel, data: mujoco.MjData | None = None) -> float:
+    """How deep the driven tyres sink into the floor at rest [m]: the mean penetration (-dist) of
+    their floor contacts once the robot stands (:func:`settled`)."""
+    data = settled(robot) if data is None else data
+    geoms = {int(g) for wheel in robot.wheels for g in wheel.collision_geoms}
+    depths = [-float(c.dist) for c in data.contact[: data.ncon] if int(c.geom1) in geoms or int(c.geom2) in geoms]
+    if not depths:
+        raise DdmrError("no tyre touches the floor at rest")
+    return float(np.mean(depths))

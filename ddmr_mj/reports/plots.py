@@ -75,6 +75,41 @@ def validation_gaps(path, names, analytic, mujoco_traces):
     return save(figure, path)
 
 
+def gap_budget(path, budget: dict):
+    """The gap budget (:func:`ddmr_mj.studies.gap_budget.gap_budget`): per profile, the total gap
+    [% of path] and the share of it each cause removes, the residual's share beside them."""
+    profiles = list(budget["profiles"])
+    parts = [*budget["causes"], "residual"]
+    figure, (totals, shares) = plt.subplots(1, 2, figsize=(11, 4.4), gridspec_kw={"width_ratios": [1, 2]})
+    rows = [budget["profiles"][name] for name in profiles]
+    places = np.arange(len(profiles))
+    total, residual = [100 * row["total"] for row in rows], [100 * abs(row["residual"]) for row in rows]
+    totals.hlines(places, residual, total, color="0.7", lw=2)
+    totals.plot(total, places, "o", color="0.3", label="total")
+    totals.plot(residual, places, "o", color="tab:red", label="residual")
+    totals.set_yticks(places, profiles)
+    totals.set_xscale("log")
+    totals.set_xlabel("gap [% of path length], log scale")
+    totals.set_title("total, and what no cause explains")
+    totals.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2)
+    height = 0.8 / len(parts)
+    for j, part in enumerate(parts):
+        values = [100 * row[part] / row["total"] if row["total"] > 0 else np.nan for row in rows]
+        positions = np.arange(len(profiles)) + (j - (len(parts) - 1) / 2) * height
+        colour = "tab:red" if part == "residual" else None
+        shares.barh(positions, values, height=height, label=part, color=colour)
+    shares.set_yticks(np.arange(len(profiles)), profiles)
+    shares.axvline(0, color="0.3", lw=0.8)
+    shares.set_xlabel("share of the total gap [%] (a cause: what switching it off removes)")
+    shares.set_title("each cause switched off on its own")
+    shares.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=len(parts))
+    for axis in (totals, shares):
+        axis.grid(alpha=0.3, axis="x")
+        axis.invert_yaxis()
+    figure.suptitle("the gap budget: MuJoCo against the robot's own Lagrange model")
+    return save(figure, path)
+
+
 def _label(plant: str, diverged_at: float) -> str:
     name = "MuJoCo" if plant == "mujoco" else "analytic"
     return name if np.isnan(diverged_at) else f"{name} (diverged at {diverged_at:.2f} s)"

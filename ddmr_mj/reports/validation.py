@@ -12,14 +12,19 @@ from ddmr_mj.reports.incidents import incident_lines, incident_rows
 from ddmr_mj.studies.validation import Validation
 
 
-def write_report(folder: pathlib.Path, result: Validation, structure: dict, study: list[dict] | None) -> dict:
-    """validation.json, validation.md and the figures, into ``folder``."""
+def write_report(
+    folder: pathlib.Path, result: Validation, structure: dict, study: list[dict] | None, budget: dict | None = None
+) -> dict:
+    """validation.json, validation.md and the figures, into ``folder``; ``budget``: the gap budget
+    (:func:`ddmr_mj.studies.gap_budget.gap_budget`), where it was measured."""
     names = [p.name for p in result.profiles]
     headline = result.analytic[result.headline]
     figures = {
         "paths": plots.validation_paths(folder / "paths.png", names, headline, result.mujoco).name,
         "gaps": plots.validation_gaps(folder / "gaps.png", names, headline, result.mujoco).name,
     }
+    if budget is not None:
+        figures["gap_budget"] = plots.gap_budget(folder / "gap_budget.png", budget).name
     robot = result.robot
     timings = {"mujoco_profiles_wall_s": result.wall_time}
     if study is not None:  # a machine's measure: kept apart, so the results are the same bytes run after run
@@ -33,6 +38,7 @@ def write_report(folder: pathlib.Path, result: Validation, structure: dict, stud
         "joint_terms": dataclasses.asdict(robot.joint_terms),
         "extended_terms": result.extended_terms,
         "headline_model": result.headline,  # the analytic model the report leads with
+        "physics_model": result.physics,  # its equations on RK4 (the paper's integration, not MuJoCo's)
         "worst_gap_percent": worst,  # its worst profile [% of path length]
         "assumptions_broken": list(robot.assumptions),
         "timestep_s": robot.timestep,
@@ -50,6 +56,7 @@ def write_report(folder: pathlib.Path, result: Validation, structure: dict, stud
             model: {p.name: row["position_gap_fraction"] for p, row in zip(result.profiles, rows)}
             for model, rows in result.rows.items()
         },
+        "gap_budget": budget,
         "structure": structure,
         "study": study,
         "figures": figures,
@@ -80,9 +87,15 @@ def _markdown(payload: dict) -> str:
         "",
         f"Analytic model: `{payload['headline_model']}`"
         + (
-            " (the derived Lagrange model with the robot's own terms: " + "; ".join(payload["extended_terms"]) + ")."
-            if payload["headline_model"] == "extended"
-            else " (the derived Lagrange model; the robot adds nothing to it)."
+            " ("
+            if payload["headline_model"] != "matched"
+            else " (integrated with MuJoCo's own scheme at its timestep, "
+            "semi-implicit Euler with the rolling held at each step's start: `ddmr_mj/core/matched.py`; of "
+        )
+        + (
+            "the derived Lagrange model with the robot's own terms: " + "; ".join(payload["extended_terms"]) + ")."
+            if payload["physics_model"] == "extended"
+            else "the derived Lagrange model; the robot adds nothing to it)."
         ),
         "",
         "| profile | path length [m] | max position gap [mm] | gap / path | max heading gap [mrad] | max wheel-speed gap [rad/s] | max slip [mm/s] |",
@@ -90,16 +103,44 @@ def _markdown(payload: dict) -> str:
     ]
     for name, row in payload["profiles"].items():
         lines.append(
-            f"| {name} | {row['path_length_m']:.2f} | {row['max_position_gap_m'] * 1e3:.2f} | {percent(row['position_gap_fraction'])} | "
+            f"| {name} | {row['path_length_m']:.2f} | {row['max_position_gap_m'] * 1e3:.2f} | {percent(row['position_gap_fraction'], 4)} | "
             f"{row['max_heading_gap_rad'] * 1e3:.2f} | {row['max_wheel_speed_gap_rad_s']:.3f} | {row['max_wheel_slip_m_s'] * 1e3:.2f} |"
         )
     lines += ["", "![paths](paths.png)", "", "![gaps](gaps.png)", ""]
+    lines += _budget_lines(payload)
     lines += incident_lines(payload["incidents"])
     lines += _structure_lines(payload)
     lines += _robot_lines(payload)
     if payload["study"]:
         lines += _study_lines(payload["study"])
     return "\n".join(lines) + "\n"
+
+
+def _budget_lines(payload: dict) -> list[str]:
+    budget = payload["gap_budget"]
+    if budget is None:
+        return []
+    physics = payload["physics_model"]
+    causes = list(budget["causes"])
+    lines = [
+        "## The gap, explained",
+        "",
+        f"The total is the gap of the robot's own model (`{physics}`) on RK4 against MuJoCo as the file sets it up. "
+        "Each cause is switched off on its own and the gap measured again; a cause's column is the gap that "
+        "removes (negative: switching it off added some), the residual is the gap with every cause off at once "
+        "(`ddmr_mj/studies/gap_budget.py`):",
+        "",
+    ]
+    lines += [f"- **{name}**: {what}" for name, what in budget["causes"].items()]
+    lines += [
+        "",
+        "| profile | total | " + " | ".join(causes) + " | residual | explained |",
+        "|---|---|" + "---|" * len(causes) + "---|---|",
+    ]
+    for name, row in budget["profiles"].items():
+        cells = [percent(row[c], 4) for c in ("total", *causes, "residual")]
+        lines.append(f"| {name} | " + " | ".join(cells) + f" | {row['explained_share']:.0%} |")
+    return lines + ["", "![gap budget](gap_budget.png)", ""]
 
 
 def _structure_lines(payload: dict) -> list[str]:
@@ -150,15 +191,18 @@ def _study_lines(study: list[dict]) -> list[str]:
         "model (derived Coriolis term, point-contact tyres, frictionless castor) and with the extended one "
         "where the setting gives the robot something it adds (cylinder tyres' scrub, castor drag). Contact "
         "settings are those of the wheel and castor geoms, which reach the floor contact through their "
-        "contact priority. Each variant's wall time against the default's is in `timings.json`.",
+        "contact priority. 'On MuJoCo's scheme' is the robot's own model integrated as MuJoCo integrates it at the "
+        "variant's timestep (— where MuJoCo runs RK4, which it does not match). Each variant's wall time against the default's is in `timings.json`.",
         "",
-        "| variant | settings | ideal model | extended model | worst profile | max heading gap [mrad] | max slip [mm/s] |",
-        "|---|---|---|---|---|---|---|",
+        "| variant | settings | ideal model | extended model | on MuJoCo's scheme | worst profile | max heading gap [mrad] | max slip [mm/s] |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for row in study:
         extended = percent(row["max_position_gap_fraction"]) if row["analytic_model"] == "extended" else "same"
+        matched = row["matched_max_position_gap_fraction"]
+        matched = "—" if matched is None else percent(matched)
         lines.append(
-            f"| {row['variant']} | {row['settings']} | {percent(row['ideal_max_position_gap_fraction'])} | {extended} | "
+            f"| {row['variant']} | {row['settings']} | {percent(row['ideal_max_position_gap_fraction'])} | {extended} | {matched} | "
             f"{row['worst_profile']} | {row['max_heading_gap_rad'] * 1e3:.2f} | {row['max_wheel_slip_m_s'] * 1e3:.2f} |"
         )
     return lines

@@ -22,7 +22,7 @@ from ddmr_mj.core.metrics import path_length, position_gap
 from ddmr_mj.core.open_loop import PROFILES, Profile, default_torque_scale, run_open_loop
 from ddmr_mj.core.scrub import TyreScrub
 from ddmr_mj.core.traces import Traces
-from ddmr_mj.mj.analysis import extended_terms, support_span, wheel_space_dynamics
+from ddmr_mj.mj.analysis import extended_terms, origin_offset, support_span, wheel_space_dynamics
 from ddmr_mj.mj.loading import DEFAULT_ROBOT, DEFAULT_WHEELS, load_robot
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.robot import RobotModel
@@ -58,6 +58,9 @@ STUDY_VARIANTS: tuple[tuple[str, str, ModelSettings], ...] = (
 
 
 EXTENDED = "extended"  # the derived model plus the robot's joint terms, tyre scrub and castor drag
+MATCHED = "matched"  # the same terms integrated with MuJoCo's scheme at its timestep (core/matched.py)
+# MuJoCo's integrators that are semi-implicit Euler (the matched plant's scheme): Euler, implicit, implicitfast
+SEMI_IMPLICIT = (0, 2, 3)
 
 
 @dataclasses.dataclass
@@ -75,7 +78,14 @@ class Validation:
 
     @property
     def headline(self) -> str:
-        """The analytic variant the report leads with: the extended model where the robot has joint terms."""
+        """The analytic variant the report leads with: the model of the robot's own terms (the
+        extended model where it has joint terms, tyre scrub or castor drag, else the derived one)
+        integrated as MuJoCo integrates it, where MuJoCo's integrator is semi-implicit Euler."""
+        return MATCHED if MATCHED in self.rows else self.physics
+
+    @property
+    def physics(self) -> str:
+        """The analytic variant of the robot's own terms, on RK4: the extended model or the derived one."""
         return EXTENDED if EXTENDED in self.rows else "derived"
 
 
@@ -85,7 +95,9 @@ def analytic_variants(robot: RobotModel, scrub: TyreScrub | None, castors: tuple
     Every Coriolis term with ideal joints, point-contact tyres and a frictionless castor; where the
     robot's wheel joints have damping, friction loss or a torque range, its tyres are cylinders or
     its castor has friction, the extended model (derived Coriolis term, all of them) and, where
-    there is more than one, each alone, to show what each changes.
+    there is more than one, each alone, to show what each changes; and :data:`MATCHED`, the
+    robot's own model (extended or derived) on MuJoCo's integration scheme, where MuJoCo's
+    integrator is one of the semi-implicit Euler ones (:data:`SEMI_IMPLICIT`).
     """
     variants = {model: dict(coriolis=model) for model in CORIOLIS_MODELS}
     parts = {term: dict(joint_terms=robot.joint_terms.only([term])) for term in robot.joint_terms.present}
@@ -97,13 +109,16 @@ def analytic_variants(robot: RobotModel, scrub: TyreScrub | None, castors: tuple
         variants[EXTENDED] = dict(coriolis="derived", joint_terms=robot.joint_terms, scrub=scrub, castors=castors)
     if len(parts) > 1:
         variants.update({f"derived + {name}": dict(coriolis="derived", **extra) for name, extra in parts.items()})
+    if int(robot.model.opt.integrator) in SEMI_IMPLICIT:
+        own = variants[EXTENDED if parts else "derived"]
+        variants[MATCHED] = dict(own, integrator="mujoco", origin_offset=origin_offset(robot))
     return variants
 
 
 def validation_steps(robot: RobotModel, duration: float) -> int:
     """An upper bound on the robot-steps :func:`validate` records: every profile on MuJoCo and on
     each analytic variant (at most every Coriolis term, the extended model and each of its four parts)."""
-    variants = len(CORIOLIS_MODELS) + 1 + 4
+    variants = len(CORIOLIS_MODELS) + 1 + 4 + 1
     return sample_count(duration, robot.timestep) * len(PROFILES) * (1 + variants)
 
 
@@ -205,7 +220,7 @@ def settings_study(
             )
         robot = load_robot(path, wheels=wheels, settings=settings)
         result = validate(robot, duration=duration)
-        headline = result.rows[result.headline]
+        headline = result.rows[result.physics]
         worst = int(np.argmax([r["position_gap_fraction"] for r in headline]))
         ideal = max(r["position_gap_fraction"] for r in result.rows["derived"])
         per_second = result.wall_time / duration
@@ -214,9 +229,12 @@ def settings_study(
             {
                 "variant": label,
                 "settings": description,
-                "analytic_model": result.headline,
+                "analytic_model": result.physics,
                 "max_position_gap_fraction": headline[worst]["position_gap_fraction"],
                 "ideal_max_position_gap_fraction": ideal,
+                "matched_max_position_gap_fraction": (
+                    max(r["position_gap_fraction"] for r in result.rows[MATCHED]) if MATCHED in result.rows else None
+                ),
                 "worst_profile": result.profiles[worst].name,
                 "max_heading_gap_rad": max(r["max_heading_gap_rad"] for r in headline),
                 "max_wheel_slip_m_s": max(r["max_wheel_slip_m_s"] for r in headline),
