@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import inspect
 import os
 import signal
 import sys
@@ -151,12 +152,19 @@ def _under_numba(frame) -> bool:
     return False
 
 
+_RESUMED = inspect.CO_GENERATOR | inspect.CO_COROUTINE | inspect.CO_ASYNC_GENERATOR
+
+
 def _raise_at_next_call(signum):
     """Raise :class:`Interrupted` when this thread next calls a function of this project (``ddmr_mj``,
     ``experiments``) outside Numba: a trace function until then (the one it replaces is put back)."""
     previous = sys.gettrace()
 
     def trace(frame, event, arg):
+        if frame.f_code.co_flags & _RESUMED or frame.f_code.co_name == "__del__":
+            # a generator resumed (also to be closed by the garbage collector) or a finaliser: an
+            # exception raised there may be printed and dropped ("Exception ignored in"), the stop lost
+            return None
         if frame.f_globals.get("__name__", "").startswith(("ddmr_mj", "experiments")) and not _under_numba(frame):
             sys.settrace(previous)
             _stop(signum)

@@ -49,7 +49,7 @@ def test_a_caught_signal_removes_the_unfinished_folder_and_says_so(tmp_path, sig
     assert process.poll() is None, "the run finished before the signal: lengthen it"
     process.send_signal(sig)
     _, stderr = process.communicate(timeout=60)
-    assert process.returncode == 128 + sig
+    assert process.returncode == 128 + sig, stderr
     (line,) = stderr.strip().splitlines()
     assert line.startswith(f"error: interrupted by {signal.Signals(sig).name}; ")
     # a signal as the folder appears may stop the run before the folder holds its marker: it is
