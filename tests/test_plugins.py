@@ -168,11 +168,14 @@ def nan_step(time, x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, dv
     return (gains[0], gains[0]) if time > 0.1 else (0.0, 0.0)
 
 def raising(robot, period):
-    return dd.RowController(raising_step)
+    controller = dd.RowController(raising_step)
+    controller.compile_from = 0  # the compiled loops for these short runs too
+    return controller
 
 def nan_later(robot, period):
     controller = dd.RowController(nan_step, [0.0])
     controller.gains[0] = float("nan")  # after the constructor's check: NaN from t > 0.1 s on
+    controller.compile_from = 0
     return controller
 """
 

@@ -28,9 +28,11 @@ def kanayama_step(time, x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_
     return gain * ((v + gains[4] * omega) / gains[3] - right), gain * ((v - gains[4] * omega) / gains[3] - left)
 
 
-def kanayama(robot):
+def kanayama(robot, compile_from=0):
     p = robot.params
-    return dd.RowController(kanayama_step, [1.0, 10.0, 3.0, p.wheel_radius, p.half_track, 2.0], memory_size=1)
+    controller = dd.RowController(kanayama_step, [1.0, 10.0, 3.0, p.wheel_radius, p.half_track, 2.0], memory_size=1)
+    controller.compile_from = compile_from  # 0: the compiled loops for these short runs too
+    return controller
 
 
 def test_one_robot_on_the_compiled_loop_gives_the_step_by_step_numbers(robot, opaque):
@@ -62,6 +64,26 @@ def test_a_batch_on_the_compiled_loops_gives_the_step_by_step_numbers(robot, opa
         assert np.array_equal(getattr(results[0].traces, name), getattr(results[1].traces, name)), name
     assert np.array_equal(results[0].final_error, results[1].final_error)
     assert np.array_equal(results[0].torque_variation, results[1].torque_variation)
+
+
+def test_a_short_run_takes_the_step_by_step_path_and_a_long_one_the_compiled_loop(robot):
+    reference = dd.sample_reference("circle", duration=1.0, timestep=robot.timestep)  # 1001 robot-steps
+    assert compiled_controller(kanayama(robot, compile_from=None), 1, reference) is None  # below 20 000
+    assert isinstance(compiled_controller(kanayama(robot, compile_from=None), 20, reference), RowLoop)
+    assert isinstance(compiled_controller(kanayama(robot, compile_from=1001), 1, reference), RowLoop)
+
+
+def test_rows_called_from_python_and_in_its_batch_kernel_give_the_same_bits(robot):
+    """Up to PYTHON_ROWS rows __call__ calls the step row by row from Python, beyond in a compiled batch kernel."""
+    from ddmr_mj.core.row_controller import PYTHON_ROWS
+
+    rng = np.random.default_rng(7)
+    rows = PYTHON_ROWS + 3
+    obs = dd.Observation(0.4, rng.normal(size=(rows, 3)), rng.normal(size=(rows, 2)), rng.normal(size=(rows, 3)),
+                         rng.normal(size=(rows, 2)), rng.normal(size=(rows, 2)), 0.001)  # fmt: skip
+    together = kanayama(robot)(obs)
+    alone = np.vstack([kanayama(robot)(obs.rows(slice(i, i + 1))) for i in range(rows)])
+    assert np.array_equal(together, alone)
 
 
 def test_the_analytic_plant_runs_it_step_by_step(robot):

@@ -20,9 +20,12 @@ reference's pose, velocity (v_d [m/s], omega_d [rad/s]) and acceleration (dv_d/d
 domega_d/dt [rad/s^2]). Wherever the loop is compiled (one MuJoCo robot in ``dd.simulate``, the
 sweep's and the scorecard's batches) the harness compiles it with your step in place of the
 built-in cascade's; everywhere else :meth:`RowController.__call__` runs the same step on each
-row, so both paths give the same bits (``tests/test_row_controller.py``). Your step is compiled
-once per process (a second or two; a ``cache=True`` step is compiled once for good), then a step
-costs what its arithmetic costs.
+row, so both paths give the same bits (``tests/test_row_controller.py``). The loop around your
+step is compiled once per process (a second or two: it holds your step, so it is not cached on
+disk), for runs of at least :data:`COMPILE_FROM_ROBOT_STEPS` robot-steps, where that pays (a
+controller's ``compile_from`` sets its own threshold: 0 compiles for every run); a
+shorter run takes the step-by-step path, calling your step on each row (compiled in a batch
+kernel for more than :data:`PYTHON_ROWS` rows). Either way the numbers are the same bits.
 """
 
 from __future__ import annotations
@@ -37,6 +40,12 @@ from ddmr_mj.core.contract import Observation
 from ddmr_mj.core.errors import DdmrError
 
 __all__ = ["RowController"]
+
+# Runs of fewer robot-steps take the step-by-step path: the compiled loop's 1-2 s of compiling a
+# process would cost more than it saves (a step-by-step MuJoCo step costs ~0.3 ms, a compiled one ~15 us).
+COMPILE_FROM_ROBOT_STEPS = 20_000
+# Up to this many rows, __call__ calls the step row by row from Python (no batch kernel to compile).
+PYTHON_ROWS = 8
 
 
 class RowController:
@@ -70,6 +79,8 @@ class RowController:
             raise DdmrError(f"a RowController's memory_size must be a whole number >= 0, got {memory_size!r}")
         self.step, self.gains, self.memory_size = step, gains, int(memory_size)
         self.memory: np.ndarray | None = None  # (B, n) once a run has started
+        # the least robot-steps of a run that takes the compiled loops (None: COMPILE_FROM_ROBOT_STEPS; 0: every run)
+        self.compile_from: int | None = None
 
     def initial_memory(self, batch: int) -> np.ndarray:
         """Each robot's memory at the start of a run, (batch, n): zeros (override for other values)."""
@@ -92,14 +103,22 @@ class RowController:
         return self.memory
 
     def __call__(self, obs: Observation) -> np.ndarray:
-        """The step on every robot of ``obs``, in compiled code: torque (B, 2) [N m]."""
+        """The step on every robot of ``obs``: torque (B, 2) [N m]."""
         memory = self.start(len(obs.pose))
-        rows = batch_kernel(self.step)
-        return rows(
-            float(obs.time), kernels.rows_of(obs.pose), kernels.rows_of(obs.wheel_speeds),
-            kernels.rows_of(obs.reference_pose), kernels.rows_of(obs.reference_velocity),
-            kernels.rows_of(obs.reference_acceleration), self.gains, memory,
-        )  # fmt: skip
+        arrays = (obs.pose, obs.wheel_speeds, obs.reference_pose, obs.reference_velocity, obs.reference_acceleration)
+        pose, speeds, reference_pose, reference_velocity, acceleration = map(kernels.rows_of, arrays)
+        if len(pose) > PYTHON_ROWS:
+            rows = batch_kernel(self.step)
+            return rows(
+                float(obs.time), pose, speeds, reference_pose, reference_velocity, acceleration, self.gains, memory
+            )
+        out = np.empty((len(pose), 2))
+        for i in range(len(pose)):  # the same machine code as the batch kernel's call: the same bits
+            out[i] = self.step(
+                float(obs.time), *pose[i].tolist(), *speeds[i].tolist(), *reference_pose[i].tolist(),
+                *reference_velocity[i].tolist(), *acceleration[i].tolist(), self.gains, memory[i],
+            )  # fmt: skip
+        return out
 
 
 @functools.cache

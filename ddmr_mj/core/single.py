@@ -25,6 +25,7 @@ import numba
 import numpy as np
 from numba.extending import overload
 
+from ddmr_mj.core import row_controller
 from ddmr_mj.core.controllers import (
     Cascade,
     corrected_outer_row,
@@ -194,14 +195,17 @@ def compiled_controller(
     """The compiled controller of ``cascade`` for ``batch`` robots on ``reference`` (its
     :class:`~ddmr_mj.core.references.ReferenceSamples`), or ``None`` where it is neither a
     Cascade of the laws of :data:`OUTER_ROWS` and :data:`INNER_ROWS`, nor a feasible cascade with a
-    compiled reference, nor a :class:`~ddmr_mj.core.row_controller.RowController` (a subclass may
+    compiled reference, nor a :class:`~ddmr_mj.core.row_controller.RowController` on a run long
+    enough to pay for compiling its loop (``compile_from``, :data:`~ddmr_mj.core.row_controller.COMPILE_FROM_ROBOT_STEPS`) (a subclass may
     change what the call does: it runs its own code); ``None`` for every cascade where
     ``NUMBA_DISABLE_JIT=1`` (the loop calls MuJoCo's C step, which needs compiled code)."""
     if numba.config.DISABLE_JIT:
         return None
     if isinstance(cascade, RowController):  # yours, opted in: its step in the loop (ddmr_mj.mj.single.loop_for)
         runs_its_step = type(cascade).__call__ is RowController.__call__ and reference is not None
-        return RowLoop(cascade, batch, reference) if runs_its_step else None
+        least = row_controller.COMPILE_FROM_ROBOT_STEPS if cascade.compile_from is None else cascade.compile_from
+        pays = runs_its_step and len(reference.time) * batch >= least
+        return RowLoop(cascade, batch, reference) if pays else None
     if type(cascade) is FeasibleCascade:  # with a compiled reference (one sampled in Python takes the batch path)
         return FeasibleController(cascade, batch) if cascade.governor.reference.row >= 0 else None
     if type(cascade) is not Cascade:

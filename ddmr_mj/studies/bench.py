@@ -173,6 +173,7 @@ def row_controller_step_us(robot, steps: int, *, stepwise: bool) -> float:
     at a time as any controller of yours that does not opt in is."""
     p = robot.params
     controller = RowController(_kanayama_step, [1.0, 10.0, 3.0, p.wheel_radius, p.half_track, 2.0])
+    controller.compile_from = 0  # the compiled loop for the bench's short runs too
     reference = sample_reference("circle", duration=(steps - 1) * robot.timestep, timestep=robot.timestep)
     disturbance = _disturbance(steps, 1, robot.timestep)
     begin = time.perf_counter()
