@@ -279,6 +279,11 @@ def test_one_setting_of_yours_is_varied_by_its_dotted_path_the_others_held(plugi
     assert {sweep_point(config, run).feasible.settings_of("plugin:make")["speed"] for run in runs} == {"3"}
     ids = {run.run_id for run in runs if run.law == "plugin:make"}
     assert len(ids) == len([run for run in runs if run.law == "plugin:make"])  # each point its own runs
+    # and through the command line, a run at each point (one start, the analytic plant)
+    argv = ["--controller", "plugin:make", *(f"--controller-set={entry}" for entry in given)]
+    argv += ["--vary", "feasible.controller_settings.plugin:make.gain=1,2", "--plants", "analytic"]
+    rows = [row for row in _sweep(plugin_folder, "serial", *argv) if row["law"] == "plugin:make"]
+    assert {row["status"] for row in rows} == {"ok"} and len({row["point"] for row in rows}) == 2, rows
     for vary, fragment in [
         (("feasible.controller_settings.plugin:make.gain=1,fast",), "setting gain must be a number, got 'fast'"),
         (("feasible.controller_settings.plugin:make.pace=1,2",), "has no setting 'pace'"),

@@ -24,7 +24,7 @@ from ddmr_mj.core.budget import check_robot_steps, check_samples, sample_count
 from ddmr_mj.core.config import SweepConfig
 from ddmr_mj.core.errors import DdmrError, Interrupted
 from ddmr_mj.core.schema import with_overrides
-from ddmr_mj.core.sweep_plan import batch_tasks, plan_runs, sweep_points
+from ddmr_mj.core.sweep_plan import batch_tasks, plan_runs, point_overrides, sweep_points
 from ddmr_mj.reports.format import write_json
 from ddmr_mj.reports.rundir import INCOMPLETE, finish_run_dir, read_config, reserve_run_dir, write_config
 from ddmr_mj.reports.sweep import PARTS, TRACES, read_rows, write_report, write_rows, write_traces
@@ -111,7 +111,7 @@ def run_sweep(
         from ddmr_mj.studies.feasible import traction_limits
 
         plan_runs(config)  # a bad plan fails here, before any run
-        points = [with_overrides(config, dict(point)) for point in sweep_points(config)]
+        points = [with_overrides(config, point_overrides(config, point)) for point in sweep_points(config)]
         robots = {}
         for point in points:  # a bad robot of any point fails here, one that cannot stand or step (arena,
             settings = plant_settings(point)  # timestep), and a duration too long to sample
