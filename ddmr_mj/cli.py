@@ -155,15 +155,24 @@ def _under_numba(frame) -> bool:
 _RESUMED = inspect.CO_GENERATOR | inspect.CO_COROUTINE | inspect.CO_ASYNC_GENERATOR
 
 
+def _may_drop(frame) -> bool:
+    """Whether an exception raised in ``frame`` may be printed and dropped ("Exception ignored in"):
+    it or a caller is a finaliser (``__del__``) or a resumed generator (one the garbage collector
+    closes runs its ``finally`` so); the stop then waits for a call outside them."""
+    while frame is not None:
+        if frame.f_code.co_flags & _RESUMED or frame.f_code.co_name == "__del__":
+            return True
+        frame = frame.f_back
+    return False
+
+
 def _raise_at_next_call(signum):
     """Raise :class:`Interrupted` when this thread next calls a function of this project (``ddmr_mj``,
     ``experiments``) outside Numba: a trace function until then (the one it replaces is put back)."""
     previous = sys.gettrace()
 
     def trace(frame, event, arg):
-        if frame.f_code.co_flags & _RESUMED or frame.f_code.co_name == "__del__":
-            # a generator resumed (also to be closed by the garbage collector) or a finaliser: an
-            # exception raised there may be printed and dropped ("Exception ignored in"), the stop lost
+        if _may_drop(frame):
             return None
         if frame.f_globals.get("__name__", "").startswith(("ddmr_mj", "experiments")) and not _under_numba(frame):
             sys.settrace(previous)

@@ -71,9 +71,10 @@ from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.open_loop import PROFILES, default_torque_scale, run_open_loop
 from ddmr_mj.mj.adapter import actuated_joints
 from ddmr_mj.mj.loading import load_robot
-from ddmr_mj.studies.validation import castor_first, validate
+from ddmr_mj.studies.validation import MATCHED, castor_first, validate
 
 BAR = 0.005  # the documented open-loop bar for point-contact tyres (models/*/README.md)
+MATCHED_BAR = 0.001  # and with the matched plant (the headline): 0.1 % of path (issue 20)
 DURATION = 2.0  # [s] of each validation profile (the shipped robots' bar is checked over 5 s)
 
 
@@ -374,11 +375,13 @@ def test_point_contact_robot_meets_the_open_loop_bar(design):
         robot = load_robot(_write(design, folder), wheels=design.names.wheels)
     assume(_grip_used(robot, design.tyre_friction) <= 0.5)
     result = validate(robot, duration=DURATION)
-    gaps = {p.name: row["position_gap_fraction"] for p, row in zip(result.profiles, result.rows[result.headline])}
+    gaps = {p.name: row["position_gap_fraction"] for p, row in zip(result.profiles, result.rows[result.physics])}
+    matched = {p.name: row["position_gap_fraction"] for p, row in zip(result.profiles, result.rows[MATCHED])}
     note(
-        f"headline {result.headline}: gaps {gaps}; slip {[r['max_wheel_slip_m_s'] for r in result.rows[result.headline]]}"
+        f"{result.physics} on RK4: gaps {gaps}; matched {matched}; slip {[r['max_wheel_slip_m_s'] for r in result.rows[MATCHED]]}"
     )
-    assert all(gap <= BAR for gap in gaps.values()), gaps
+    assert all(gap <= BAR for gap in gaps.values()), gaps  # the robot's own equations, integrated accurately
+    assert all(gap <= MATCHED_BAR for gap in matched.values()), matched  # the same, stepped as MuJoCo steps
 
 
 @pytest.mark.slow
@@ -411,7 +414,8 @@ def test_castors_in_front_and_behind_with_the_com_over_the_axle_get_a_torque(tmp
     robot = load_robot(generated.write_robot(design, tmp_path / "robot.xml"))
     result = validate(robot, duration=0.5)
     assert result.torque_scale > 0
-    assert all(row["position_gap_fraction"] <= BAR for row in result.rows[result.headline])
+    assert all(row["position_gap_fraction"] <= BAR for row in result.rows[result.physics])
+    assert all(row["position_gap_fraction"] <= MATCHED_BAR for row in result.rows[result.headline])
 
 
 def _expected_error(defect: str, names: RobotNames) -> str:

@@ -60,8 +60,19 @@ def test_with_the_base_origin_away_from_p_it_follows_mujoco_and_not_without_the_
         (dict(integrator="mujoco", origin_offset=(0.1,)), "two finite numbers"),
         (dict(integrator="mujoco", rolling_radius=0.2), "rolling_radius must be in (0, R = 0.05] m, got 0.2"),
         (dict(rolling_radius=0.049), "rolling_radius is a term of the matched plant"),
+        (dict(origin_offset=(0.1, 0.0)), "origin_offset is a term of the matched plant"),
+        (dict(integrator="mujoco", origin_offset="ahead"), "origin_offset is (forward, left) [m]"),
     ],
-    ids=["unknown", "eq33", "NaN offset", "short offset", "radius above R", "radius on RK4"],
+    ids=[
+        "unknown",
+        "eq33",
+        "NaN offset",
+        "short offset",
+        "radius above R",
+        "radius on RK4",
+        "offset on RK4",
+        "text offset",
+    ],
 )
 def test_a_wrong_option_is_one_line(options, fragment):
     with pytest.raises(dd.DdmrError) as error:

@@ -112,13 +112,24 @@ class WrongMemory(dd.RowController):
     "make, fragment",
     [
         (lambda: dd.RowController(not_compiled), "step must be a numba.njit function, got function ('not_compiled')"),
-        (lambda: dd.RowController(zero_step, [1.0, np.nan]), "gains must be finite, got [1.0, nan]"),
+        (lambda: dd.RowController(zero_step, [1.0, np.nan]), "gains must be numbers, not NaN, got [1.0, nan]"),
+        (lambda: setattr(dd.RowController(zero_step), "compile_from", -1), "compile_from must be a whole number >= 0"),
+        (lambda: setattr(dd.RowController(zero_step), "compile_from", "often"), "compile_from must be a whole number"),
         (lambda: dd.RowController(zero_step, ["fast"]), "gains must be numbers"),
         (lambda: dd.RowController(zero_step, memory_size=-1), "memory_size must be a whole number >= 0, got -1"),
         (lambda: dd.RowController(zero_step, memory_size=1.5), "memory_size must be a whole number >= 0, got 1.5"),
         (lambda: WrongMemory(zero_step, memory_size=1)(_observation()), "initial_memory(1) must be a (1, 1) array"),
     ],
-    ids=["not compiled", "NaN gain", "text gain", "negative memory", "fractional memory", "wrong initial memory"],
+    ids=[
+        "not compiled",
+        "NaN gain",
+        "negative compile_from",
+        "text compile_from",
+        "text gain",
+        "negative memory",
+        "fractional memory",
+        "wrong initial memory",
+    ],
 )
 def test_what_is_wrong_with_a_row_controller_is_one_line(make, fragment):
     with pytest.raises(dd.DdmrError) as error:

@@ -223,9 +223,14 @@ class AnalyticPlant:
             raise DdmrError(
                 f"integrator 'mujoco' integrates the mechanics, whose Coriolis term is the derived one, not {self.coriolis!r}"
             )
-        offset = tuple(float(v) for v in np.asarray(origin_offset, dtype=float).reshape(-1))
+        try:
+            offset = tuple(float(v) for v in np.asarray(origin_offset, dtype=float).reshape(-1))
+        except (TypeError, ValueError):
+            offset = ()
         if len(offset) != 2 or not all(math.isfinite(v) for v in offset):
             raise DdmrError(f"origin_offset is (forward, left) [m], two finite numbers, got {origin_offset!r}")
+        if offset != (0.0, 0.0) and self.integrator != "mujoco":
+            raise DdmrError("origin_offset is a term of the matched plant (integrator 'mujoco')")
         self._matched_terms = matched_terms(params, offset)
         radius = params.wheel_radius if rolling_radius is None else rolling_radius
         if not (isinstance(radius, (int, float)) and 0 < radius <= params.wheel_radius):

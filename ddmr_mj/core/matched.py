@@ -14,10 +14,11 @@ joint damping implicit):
    origin's *new* world velocity, the yaw by :math:`h\dot\theta_{k+1}` (a quaternion rotated by
    that angle, exact for a yaw).
 
-So :math:`\dot q_k` meets the constraints of the configuration before it, :math:`q_{k-1}`: each
-step the chassis moves along the heading it had at the start of the step before (a chord that
-lags the arc), and the constraint at the new heading then turns the velocity, taking the
-kinetic energy of its lateral part (:math:`\tfrac12 m v^2 (h\dot\theta)^2` a step). Both are
+So :math:`\dot q_k`, the velocity a step starts with, meets the constraints of the configuration
+before it, :math:`q_{k-1}`: each step the chassis moves along the heading at the step's start (a
+chord lagging the arc by :math:`h\dot\theta/2`), the velocity it starts the next step with rolls at
+that heading, and the constraint at the new heading then turns it, taking the kinetic energy of
+its lateral part (:math:`\tfrac12 m v^2 (h\dot\theta)^2` a step). Both are
 first order in h; the RK4 analytic plant has neither. This module is that scheme on the paper's
 mechanics (``docs/derivation.md``, "What MuJoCo's integrator does to these equations"): chassis
 of mass :math:`m_c` and yaw inertia :math:`I_c` with its COM a ahead of P, wheels of mass
@@ -30,7 +31,8 @@ of mass :math:`m_c` and yaw inertia :math:`I_c` with its COM a ahead of P, wheel
           \boldsymbol\omega_k + h(Q - c(\theta_k, \dot\theta_k))\big),
 
 :math:`S^\top M S` being Eqs. (10)-(11)'s M, and as h -> 0 it is their equations, the derived
-Coriolis term included (it comes from :math:`S(\theta_k)^\top M S(\theta_{k-1}) \ne S^\top M S`).
+Coriolis term included (its :math:`m_c a v\dot\theta` part from
+:math:`S(\theta_k)^\top M S(\theta_{k-1}) \ne S^\top M S`, its :math:`m_c a\dot\theta^2` part from :math:`S^\top c`).
 Contacts in MuJoCo are soft (``solref``/``solimp``) and friction creeps below its limit; this
 plant is their rigid limit, so that what is left between it and MuJoCo is contact physics.
 """

@@ -1,7 +1,7 @@
 """A controller of yours on the compiled loops: written as one robot's step, compiled by Numba.
 
-A controller the harness only knows by its ``__call__`` runs a step at a time from Python: tens
-of microseconds a step, most of it the interpreter's and NumPy's fixed costs, where the built-in
+A controller the harness only knows by its ``__call__`` runs a step at a time from Python: a few
+hundred microseconds a MuJoCo step, most of it the interpreter's and NumPy's fixed costs, where the built-in
 cascades run their whole loop compiled (:mod:`ddmr_mj.core.single`, :mod:`ddmr_mj.mj.single`).
 A :class:`RowController` opts into that fast path: it is one robot's step, a ``numba.njit``
 function of plain numbers, its gains in a float array and its state between steps in another::
@@ -59,13 +59,15 @@ class RowController:
             a run unless :meth:`initial_memory` says otherwise); 0 for a step without state.
 
     Raises:
-        DdmrError: one line where ``step`` is not a Numba-compiled function, ``gains`` not finite
-            numbers or ``memory_size`` not a whole number >= 0.
+        DdmrError: one line where ``step`` is not a Numba-compiled function, ``gains`` not numbers
+            (NaN included) or ``memory_size`` not a whole number >= 0.
     """
 
     def __init__(self, step, gains=(), memory_size: int = 0):
-        if not isinstance(step, numba.core.registry.CPUDispatcher):
-            raise DdmrError(
+        if not isinstance(step, numba.core.registry.CPUDispatcher) and not (
+            numba.config.DISABLE_JIT and callable(step)
+        ):
+            raise DdmrError(  # (NUMBA_DISABLE_JIT=1 makes numba.njit return the plain function)
                 f"a RowController's step must be a numba.njit function, got {type(step).__name__} "
                 f"({getattr(step, '__name__', step)!r})"
             )
@@ -73,14 +75,24 @@ class RowController:
             gains = np.array(gains, dtype=np.float64).reshape(-1)
         except (TypeError, ValueError) as error:
             raise DdmrError(f"a RowController's gains must be numbers: {error}") from None
-        if not np.all(np.isfinite(gains)):
-            raise DdmrError(f"a RowController's gains must be finite, got {gains.tolist()}")
+        if np.any(np.isnan(gains)):  # an infinite limit is a number a step may compare with
+            raise DdmrError(f"a RowController's gains must be numbers, not NaN, got {gains.tolist()}")
         if isinstance(memory_size, bool) or not isinstance(memory_size, (int, np.integer)) or memory_size < 0:
             raise DdmrError(f"a RowController's memory_size must be a whole number >= 0, got {memory_size!r}")
         self.step, self.gains, self.memory_size = step, gains, int(memory_size)
         self.memory: np.ndarray | None = None  # (B, n) once a run has started
-        # the least robot-steps of a run that takes the compiled loops (None: COMPILE_FROM_ROBOT_STEPS; 0: every run)
-        self.compile_from: int | None = None
+        self._compile_from: int | None = None
+
+    @property
+    def compile_from(self) -> int | None:
+        """The least robot-steps of a run that takes the compiled loops (None: :data:`COMPILE_FROM_ROBOT_STEPS`; 0: every run)."""
+        return self._compile_from
+
+    @compile_from.setter
+    def compile_from(self, value: int | None) -> None:
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0):
+            raise DdmrError(f"a RowController's compile_from must be a whole number >= 0 or None, got {value!r}")
+        self._compile_from = None if value is None else int(value)
 
     def initial_memory(self, batch: int) -> np.ndarray:
         """Each robot's memory at the start of a run, (batch, n): zeros (override for other values)."""

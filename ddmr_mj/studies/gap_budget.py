@@ -9,8 +9,9 @@ the gap measured again:
   timestep (the analytic plant's ``integrator="mujoco"``); what it removes is numerics, not physics;
 * **contact sink**: the matched plant's tyres rolling at R - d/2, d their sink into the floor at
   rest: MuJoCo puts the contact point midway between the surfaces, and rolling holds there;
-* **contact softness**: MuJoCo's contacts stiffened to the stiffest its documentation recommends,
-  ``solref`` (2 h, 1) (timeconst twice the timestep, critically damped), against that matched plant;
+* **contact softness**: MuJoCo's contacts at the stiffest its documentation recommends, ``solref``
+  (2 h, 1) (timeconst twice the timestep, critically damped), against that matched plant; for the
+  shipped robots, whose contacts are near that already (K 2·10⁵ s⁻², B = 1/h), a nudge;
 * **friction creep**: MuJoCo's soft friction made to stick (``noslip_iterations`` 10, which
   removes the slip the regularised friction cone lets through below its limit), against it too
   (these two against the matched plant with the sink);
@@ -63,7 +64,7 @@ def gap_budget(validation: Validation, model, wheels, settings: ModelSettings | 
     sink = tyre_sink(robot)
     total = [row["position_gap_fraction"] for row in validation.rows[validation.physics]]
     matched = [row["position_gap_fraction"] for row in validation.rows[MATCHED]]
-    sunk = _matched_gaps(validation, robot, sink)
+    sunk = _matched_gaps(validation, robot, sink, validation.mujoco)
     switched = {
         "contact softness": dataclasses.replace(base, solref=stiff),
         "friction creep": dataclasses.replace(base, noslip_iterations=NO_CREEP_ITERATIONS),
@@ -85,12 +86,13 @@ def gap_budget(validation: Validation, model, wheels, settings: ModelSettings | 
     return {"causes": dict(CAUSES), "tyre_sink_m": sink, "profiles": profiles}
 
 
-def _matched_gaps(validation: Validation, robot, sink: float) -> list[float]:
-    """The gap of each profile between the MuJoCo robot ``robot`` and its matched plant rolling at R - sink/2."""
+def _matched_gaps(validation: Validation, robot, sink: float, mujoco=None) -> list[float]:
+    """The gap of each profile between the MuJoCo robot ``robot`` (its traces ``mujoco`` where run
+    already) and its matched plant rolling at R - sink/2."""
     profiles, duration, scale = validation.profiles, validation.duration, validation.torque_scale
-    mujoco = run_open_loop(
-        MujocoPlant(robot, batch_size=len(profiles)), profiles, duration=duration, torque_scale=scale
-    )
+    if mujoco is None:
+        plant = MujocoPlant(robot, batch_size=len(profiles))
+        mujoco = run_open_loop(plant, profiles, duration=duration, torque_scale=scale)
     _, scrub, castors = extended_terms(robot)
     options = analytic_variants(robot, scrub, castors)[MATCHED]
     rolling = robot.params.wheel_radius - sink / 2
