@@ -158,25 +158,25 @@ import numba
 import ddmr_mj as dd
 
 @numba.njit
-def raising_step(time, x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, dv_d, domega_d, gains, memory):
+def breaking_step(time, x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, dv_d, domega_d, gains, memory):
+    # one step for both (one loop to compile): gains[0] = 1 raises after 0.1 s, else gains[1] is the torque then
     if time > 0.1:
-        raise RuntimeError("lost the map")
+        if gains[0] == 1.0:
+            raise RuntimeError("lost the map")
+        return gains[1], gains[1]
     return 0.0, 0.0
 
-@numba.njit
-def nan_step(time, x, y, theta, right, left, x_d, y_d, theta_d, v_d, omega_d, dv_d, domega_d, gains, memory):
-    return (gains[0], gains[0]) if time > 0.1 else (0.0, 0.0)
-
-def raising(robot, period):
-    controller = dd.RowController(raising_step)
+def _made(mode, torque):
+    controller = dd.RowController(breaking_step, [mode, 0.0])
+    controller.gains[1] = torque  # after the constructor's check: NaN from t > 0.1 s on
     controller.compile_from = 0  # the compiled loops for these short runs too
     return controller
 
+def raising(robot, period):
+    return _made(1.0, 0.0)
+
 def nan_later(robot, period):
-    controller = dd.RowController(nan_step, [0.0])
-    controller.gains[0] = float("nan")  # after the constructor's check: NaN from t > 0.1 s on
-    controller.compile_from = 0
-    return controller
+    return _made(0.0, float("nan"))
 """
 
 
@@ -206,12 +206,16 @@ def test_plugins_with_settings_give_the_same_rows_serially_and_on_dask(plugin_fo
         r["law"] for r in serial
     }
     assert _same(_sweep(plugin_folder, "dask", *tuned), serial)
+    # without the setting the numbers differ (one plant is enough to show it)
     default = {
         (r["plant"], r["ITAE_x"])
-        for r in _sweep(plugin_folder, "serial-default", *dfl)
+        for r in _sweep(plugin_folder, "serial-default", "--controller", "ddmr_mj_dfl:make", "--plants", "analytic")
         if r["law"] == "ddmr_mj_dfl:make"
     }
-    assert default.isdisjoint((r["plant"], r["ITAE_x"]) for r in serial if r["law"] == "ddmr_mj_dfl:make")
+    tuned_rows = {
+        (r["plant"], r["ITAE_x"]) for r in serial if r["law"] == "ddmr_mj_dfl:make" and r["plant"] == "analytic"
+    }
+    assert len(default) == len(tuned_rows) > 0 and default.isdisjoint(tuned_rows)
 
 
 def test_an_installed_plugin_appears_by_name(monkeypatch):
