@@ -95,13 +95,17 @@ def matched_rows(states, headings, torque, h, kinematics, terms, damping_r, damp
         y_theta = js_x * v_x + js_y * v_y + yaw * turn
         y_r, y_l = spin * right + h * torque[i, 0], spin * left + h * torque[i, 1]
         # S(theta)^T y and S^T M S, column by column (column j: one unit of wheel j's speed)
+        columns = (
+            _rolling_velocity(1.0, 0.0, theta, kinematics, p_x, p_y),
+            _rolling_velocity(0.0, 1.0, theta, kinematics, p_x, p_y),
+        )
         b = np.empty(2)
         g = np.empty((2, 2))
         for j in range(2):
-            u_x, u_y, u_theta = _rolling_velocity(1.0 - j, float(j), theta, kinematics, p_x, p_y)
+            u_x, u_y, u_theta = columns[j]
             b[j] = u_x * y_x + u_y * y_y + u_theta * y_theta + (y_r if j == 0 else y_l)
             for jj in range(2):
-                w_x, w_y, w_theta = _rolling_velocity(1.0 - jj, float(jj), theta, kinematics, p_x, p_y)
+                w_x, w_y, w_theta = columns[jj]
                 mass = m * (u_x * w_x + u_y * w_y) + u_theta * (js_x * w_x + js_y * w_y)
                 mass += w_theta * (js_x * u_x + js_y * u_y) + yaw * u_theta * w_theta
                 g[j, jj] = mass + (spin if j == jj else 0.0)
