@@ -62,6 +62,31 @@ CATALOGUE = [
         "--model {dir}/weakmotor/robot.xml --realism as-built",
         "motor nominal no-load speed must be a positive finite number",
     ),
+    # the loop as built (--realism): out of range, and what does not fit the physics step or the run
+    ("circle", "--control-rate 0", "control rate must be a positive finite number"),
+    ("circle", "--delay -0.01", "delay must be a finite number >= 0"),
+    ("circle", "--encoder-ticks 0", "encoder ticks must be a positive whole number"),
+    ("circle", "--gyro-noise-scale -1", "gyro noise scale must be a finite number >= 0"),
+    ("circle", "--realism.pose-rate 0", "pose rate must be a positive finite number"),
+    ("circle", "--realism.pose-latency -1", "pose latency must be a finite number >= 0"),
+    ("circle", "--realism.pose-sigma -1", "pose sigma must be a finite number >= 0"),
+    ("circle", "--realism.supply-voltage -12", "supply voltage must be a positive finite number"),
+    ("circle", "--control-rate 300", "control period must be a whole number of physics steps"),
+    ("circle", "--delay 100", "delay 100 s is longer than the run"),
+    ("circle", "--realism lab --realism.pose-rate 300", "the external pose's period must be a whole number of physics"),
+    ("circle", "--realism as-built --model {dir}/noprofile/robot.xml", "no as_built.json beside"),
+    ("circle", "--realism as-built --model {dir}/nocontrol/robot.xml", "has no 'control' section"),
+    (
+        "circle",
+        "--realism lab --model {dir}/badimu/robot.xml",
+        "imu field 'gyro_bias_rad_s' must be a finite number >= 0",
+    ),
+    (
+        "circle",
+        "--realism lab --model {dir}/fewticks/robot.xml",
+        "encoders field 'ticks_per_revolution' must be a whole",
+    ),
+    ("claims", "--realism lab", "the claims are the paper's, about its ideal loop"),
     ("circle", "--wheels a,b", "no joint named 'a'"),
     ("circle", "--model turtlebot3_burger", "no joint named 'right_wheel'"),
     # robots that are not a differential drive, each way the adapter checks
@@ -237,7 +262,10 @@ TEXT_VALUES = {  # the field's last name -> (a bad value, the fragment of its li
     "plan_window": ("3,1", "governor plan window must be LO,HI with LO < HI"),
     "paths": ("circle", "a path of yours is a CSV file"),  # the scorecard's (the sweep's is a yes/no)
     "starts": ("spiral", "unknown start design 'spiral'"),  # the sweep's start design (text)
-    "realism": ("lab", "unknown realism 'lab'"),
+    "realism": ("lab2", "unknown realism 'lab2'"),  # the validation's
+    "level": ("lab2", "unknown realism 'lab2'"),  # --realism of the closed loops
+    "estimator": ("kalman", "unknown estimator 'kalman'"),
+    "drive": ("servo", "unknown drive 'servo'"),
 }
 NUMBER_VALUES = {  # a field's type -> bad values and their fragments
     float: [("abc", "{path} must be a number"), ("nan", "{path} must be a finite number")],
@@ -320,12 +348,19 @@ def bad_files(tmp_path_factory):
     shipped = json.loads((models_dir() / "ddmr" / "as_built.json").read_text())
     profiles = {"noprofile": None, "badprofile": ("stall_torque_Nm", "strong"), "weakmotor": ("no_load_speed_rad_s", 0)}
     profiles["nosource"] = ("sources", {k: v for k, v in shipped["motor"]["sources"].items() if k != "gear"})
-    for name, change in profiles.items():
+    loop = {"nocontrol": ("control", None), "badimu": ("imu", "gyro_bias_rad_s", float("nan"))}
+    loop["fewticks"] = ("encoders", "ticks_per_revolution", 1.5)
+    for name, change in {**profiles, **loop}.items():
         (folder / name).mkdir()
         (folder / name / "robot.xml").write_text(robot)
         if change is not None:
             profile = json.loads(json.dumps(shipped))
-            profile["motor"][change[0]] = change[1]
+            if name in loop and change[1] is None:
+                del profile[change[0]]
+            elif name in loop:
+                profile[change[0]][change[1]] = change[2]
+            else:
+                profile["motor"][change[0]] = change[1]
             (folder / name / "as_built.json").write_text(json.dumps(profile))
     return folder
 

@@ -9,8 +9,9 @@ from ddmr_mj.core.feasible import BoundedWheelSpeedGFTSMC, BoundedWheelSpeedSMC,
 from ddmr_mj.core.metrics import convergence_time
 from ddmr_mj.mj.analysis import grip_torque, tyre_friction
 from ddmr_mj.mj.settings import ModelSettings
-from ddmr_mj.studies.circle import experiment_starts, torque_limits
+from ddmr_mj.studies.circle import experiment_starts
 from ddmr_mj.studies.feasible import SLIP_GRACE, run_feasible, traction_limits
+from ddmr_mj.studies.robots import torque_limits
 
 PARAMS = dd.paper_table1()
 

@@ -77,8 +77,8 @@ def test_the_feasible_gftsmc_tracks_a_recorded_loop_on_mujoco_from_the_papers_st
     from ddmr_mj.core.schema import with_overrides
     from ddmr_mj.mj.analysis import grip_torque, tyre_friction
     from ddmr_mj.mj.settings import ModelSettings
-    from ddmr_mj.studies.circle import torque_limits
     from ddmr_mj.studies.feasible import run_feasible, traction_limits
+    from ddmr_mj.studies.robots import torque_limits
 
     config = with_overrides(ExperimentConfig(), {"reference.name": str(LOOP), "feasible.laws": "gftsmc"})
     robot = dd.load_robot()

@@ -55,6 +55,18 @@ def _check_cylinder(robot):
     assert len(_contacts(robot)[0]) >= 2
 
 
+def _check_imu_sensors(robot):
+    """The encoders read the wheel joints' angles, the gyro the chassis's angular velocity in its own frame."""
+    data = mujoco.MjData(robot.model)
+    data.qpos[:] = robot.home_qpos
+    data.qpos[robot.model.jnt_qposadr[robot.right.joint_id]] = 0.7
+    data.qvel[robot.base_dof_address + 3 : robot.base_dof_address + 6] = [0.1, -0.2, 0.5]  # world frame
+    mujoco.mj_forward(robot.model, data)
+    assert data.sensor("ddmr_right_wheel_angle").data[0] == 0.7
+    rotation = data.xmat[robot.base_body_id].reshape(3, 3)
+    np.testing.assert_allclose(data.sensor("ddmr_imu_gyro").data, rotation.T @ [0.1, -0.2, 0.5], atol=1e-12)
+
+
 def _check_sphere(robot):
     for wheel in robot.wheels:
         assert robot.model.geom_type[wheel.collision_geoms[0]] == mujoco.mjtGeom.mjGEOM_SPHERE
@@ -97,6 +109,7 @@ CASES = {
         lambda r: r.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_WARMSTART,
     ),
     "contact_sensors": (ModelSettings(contact_sensors=True), _check_contact_sensors),
+    "imu_sensors": (ModelSettings(imu_sensors=True), _check_imu_sensors),
     "dc_motor": (
         ModelSettings(dc_motor=DCMotor.from_nominal(12.0, 1.4, 6.0, gear=3.0, supply_voltage=10.0)),
         lambda r: (

@@ -20,6 +20,7 @@ import numpy as np
 from ddmr_mj.core.budget import check_robot_steps, sample_count
 from ddmr_mj.core.config import ExperimentConfig, GridConfig, ReferencesConfig, SmcStepConfig, ValidationConfig
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.realism import RealismConfig
 from ddmr_mj.core.references import reference_label
 from ddmr_mj.mj.analysis import grip_torque, tyre_friction
 from ddmr_mj.mj.as_built import load_as_built
@@ -28,11 +29,12 @@ from ddmr_mj.reports import circle, grid, references, smc_step, validation
 from ddmr_mj.reports.format import pose
 from ddmr_mj.reports.plots import law_name
 from ddmr_mj.reports.rundir import new_run_dir, write_config
-from ddmr_mj.studies.circle import CircleResult, robot_settings, run_circle, torque_limits, total_steps
+from ddmr_mj.studies.circle import CircleResult, run_circle, total_steps
 from ddmr_mj.studies.feasible import traction_limits
 from ddmr_mj.studies.gap_budget import gap_budget
 from ddmr_mj.studies.grid import grid_steps, run_grid
 from ddmr_mj.studies.references import references_steps, run_references
+from ddmr_mj.studies.robots import check_loop, robot_settings, torque_limits
 from ddmr_mj.studies.smc_step import smc_step_study
 from ddmr_mj.studies.validation import settings_study, structural_check, validate, validation_steps
 
@@ -91,6 +93,7 @@ def run_circle_experiment(
     robot = load_robot(config.robot.model, wheels=config.robot.wheels, settings=robot_settings(config))
     check_robot_steps(total_steps(config, robot.timestep), "the circle experiment")
     check_stands_and_limits(config, robot)
+    check_loop(config, robot.timestep)
     stride = _video_stride(robot, fps, size, renderer)
     with (
         new_run_dir(out, reference_label(config.reference.name)) as run,
@@ -272,7 +275,7 @@ def run_validation_experiment(config: ValidationConfig, *, out) -> tuple[pathlib
     ``--realism as-built`` drives the wheels with the DC motor of the robot's ``as_built.json``
     (MuJoCo's ``dcmotor`` and the analytic plant's motor, volts in)."""
     settings, as_built = robot_settings(config), None
-    if config.realism == "as-built":
+    if config.realism != "ideal":  # lab is as-built here: an open loop has no estimator
         as_built = load_as_built(resolve_model(config.robot.model))
         settings = dataclasses.replace(settings, dc_motor=as_built.motor)
     robot = load_robot(config.robot.model, wheels=config.robot.wheels, settings=settings)
@@ -335,6 +338,10 @@ def run_claims_experiment(config: ExperimentConfig, *, out) -> pathlib.Path:
     from ddmr_mj.reports.claims import write_claims_report
     from ddmr_mj.studies.claims import all_claims
 
+    if config.realism != RealismConfig():
+        raise DdmrError(
+            "the claims are the paper's, about its ideal loop: --realism and its items take their defaults here"
+        )
     params = load_robot(config.robot.model, wheels=config.robot.wheels).params
     with new_run_dir(out, "claims") as run:
         write_config(run.work, "claims", config)

@@ -19,7 +19,7 @@ from ddmr_mj.reports.format import write_json
 from ddmr_mj.reports.rundir import new_run_dir, write_config
 from ddmr_mj.reports.scorecard import read_paths, write_scorecard
 from ddmr_mj.reports.sweep import PARTS, read_rows
-from ddmr_mj.studies.circle import torque_limits
+from ddmr_mj.studies.robots import torque_limits
 from ddmr_mj.studies.scorecard import ScorecardConfig, sweeps
 from ddmr_mj.studies.sweep import check_controllers, plant_settings
 

@@ -107,8 +107,8 @@ def run_sweep(
     else:
         from ddmr_mj.mj.analysis import grip_torque, tyre_friction
         from ddmr_mj.mj.loading import load_robot
-        from ddmr_mj.studies.circle import torque_limits
         from ddmr_mj.studies.feasible import traction_limits
+        from ddmr_mj.studies.robots import torque_limits
 
         plan_runs(config)  # a bad plan fails here, before any run
         points = [with_overrides(config, point_overrides(config, point)) for point in sweep_points(config)]

@@ -187,6 +187,7 @@ class AnalyticPlant:
         self._set_up_friction(scrub, castors)
         self._rk4_terms = self._terms_of_rk4()
         self._state = np.zeros((batch_size, 5))
+        self._wheel_angles = np.zeros((batch_size, 2))  # [rad] turned since the reset (sensor_readings)
         self._time = 0.0
         self.diverged_at = np.full(batch_size, np.nan)  # [s], NaN while the state stays finite
         self.diverged_reason: list[str | None] = [None] * batch_size
@@ -298,6 +299,12 @@ class AnalyticPlant:
         """(right, left) wheel speeds [rad/s], shape (batch, 2)."""
         return self._state[:, 3:].copy()
 
+    def sensor_readings(self) -> tuple[np.ndarray, np.ndarray]:
+        """(wheel angles (batch, 2) [rad] turned since the reset, by the trapezoid of each step's
+        speeds; the yaw rate (batch,) [rad/s] of the state): what the encoders and the gyro read."""
+        yaw_rate = self._state[:, 3:] @ self.params.forward_kinematics[1]
+        return self._wheel_angles.copy(), yaw_rate
+
     def reset(self, pose, wheel_speeds=None) -> None:
         """Start every robot of the batch at ``pose`` (batch, 3) with ``wheel_speeds`` (batch, 2)."""
         self._state[:, :3] = as_batch(pose, self.batch_size, 3, "pose")
@@ -305,6 +312,7 @@ class AnalyticPlant:
             np.zeros(2) if wheel_speeds is None else wheel_speeds, self.batch_size, 2, "wheel_speeds"
         )
         self._velocity_heading[:] = self._state[:, 2]
+        self._wheel_angles[:] = 0.0
         self._time = 0.0
         self.diverged_at[:] = np.nan
         self.diverged_reason = [None] * self.batch_size
@@ -334,6 +342,8 @@ class AnalyticPlant:
             if self._friction_rows is not None:
                 impulse = self._friction(self._state[:, 3:], state[:, 3:])
                 state, heading = self._advance(self._state, torque - impulse / self.timestep)
+        # the wheels' angles by the trapezoid of the step's speeds (no sensor reads between steps)
+        self._wheel_angles += 0.5 * self.timestep * (self._state[:, 3:] + state[:, 3:])
         self._state, self._velocity_heading = state, heading
         self._time += self.timestep
         if bad_torque is not None:

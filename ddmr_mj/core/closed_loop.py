@@ -13,6 +13,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ddmr_mj.core.contract import Observation, control_step
+from ddmr_mj.core.digital import DigitalDrive, run_digital_loop
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.outer import OuterCommand
 from ddmr_mj.core.params import apply_2x2
@@ -47,6 +48,7 @@ def simulate(
     measure_contacts: bool = False,
     snapshot_every: int | None = None,
     progress: Callable[[int], None] | None = None,
+    drive: DigitalDrive | None = None,
 ) -> Traces:
     """Run ``cascade`` on ``plant`` from each of ``starts`` along ``reference``; every signal recorded.
 
@@ -66,15 +68,39 @@ def simulate(
         measure_contacts: record wheel slip and normal force (MuJoCo plants).
         snapshot_every: record the MuJoCo state every this many steps (for video).
         progress: called with the number of steps done since the last call.
+        drive: the loop as built (:class:`~ddmr_mj.core.digital.DigitalDrive`: rate, delay,
+            sensors, estimate, motor); none or ideal: the ideal loop. The traces then hold the
+            ``estimate`` the controller saw; ``error`` is the true pose's.
     """
-    starts, disturbance = _check_inputs(plant, reference, starts, disturbance, torque_limit)
-    one = plant.batch_size == 1 and hasattr(plant, "run_single")
+    digital = drive is not None and not drive.ideal
+    motor = drive.motor if digital else None
+    starts, disturbance = _check_inputs(plant, reference, starts, disturbance, torque_limit, motor)
+    one = plant.batch_size == 1 and hasattr(plant, "run_single") and not digital
     controller = compiled_controller(cascade, 1, reference) if one else None
     if controller is not None:
         return _simulate_one(
             plant, controller, reference, starts, disturbance, torque_limit, measure_contacts, snapshot_every, progress
         )
     traces = empty_traces(reference.time, plant.batch_size, disturbance, measure_contacts, snapshot_every)
+    record, contacts, snapshots = _recorders(traces, plant, measure_contacts, snapshot_every)
+    if digital:
+        traces.estimate = np.empty_like(traces.pose)
+
+        def record_estimate(k, pose):
+            traces.estimate[k] = pose
+
+        loop = (plant, cascade, reference, starts, disturbance, torque_limit, drive)
+        run_digital_loop(*loop, record, record_estimate, contacts, progress)
+    else:
+        run_closed_loop(plant, cascade, reference, starts, disturbance, torque_limit, record, contacts, progress)
+    record_divergence(traces, plant)
+    if snapshot_every:
+        traces.snapshots = np.array(snapshots)
+    return traces
+
+
+def _recorders(traces: Traces, plant, measure_contacts: bool, snapshot_every: int | None):
+    """(record, record_contacts or none, the snapshots' list) of :func:`simulate`'s loop, into ``traces``."""
     snapshots = []
 
     def record(k, pose, speeds, command, wheel_reference, torque_command, torque):
@@ -87,12 +113,7 @@ def simulate(
     def record_contacts(k):
         traces.slip[k], traces.normal_force[k] = plant.wheel_slip(), plant.wheel_normal_force()
 
-    contacts = record_contacts if measure_contacts else None
-    run_closed_loop(plant, cascade, reference, starts, disturbance, torque_limit, record, contacts, progress)
-    record_divergence(traces, plant)
-    if snapshot_every:
-        traces.snapshots = np.array(snapshots)
-    return traces
+    return record, record_contacts if measure_contacts else None, snapshots
 
 
 def _simulate_one(
@@ -228,9 +249,11 @@ def run_each_compiled(
         robots.finish()
 
 
-def _check_inputs(plant: Plant, reference: ReferenceSamples, starts, disturbance, torque_limit: float):
-    """(starts (batch, 5), disturbance (T, 2)) with their defaults; one-line errors for what does not fit."""
-    refuse_voltage_drive(plant)  # simulate and summarize alike
+def _check_inputs(plant: Plant, reference: ReferenceSamples, starts, disturbance, torque_limit: float, motor=None):
+    """(starts (batch, 5), disturbance (T, 2)) with their defaults; one-line errors for what does not fit
+    (a plant whose wheels take volts needs a drive with its ``motor``)."""
+    if not motor:
+        refuse_voltage_drive(plant)  # simulate and summarize alike
     steps = len(reference.time)
     disturbance = np.zeros((steps, 2)) if disturbance is None else np.asarray(disturbance, dtype=float)
     if disturbance.shape not in ((steps, 2), (steps, plant.batch_size, 2)):

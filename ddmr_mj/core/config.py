@@ -21,6 +21,7 @@ from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.feasible import FEASIBLE_LAWS, BoundedLawSettings, GovernorSettings
 from ddmr_mj.core.plant import MAX_VALUE
 from ddmr_mj.core.plugins import controller_settings_field, load_factory, settings_by_controller
+from ddmr_mj.core.realism import REALISMS, RealismConfig
 from ddmr_mj.core.references import REFERENCES, ReferenceConfig
 from ddmr_mj.core.schema import setting
 
@@ -117,6 +118,9 @@ class FeasibleConfig:
         if len(set(self.controllers)) != len(self.controllers) or set(self.controllers) & set(self.laws):
             raise DdmrError("--controller: each controller once, and none named as a feasible cascade")
         settings_by_controller(self.controller_settings, self.controllers)
+        for name in ("duration", "position_tolerance", "heading_tolerance"):
+            if not getattr(self, name) > 0:
+                raise DdmrError(f"feasible {name.replace('_', ' ')} must be positive, got {getattr(self, name)}")
 
     def settings_of(self, spec: str) -> dict[str, str]:
         """{field: value text} of the settings given to controller ``spec`` (none: its factory's defaults)."""
@@ -126,9 +130,6 @@ class FeasibleConfig:
     def names(self) -> tuple[str, ...]:
         """Every controller these runs hold: the feasible cascades, then yours."""
         return self.laws + self.controllers
-        for name in ("duration", "position_tolerance", "heading_tolerance"):
-            if not getattr(self, name) > 0:
-                raise DdmrError(f"feasible {name.replace('_', ' ')} must be positive, got {getattr(self, name)}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -160,6 +161,7 @@ class ExperimentConfig:
     torque_limit: TorqueLimitConfig = TorqueLimitConfig()
     feasible: FeasibleConfig = FeasibleConfig()
     analytic_coriolis: str = setting("derived", "Coriolis term of the analytic plant: derived, eq10, eq33")
+    realism: RealismConfig = RealismConfig()
 
     def __post_init__(self):
         if not self.duration > 0 or not math.isfinite(self.duration):
@@ -203,15 +205,17 @@ class ValidationConfig:
     )
     study: bool = setting(True, "run the study of contact and solver settings")
     budget: bool = setting(True, "the gap budget: each cause of the gap switched off on its own (3 more MuJoCo runs)")
-    realism: str = setting("ideal", "ideal, or as-built: the DC motor of the robot's as_built.json on both plants")
+    realism: str = setting(
+        "ideal", "ideal, or as-built and lab: the DC motor of the robot's as_built.json on both plants"
+    )
 
     def __post_init__(self):
         if not self.duration > 0:
             raise DdmrError(f"duration must be a positive number of seconds, got {self.duration}")
         if self.torque_scale is not None and not self.torque_scale > 0:
             raise DdmrError(f"torque scale must be positive, got {self.torque_scale}")
-        if self.realism not in ("ideal", "as-built"):
-            raise DdmrError(f"unknown realism {self.realism!r}; choose one of ideal, as-built")
+        if self.realism not in REALISMS:
+            raise DdmrError(f"unknown realism {self.realism!r}; choose one of {', '.join(REALISMS)}")
 
 
 @dataclasses.dataclass(frozen=True)

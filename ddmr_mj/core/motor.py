@@ -111,6 +111,14 @@ class DCMotor:
         """(least, most) wheel torque [N m] the motor can give at ``wheel_speed`` [rad/s]."""
         return self.wheel_torque(-self.supply_voltage, wheel_speed), self.wheel_torque(self.supply_voltage, wheel_speed)
 
+    def operating_corner(self, torque_limit: float = math.inf) -> tuple[float, float]:
+        """(torque [N m], wheel speed [rad/s]) of the constant limit a controller may plan with: the
+        corner on the torque-speed envelope where the torque is ``torque_limit`` or half the stall
+        torque, whichever is less (the largest rectangle under the envelope is at half); the motor
+        gives that torque at every speed up to that speed, either way."""
+        torque = min(float(torque_limit), 0.5 * self.stall_torque)
+        return torque, self.no_load_speed * (1.0 - torque / self.stall_torque)
+
     def describe(self) -> str:
         saturation = (
             "" if math.isinf(self.torque_saturation) else f", {self.torque_saturation:g} N m at the shaft at most"

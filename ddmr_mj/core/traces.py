@@ -33,6 +33,7 @@ class Traces:
     snapshots: np.ndarray | None = None  # (frames, B, nq) MuJoCo qpos every ``snapshot_every`` steps
     snapshot_every: int | None = None
     diverged_reason: tuple[str | None, ...] | None = None  # (B,) why a run diverged (none where it did not)
+    estimate: np.ndarray | None = None  # (T, B, 3) the pose the controller last saw (a loop that senses)
     warnings: tuple[dict, ...] | None = None  # MuJoCo's warnings: robot, warning, first_s, last_s, count (MujocoPlant)
 
     @property

@@ -1,10 +1,17 @@
 """A robot as built: the profile beside its MJCF file (``as_built.json``), each number with its source.
 
-The profile holds what the robot file does not: the drive. Today that is the DC motor of each wheel
-(:class:`~ddmr_mj.core.motor.DCMotor`, from the datasheet's nominal voltage, stall torque and
-no-load speed at the wheel, the supply and a torque saturation), which ``--realism as-built`` puts
-on the wheels as MuJoCo's ``dcmotor`` and into the analytic plant. Every number carries a
-``sources`` entry: a datasheet, or, where nothing is published, the assumption made.
+The profile holds what the robot file does not: the drive and the loop. Its sections:
+
+* ``motor``: the DC motor of each wheel (:class:`~ddmr_mj.core.motor.DCMotor`, from the datasheet's
+  nominal voltage, stall torque and no-load speed at the wheel, the supply and a torque
+  saturation), which ``--realism as-built`` puts on the wheels as MuJoCo's ``dcmotor`` and into
+  the analytic plant;
+* ``control``: the loop's rate [Hz] and its delay [s];
+* ``encoders``: counts per wheel revolution;
+* ``imu``: the gyro's noise density, turn-on bias and bias walk.
+
+Every number carries a ``sources`` entry in its section: a datasheet, or, where nothing is
+published, the assumption made.
 """
 
 from __future__ import annotations
@@ -14,10 +21,16 @@ import json
 import math
 import pathlib
 
+from ddmr_mj.core.digital import DigitalDrive
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.motor import DCMotor
+from ddmr_mj.core.realism import RealismConfig, drive_of
+from ddmr_mj.mj.settings import ModelSettings
 
 PROFILE_FILE = "as_built.json"
+_CONTROL_FIELDS = ("rate_Hz", "delay_s")
+_ENCODER_FIELDS = ("ticks_per_revolution",)
+_IMU_FIELDS = ("gyro_noise_density_rad_s_sqrtHz", "gyro_bias_rad_s", "gyro_bias_walk_rad_s_sqrts")
 _MOTOR_FIELDS = (
     "nominal_voltage_V",
     "stall_torque_Nm",
@@ -37,16 +50,27 @@ class AsBuilt:
         robot: the robot it describes (the profile's own name for it).
         motor: each wheel's DC motor.
         sources: where each motor number comes from, by field.
+        control_rate: the loop's rate [Hz]; delay: its delay [s].
+        encoder_ticks: counts per wheel revolution.
+        gyro: (noise density [rad/s/sqrt(Hz)], turn-on bias [rad/s], bias walk [rad/s/sqrt(s)]).
+        loop_sources: where each number of the control, encoder and imu sections comes from, by
+            ``section.field``.
     """
 
     path: pathlib.Path
     robot: str
     motor: DCMotor
     sources: dict
+    control_rate: float
+    delay: float
+    encoder_ticks: int
+    gyro: tuple[float, float, float]
+    loop_sources: dict
 
     def describe(self) -> list[str]:
         """One line per number with its source, for the reports."""
-        return [f"{field}: {self.sources[field]}" for field in _MOTOR_FIELDS]
+        lines = [f"{field}: {self.sources[field]}" for field in _MOTOR_FIELDS]
+        return lines + [f"{field}: {source}" for field, source in self.loop_sources.items()]
 
 
 def profile_path(model_path: str | pathlib.Path) -> pathlib.Path:
@@ -89,6 +113,14 @@ def load_as_built(model_path: str | pathlib.Path) -> AsBuilt:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise DdmrError(f"{path}: motor field {field!r} must be a number, got {value!r}")
         values[field] = float(value)
+    loop_values, loop_sources = {}, {}
+    for section, fields in (("control", _CONTROL_FIELDS), ("encoders", _ENCODER_FIELDS), ("imu", _IMU_FIELDS)):
+        numbers, sources_of = _section(path, data, section, fields)
+        loop_values.update(numbers)
+        loop_sources.update({f"{section}.{field}": text for field, text in sources_of.items()})
+    ticks = loop_values["ticks_per_revolution"]
+    if ticks != int(ticks):
+        raise DdmrError(f"{path}: encoders field 'ticks_per_revolution' must be a whole number, got {ticks:g}")
     dc_motor = DCMotor.from_nominal(
         values["nominal_voltage_V"],
         values["stall_torque_Nm"],
@@ -97,4 +129,48 @@ def load_as_built(model_path: str | pathlib.Path) -> AsBuilt:
         supply_voltage=values["supply_voltage_V"],
         torque_saturation=values["torque_saturation_Nm"],
     )
-    return AsBuilt(path=path, robot=str(data.get("robot", "")), motor=dc_motor, sources=dict(sources))
+    return AsBuilt(
+        path=path, robot=str(data.get("robot", "")), motor=dc_motor, sources=dict(sources),
+        control_rate=loop_values["rate_Hz"], delay=loop_values["delay_s"], encoder_ticks=int(ticks),
+        gyro=tuple(loop_values[field] for field in _IMU_FIELDS), loop_sources=loop_sources,
+    )  # fmt: skip
+
+
+def _section(path: pathlib.Path, data: dict, section: str, fields: tuple[str, ...]) -> tuple[dict, dict]:
+    """({field: number}, {field: source}) of the profile's ``section``: every field a finite number
+    >= 0 (a rate and a count > 0), each with its source; one-line errors."""
+    part = data.get(section)
+    if not isinstance(part, dict):
+        raise DdmrError(f"{path} has no {section!r} section (see models/turtlebot3_burger/{PROFILE_FILE})")
+    sources = part.get("sources")
+    if not isinstance(sources, dict):
+        raise DdmrError(f"{path}: its {section} has no 'sources' (each number says where it comes from)")
+    values = {}
+    for field in fields:
+        if field not in part:
+            raise DdmrError(f"{path}: {section} field {field!r} is missing")
+        if not isinstance(sources.get(field), str) or not sources[field].strip():
+            raise DdmrError(f"{path}: {section} field {field!r} has no source")
+        value = part[field]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value < math.inf:
+            raise DdmrError(f"{path}: {section} field {field!r} must be a finite number >= 0, got {value!r}")
+        if field in ("rate_Hz", "ticks_per_revolution") and value == 0:
+            raise DdmrError(f"{path}: {section} field {field!r} must be positive, got {value!r}")
+        values[field] = float(value)
+    return values, {field: sources[field] for field in fields}
+
+
+def loop_as_built(realism: RealismConfig, model_path: str | pathlib.Path, seed: int = 0):
+    """(the robot's loop as ``realism`` asks for it, a :class:`~ddmr_mj.core.digital.DigitalDrive`
+    or none for the ideal loop; the profile it read, or none)."""
+    profile = load_as_built(model_path) if realism.needs_profile else None
+    return drive_of(realism, profile, seed), profile
+
+
+def settings_for_drive(settings: ModelSettings, drive: DigitalDrive | None) -> ModelSettings:
+    """``settings`` with what ``drive`` needs of the MuJoCo robot: its encoders and gyro where it
+    senses, its DC motor where it has one (in place of the file's torque motor and its limit)."""
+    if drive is None:
+        return settings
+    motor = {"dc_motor": drive.motor, "torque_limit": None} if drive.motor is not None else {}
+    return dataclasses.replace(settings, imu_sensors=drive.senses, **motor)

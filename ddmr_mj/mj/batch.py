@@ -48,6 +48,7 @@ from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.plant import BAD_TORQUE, MAX_VALUE, as_batch, mark_diverged, refuse_voltage_drive, torque_input
 from ddmr_mj.mj.adapter import is_dc_motor
+from ddmr_mj.mj.imu import imu_addresses, imu_readings, read_imu
 from ddmr_mj.mj.native import StepGuard
 from ddmr_mj.mj.plant import INSTABILITY_WARNINGS, engine_error, instability
 from ddmr_mj.mj.pose import axle_position, frame, place_robot, position_and_heading, unwrap_yaw
@@ -300,6 +301,16 @@ class RolloutPlant:
     def torque_limit(self) -> np.ndarray:
         """Actuator torque limit of each wheel at rest [N m] (inf if unlimited), shape (2,)."""
         return np.array([wheel_torque_limit(self.model, int(a)) for a in self._ctrl_columns])
+
+    def sensor_readings(self) -> tuple[np.ndarray, np.ndarray]:
+        """As :meth:`ddmr_mj.mj.plant.MujocoPlant.sensor_readings`, each robot's state set into a scratch ``MjData``."""
+        addresses = imu_addresses(self.robot)
+        readings = np.empty((self.batch_size, 5))
+        data = self._datas[0]
+        for i, model in enumerate(self.models):
+            mujoco.mj_setState(model, data, self._state[i], _STATE)
+            read_imu(model, data, addresses, readings[i])
+        return imu_readings(self.robot, readings, self._signs, self.diverged_at)
 
     def snapshot(self) -> np.ndarray:
         """qpos of every robot of the batch, shape (batch, nq) (a diverged robot's: its start)."""

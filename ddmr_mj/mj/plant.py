@@ -18,6 +18,7 @@ from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.plant import BAD_TORQUE, MAX_VALUE, as_batch, mark_diverged, refuse_voltage_drive, torque_input
 from ddmr_mj.mj.adapter import is_dc_motor
+from ddmr_mj.mj.imu import imu_addresses, imu_readings, read_imu
 from ddmr_mj.mj.native import StepGuard
 from ddmr_mj.mj.pose import axle_position, frame, place_robot, pose_of_qpos, poses_of_qpos, unwrap_yaw
 from ddmr_mj.mj.robot import RobotModel, input_per_ctrl, wheel_torque_limit
@@ -329,6 +330,17 @@ class MujocoPlant:
                     reported = k
         finally:  # the controller's state handed back, also when the run stops with an exception
             controller.finish()
+
+    def sensor_readings(self) -> tuple[np.ndarray, np.ndarray]:
+        """(wheel angles (batch, 2) [rad], positive forward; the chassis's yaw rate (batch,) [rad/s])
+        of the current state, read from MuJoCo's ``jointpos`` and ``gyro`` sensors (the robot loaded
+        with ``imu_sensors``): the position and velocity stages are computed for them (the step
+        computes the same again: the run is unchanged)."""
+        addresses = imu_addresses(self.robot)
+        readings = np.empty((self.batch_size, 5))
+        for i, data in enumerate(self.datas):
+            read_imu(self.model, data, addresses, readings[i])
+        return imu_readings(self.robot, readings, self._signs, self.diverged_at)
 
     def snapshot(self) -> np.ndarray:
         """qpos of every robot of the batch, shape (batch, nq): enough to render a frame."""

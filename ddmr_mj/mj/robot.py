@@ -52,6 +52,7 @@ class RobotModel:
             (:class:`~ddmr_mj.core.joint_terms.WheelJointTerms`), for the extended analytic model.
         axle_midpoint: P in the base frame [m], shape (3,).
         heading: the forward unit vector f in the base frame, shape (3,).
+        up: the vertical of the home pose in the base frame, shape (3,) (the IMU's yaw axis).
         assumptions: the analytic model's assumptions this robot breaks, one sentence each.
         base_height: height of the base frame in the home pose [m].
         ground_height: floor level under the wheels in the home pose [m].
@@ -77,7 +78,7 @@ class RobotModel:
         base_rotation = data.xmat[self.base_body_id].reshape(3, 3)
         base_position = data.xpos[self.base_body_id].copy()
         axle = _axle(data, joints, base_rotation, base_position)
-        self.heading, self.axle_midpoint = axle.heading, axle.midpoint
+        self.heading, self.axle_midpoint, self.up = axle.heading, axle.midpoint, axle.up
         self.right, self.left = (
             _resolve_wheel(model, data, joint, name, axle, side)
             for joint, name, side in zip(joints, wheels, ("right", "left"))

@@ -56,6 +56,8 @@ class ModelSettings:
             the batched plant needs (:mod:`ddmr_mj.mj.batch`).
         contact_sensors: add per-wheel sensors of the wheel body's velocity and of the floor's
             normal force (:data:`CONTACT_SENSORS`), which the batched plant reads for slip and grip.
+        imu_sensors: add the robot's own sensors (:data:`IMU_SENSORS`): a ``jointpos`` on each wheel
+            joint (its encoder) and a ``gyro`` at a site on the chassis (the base body's frame).
         dc_motor: drive each wheel with MuJoCo's ``dcmotor`` actuator of this motor
             (:class:`~ddmr_mj.core.motor.DCMotor`) in place of its torque motor: the plants' input
             is then the motor voltage [V].
@@ -73,6 +75,7 @@ class ModelSettings:
     torque_limit: float | None = None
     warmstart: bool | None = None
     contact_sensors: bool = False
+    imu_sensors: bool = False
     dc_motor: DCMotor | None = None
 
     def __post_init__(self):
@@ -125,6 +128,8 @@ def apply_settings(spec: mujoco.MjSpec, settings: ModelSettings, wheels: tuple[s
         option.disableflags = (option.disableflags | flag) if not settings.warmstart else (option.disableflags & ~flag)
     if settings.contact_sensors:
         _add_contact_sensors(spec, wheels, wheel_geoms)
+    if settings.imu_sensors:
+        _add_imu_sensors(spec, wheels)
     if settings.torque_limit is not None:
         for name in wheels:
             actuator = next((a for a in spec.actuators if a.target == name), None)
@@ -197,6 +202,28 @@ def _add_contact_sensors(spec: mujoco.MjSpec, wheels: tuple[str, str], wheel_geo
             objtype=mujoco.mjtObj.mjOBJ_SITE,
             objname=site.name,
         )
+
+
+# The sensors imu_sensors adds: each wheel's encoder (by side) and the chassis's gyro.
+IMU_SENSORS = ("ddmr_right_wheel_angle", "ddmr_left_wheel_angle", "ddmr_imu_gyro")
+
+
+def _add_imu_sensors(spec: mujoco.MjSpec, wheels: tuple[str, str]) -> None:
+    """A ``jointpos`` on each wheel joint and a ``gyro`` at a site in the frame of the free-jointed
+    body that carries the wheels (a gyro reads the same rate anywhere on a rigid body)."""
+    for name, joint in zip(IMU_SENSORS[:2], wheels):
+        spec.add_sensor(
+            name=name, type=mujoco.mjtSensor.mjSENS_JOINTPOS, objtype=mujoco.mjtObj.mjOBJ_JOINT, objname=joint
+        )
+    body = spec.joint(wheels[0]).parent
+    while body.name != "world" and not any(j.type == mujoco.mjtJoint.mjJNT_FREE for j in body.joints):
+        body = body.parent
+    if body.name == "world":
+        raise DdmrError(f"the wheel joint {wheels[0]!r} is on no free-jointed body: there is no chassis for the IMU")
+    site = body.add_site(name="ddmr_imu_site", size=[0.005, 0, 0], group=5)
+    spec.add_sensor(
+        name=IMU_SENSORS[2], type=mujoco.mjtSensor.mjSENS_GYRO, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site.name
+    )
 
 
 def _reshape_wheel(spec: mujoco.MjSpec, geom, settings: ModelSettings, wheels: tuple[str, str]) -> None:

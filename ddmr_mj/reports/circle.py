@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import pathlib
 
+from ddmr_mj.core.realism import RealismConfig, describe_drive
 from ddmr_mj.core.schema import to_dict
 from ddmr_mj.reports.circle_figures import write_figures
 from ddmr_mj.reports.circle_text import markdown
@@ -54,8 +55,11 @@ def report_payload(result: CircleResult) -> dict:
             "duration_s": result.config.feasible.duration,
             "rows": feasible_rows(result.config, result.feasible, result.start_rows),
         }
-    return {
-        "config": to_dict(result.config),
+    config = to_dict(result.config)
+    if result.config.realism == RealismConfig():  # an ideal run's report.json is as it was before --realism
+        config.pop("realism")
+    payload = {
+        "config": config,
         "timestep_s": result.timestep,
         "torque_limits_Nm": result.torque_limits,
         "grip_torque_Nm": result.grip,
@@ -72,6 +76,9 @@ def report_payload(result: CircleResult) -> dict:
         "closed_loop_gaps": closed_loop_gaps(result),
         "feasible": feasible,
     }
+    if result.drive is not None:
+        payload["as_built"] = describe_drive(result.drive, result.profile)
+    return payload
 
 
 def write_traces(path: pathlib.Path, result: CircleResult) -> None:

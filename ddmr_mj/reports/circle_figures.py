@@ -13,10 +13,10 @@ from ddmr_mj.core.metrics import cumulative_indices
 from ddmr_mj.reports import plots
 from ddmr_mj.reports.format import pose
 from ddmr_mj.studies.circle import (
-    INDEX_NAMES,
     CircleResult,
     inner_surface,
 )
+from ddmr_mj.studies.paper_tables import INDEX_NAMES
 
 
 def write_figures(folder: pathlib.Path, result: CircleResult) -> dict[str, str]:

@@ -7,15 +7,14 @@ from __future__ import annotations
 import numpy as np
 
 from ddmr_mj.reports import plots
+from ddmr_mj.reports.as_built import as_built_lines
 from ddmr_mj.reports.format import number, pose, table
 from ddmr_mj.reports.incidents import incident_lines
 from ddmr_mj.studies.circle import (
-    INDEX_NAMES,
-    PAPER_TABLE2,
-    PAPER_TABLE3,
     CircleResult,
     find_row,
 )
+from ddmr_mj.studies.paper_tables import INDEX_NAMES, PAPER_TABLE2, PAPER_TABLE3
 
 
 def _analytic_plant_words(result: CircleResult) -> str:
@@ -58,6 +57,7 @@ def markdown(result: CircleResult, payload: dict, figures: dict[str, str], *, vi
     if video:
         lines += [f"Video of the MuJoCo runs: [{video}]({video}).", ""]
     lines += ["## Findings", "", *_findings(result, payload), ""]
+    lines += as_built_lines(payload)
     lines += _feasible_lines(result, payload)
     lines += _tables(result, payload["runs"], (payload["feasible"] or {}).get("rows", []))
     lines += _claim_lines(payload["claim_check"])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pathlib
 
 from ddmr_mj.reports.format import number, table, write_json
-from ddmr_mj.studies.circle import INDEX_NAMES, PAPER_TABLE2, PAPER_TABLE3
+from ddmr_mj.studies.paper_tables import INDEX_NAMES, PAPER_TABLE2, PAPER_TABLE3
 
 
 def write_claims_report(folder: pathlib.Path, claims: dict) -> dict:

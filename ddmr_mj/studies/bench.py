@@ -36,8 +36,8 @@ from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.plant import MujocoPlant
 from ddmr_mj.mj.pose import position_and_heading
 from ddmr_mj.mj.settings import ModelSettings
-from ddmr_mj.studies.circle import robot_settings, torque_limits
 from ddmr_mj.studies.feasible import feasible_reference, traction_limits
+from ddmr_mj.studies.robots import robot_settings, torque_limits
 
 
 @dataclasses.dataclass(frozen=True)

@@ -25,26 +25,14 @@ from ddmr_mj.core.references import ReferenceSamples, sample_reference
 from ddmr_mj.core.stacked import StackedCascade, split_traces
 from ddmr_mj.core.traces import Traces, divergence, robot_warnings
 from ddmr_mj.mj.analysis import extended_terms, grip_torque, tyre_friction
-from ddmr_mj.mj.loading import load_robot
+from ddmr_mj.mj.as_built import loop_as_built
+from ddmr_mj.mj.loading import resolve_model
 from ddmr_mj.mj.robot import RobotModel
-from ddmr_mj.mj.settings import ModelSettings
 from ddmr_mj.studies.feasible import FeasibleResult, feasible_steps, per_run_progress, run_feasible, traction_limits
+from ddmr_mj.studies.paper_tables import INDEX_NAMES
 from ddmr_mj.studies.plants import make_plant
+from ddmr_mj.studies.robots import check_loop, robots_of
 
-# Table 2 and Table 3 of the paper (its "GFTSMC-GTFSMC" and "GFTSMC-SMC" columns): ITSE, IAE, ITAE.
-PAPER_TABLE2 = {
-    "gftsmc": {
-        "theta": (0.000686, 0.05354, 0.01489),
-        "x": (0.001383, 0.07725, 0.01114),
-        "y": (0.01594, 0.2469, 0.03027),
-    },
-    "smc": {"theta": (0.007078, 0.05745, 0.02279), "x": (0.1022, 0.6755, 0.3016), "y": (0.1242, 0.7078, 0.3148)},
-}
-PAPER_TABLE3 = {
-    "gftsmc": {"right": (0.1146, 0.2323, 1.712), "left": (0.1146, 0.2296, 1.712)},
-    "smc": {"right": (4.081, 2.512, 12.53), "left": (4.06, 2.639, 12.53)},
-}
-INDEX_NAMES = ("ITSE", "IAE", "ITAE")
 REACHING_TOLERANCE = {"theta": 1e-3, "right": 1e-2, "left": 1e-2}  # [rad], [rad/s]
 
 
@@ -82,6 +70,8 @@ class CircleResult:
     disturbance_factor: float  # its factor on the configured N m (1 unless config.disturbance.scaling)
     extended_terms: list[str]  # what the analytic plant adds for this robot besides each setting's torque range
     feasible: FeasibleResult | None = None  # the traction-feasible cascades, under the motor limit
+    drive: object = None  # the loop as built (ddmr_mj.core.digital.DigitalDrive); none: ideal
+    profile: object = None  # the robot's as-built profile it took its numbers from (ddmr_mj.mj.as_built.AsBuilt)
 
     def run(self, *, plant: str, torque_setting: str, outer: str, inner: str) -> Run:
         for run in self.runs:
@@ -109,22 +99,6 @@ def experiment_starts(config: ExperimentConfig, reference: ReferenceSamples) -> 
     return starts
 
 
-def robot_settings(config) -> ModelSettings:
-    """The physics overrides the configuration's robot section asks for (timestep, tyre shape)."""
-    return ModelSettings(timestep=config.robot.timestep, wheel_shape=config.robot.wheel_shape)
-
-
-def torque_limits(config: ExperimentConfig, robot: RobotModel, grip: np.ndarray | None = None) -> dict[str, float]:
-    """The wheel-torque limit of each setting [N m]: none, and the motor's (configured, or a share of mu N R).
-
-    ``grip``: mu N R of each wheel [N m] where the caller has it already (default: read off the robot).
-    """
-    motor = config.torque_limit.motor
-    if motor is None:
-        motor = config.torque_limit.grip_fraction * float(np.min(grip_torque(robot) if grip is None else grip))
-    return {"unlimited": float("inf"), "motor": motor}
-
-
 def total_steps(config: ExperimentConfig, timestep: float) -> int:
     """Robot-steps :func:`run_circle` simulates (for a progress bar)."""
     runs = 2 * len(config.outer_laws) * len(config.inner_laws) * len(PLANTS)
@@ -145,7 +119,9 @@ def run_circle(
     ``after_feasible(feasible, robot, start_rows)`` is called as soon as the feasible runs are done
     (the circle experiment starts rendering their video then, while the paper's runs go on).
     """
-    robot, limits, robots = _robots(config)
+    drive, profile = loop_as_built(config.realism, resolve_model(config.robot.model), config.seed)
+    robot, limits, robots = robots_of(config, drive)
+    check_loop(config, robot.timestep, drive)
     reference = sample_reference(config.reference, duration=config.duration, timestep=robot.timestep)
     extended = extended_terms(robot, torque_range=False)  # (lines, tyre scrub, castor drags): no setting changes them
     disturbance, disturbance_factor = for_robot(config.disturbance, robot.params)
@@ -154,41 +130,26 @@ def run_circle(
     grip, friction = grip_torque(robot), tyre_friction(robot)
     feasible = None
     if config.feasible.names:
+        speed = drive.motor.operating_corner(limits["motor"])[1] if drive and drive.motor else np.inf
         feasible = run_feasible(
             config,
             robots["motor"],
-            traction_limits(robot, limits["motor"], grip, friction),
+            traction_limits(robot, limits["motor"], grip, friction, speed),
             lambda samples: experiment_starts(config, samples),
             progress=progress,
             snapshot_every=snapshot_every,
+            drive=drive,
         )
         if after_feasible is not None:
             after_feasible(feasible, robot, start_rows(starts))
-    runs = [
-        Run(plant, setting, limits[setting], outer, inner, traces)
-        for (plant, setting, outer, inner), traces in _paper_runs(
-            config, robots, limits, reference, starts, gaussian + uncertainty, progress, snapshot_every, extended[1:]
-        )
-    ]
+    disturbances = gaussian + uncertainty
+    paper_runs = _paper_runs(config, robots, limits, reference, starts, disturbances, progress, snapshot_every, extended[1:], drive)  # fmt: skip
+    runs = [Run(plant, setting, limits[setting], outer, inner, traces) for (plant, setting, outer, inner), traces in paper_runs]  # fmt: skip
     nominal = _nominal_run(config, robot, reference, starts, progress) if "gftsmc" in config.inner_laws else None
     return CircleResult(
         config, robot, robot.timestep, starts, reference, gaussian, uncertainty, runs, nominal, limits,
-        grip, friction, disturbance, disturbance_factor, extended[0], feasible,
+        grip, friction, disturbance, disturbance_factor, extended[0], feasible, drive, profile,
     )  # fmt: skip
-
-
-def _robots(config: ExperimentConfig) -> tuple[RobotModel, dict[str, float], dict[str, RobotModel]]:
-    """The robot as configured, its torque limit of each setting [N m], and the robot of each setting."""
-    settings = robot_settings(config)
-    robot = load_robot(config.robot.model, wheels=config.robot.wheels, settings=settings)
-    limits = torque_limits(config, robot)
-    robots = {
-        name: load_robot(
-            config.robot.model, wheels=config.robot.wheels, settings=dataclasses.replace(settings, torque_limit=limit)
-        )
-        for name, limit in limits.items()
-    }
-    return robot, limits, robots
 
 
 def _nominal_run(config: ExperimentConfig, robot: RobotModel, reference, starts, progress) -> Traces:
@@ -203,13 +164,14 @@ def _nominal_run(config: ExperimentConfig, robot: RobotModel, reference, starts,
     return simulate(plant, cascade, reference, starts, progress=progress)
 
 
-def _paper_runs(config, robots, limits, reference, starts, disturbance, progress, snapshot_every, contact_terms):
+def _paper_runs(config, robots, limits, reference, starts, disturbance, progress, snapshot_every, contact_terms, drive):
     """((plant, torque setting, outer, inner), traces) of the paper's cascade, every combination.
 
     Every law pair of one plant and torque setting runs as one batch (each pair on its own rows);
     the runs come out in the order setting, outer law, inner law, plant.
     """
     params, timestep = robots["unlimited"].params, robots["unlimited"].timestep
+    period = timestep if drive is None or drive.control_period is None else drive.control_period
     pairs = [(outer, inner) for outer in config.outer_laws for inner in config.inner_laws]
     done = {}
     for setting, limit in limits.items():
@@ -217,10 +179,11 @@ def _paper_runs(config, robots, limits, reference, starts, disturbance, progress
             is_mujoco = plant_name == "mujoco"
             batch = len(pairs) * len(starts)
             plant = make_plant(
-                plant_name, robots[setting], batch, coriolis=config.analytic_coriolis, contact_terms=contact_terms
-            )
+                plant_name, robots[setting], batch, coriolis=config.analytic_coriolis, contact_terms=contact_terms,
+                motor=drive.motor if drive else None,
+            )  # fmt: skip
             cascade = StackedCascade(
-                [make_cascade(config, params, outer, inner, timestep) for outer, inner in pairs],
+                [make_cascade(config, params, outer, inner, period) for outer, inner in pairs],
                 [len(starts)] * len(pairs),
             )
             traces = simulate(
@@ -233,6 +196,7 @@ def _paper_runs(config, robots, limits, reference, starts, disturbance, progress
                 measure_contacts=is_mujoco,
                 snapshot_every=snapshot_every if is_mujoco else None,
                 progress=per_run_progress(progress, len(pairs)),
+                drive=drive,
             )
             for (outer, inner), part in zip(pairs, split_traces(traces, cascade.sizes)):
                 done[plant_name, setting, outer, inner] = part

@@ -18,9 +18,11 @@ from ddmr_mj.core.budget import sample_count
 from ddmr_mj.core.closed_loop import simulate
 from ddmr_mj.core.config import PLANTS, ExperimentConfig
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
+from ddmr_mj.core.estimation import slip_drift
 from ddmr_mj.core.feasible import ReferenceFunction, TractionLimits, stacked_feasible
 from ddmr_mj.core.metrics import convergence_time, indices, path_length, position_gap
 from ddmr_mj.core.plugins import GuardedController, make_controller
+from ddmr_mj.core.realism import AS_BUILT_TOLERANCE
 from ddmr_mj.core.references import REFERENCES, ReferenceConfig, ReferenceSamples, sample_reference
 from ddmr_mj.core.stacked import split_traces
 from ddmr_mj.core.traces import divergence, robot_warnings
@@ -53,6 +55,7 @@ class FeasibleResult:
     runs: list[FeasibleRun]
     disturbance: DisturbanceConfig  # as run: the configured one sized for this robot
     disturbance_factor: float  # its factor on the configured N m
+    drive: object = None  # the loop as built (ddmr_mj.core.digital.DigitalDrive); none: ideal
 
     def run(self, *, plant: str, law: str) -> FeasibleRun:
         for run in self.runs:
@@ -61,8 +64,10 @@ class FeasibleResult:
         raise KeyError((plant, law))
 
 
-def traction_limits(robot: RobotModel, motor_limit: float, grip: np.ndarray, friction: float) -> TractionLimits:
-    return TractionLimits.from_robot(robot.params, motor_limit, grip, friction, GRAVITY)
+def traction_limits(
+    robot: RobotModel, motor_limit: float, grip: np.ndarray, friction: float, max_wheel_speed: float = np.inf
+) -> TractionLimits:
+    return TractionLimits.from_robot(robot.params, motor_limit, grip, friction, GRAVITY, max_wheel_speed)
 
 
 def run_feasible(
@@ -74,6 +79,7 @@ def run_feasible(
     progress: Callable[[int], None] | None = None,
     snapshot_every: int | None = None,
     plants: tuple[str, ...] = PLANTS,
+    drive=None,
 ) -> FeasibleResult:
     """Every feasible cascade of ``config.feasible`` on ``plants`` from ``starts(reference)``.
 
@@ -81,9 +87,11 @@ def run_feasible(
         robot: the MuJoCo robot with its actuators limited to ``limits.motor_torque``.
         starts: the (n, 5) starts for a reference (so that a start on the reference moves with the slowed one).
         plants: which plants to run (both by default; the gap between them needs both).
+        drive: the robot's loop as built (:class:`~ddmr_mj.core.digital.DigitalDrive`); none: ideal.
     """
     full, function, reference = feasible_reference(config.reference, limits, config.feasible.duration, robot.timestep)
     timestep = robot.timestep
+    period = timestep if drive is None or drive.control_period is None else drive.control_period
     disturbance, disturbance_factor = for_robot(config.disturbance, robot.params)
     gaussian, rho = disturbance_samples(disturbance, reference.time, np.random.default_rng(config.seed))
     initial = starts(reference)
@@ -95,33 +103,31 @@ def run_feasible(
         # Every law on one plant as one batch (each law on its own rows): one plant step a sample for all.
         batch = len(laws) * len(initial)
         is_mujoco = plant_name == "mujoco"
-        plant = make_plant(plant_name, robot, batch, coriolis=config.analytic_coriolis, contact_terms=(scrub, castors))
+        plant = make_plant(
+            plant_name, robot, batch, coriolis=config.analytic_coriolis, contact_terms=(scrub, castors),
+            motor=drive.motor if drive else None,
+        )  # fmt: skip
         settings = (config.feasible.governor, config.feasible.bounded)
-        cascade, order = stacked_feasible(laws, robot.params, limits, function, timestep, len(initial), *settings)
+        cascade, order = stacked_feasible(laws, robot.params, limits, function, period, len(initial), *settings)
         traces = simulate(
-            plant,
-            cascade,
-            reference,
-            np.tile(initial, (len(laws), 1)),
-            gaussian + rho,
-            torque_limit=limits.motor_torque,
-            measure_contacts=is_mujoco,
-            snapshot_every=snapshot_every if is_mujoco else None,
-            progress=per_run_progress(progress, len(laws)),
-        )
+            plant, cascade, reference, np.tile(initial, (len(laws), 1)), gaussian + rho,
+            torque_limit=limits.motor_torque, measure_contacts=is_mujoco,
+            snapshot_every=snapshot_every if is_mujoco else None, progress=per_run_progress(progress, len(laws)),
+            drive=drive,
+        )  # fmt: skip
         parts = split_traces(traces, [len(initial)] * len(order))
         runs += [FeasibleRun(plant_name, law, part) for law, part in zip(order, parts)]
     runs += [run for spec in config.feasible.controllers for run in _controller_runs(spec, config, robot, limits,
-             reference, initial, gaussian + rho, (scrub, castors), plants, snapshot_every, progress)]  # fmt: skip
+             reference, initial, gaussian + rho, (scrub, castors), plants, snapshot_every, progress, drive)]  # fmt: skip
     names = config.feasible.names
     runs.sort(key=lambda run: (names.index(run.law), plants.index(run.plant)))  # the report's order: law, then plant
     factor = float(getattr(function, "speed_factor", 1.0))
     return FeasibleResult(
-        limits, factor, reference_demand(limits, full), reference, initial, runs, disturbance, disturbance_factor
+        limits, factor, reference_demand(limits, full), reference, initial, runs, disturbance, disturbance_factor, drive
     )
 
 
-def _controller_runs(spec, config, robot, limits, reference, starts, disturbance, contact_terms, plants, snapshot_every, progress):  # fmt: skip
+def _controller_runs(spec, config, robot, limits, reference, starts, disturbance, contact_terms, plants, snapshot_every, progress, drive=None):  # fmt: skip
     """A controller of yours (``spec``) on each plant, under the motor limit, on the feasible reference.
 
     It is made for each plant and checked on the run's first observation (a dry call); one that
@@ -132,12 +138,15 @@ def _controller_runs(spec, config, robot, limits, reference, starts, disturbance
     for plant_name in plants:
         is_mujoco = plant_name == "mujoco"
         plant = make_plant(
-            plant_name, robot, len(starts), coriolis=config.analytic_coriolis, contact_terms=contact_terms
-        )
-        controller = GuardedController(make_controller(spec, told, robot.timestep, config.feasible.settings_of(spec)))
+            plant_name, robot, len(starts), coriolis=config.analytic_coriolis, contact_terms=contact_terms,
+            motor=drive.motor if drive else None,
+        )  # fmt: skip
+        period = robot.timestep if drive is None or drive.control_period is None else drive.control_period
+        controller = GuardedController(make_controller(spec, told, period, config.feasible.settings_of(spec)))
         traces = simulate(
             plant, controller, reference, starts, disturbance, torque_limit=limits.motor_torque,
             measure_contacts=is_mujoco, snapshot_every=snapshot_every if is_mujoco else None, progress=progress,
+            drive=drive,
         )  # fmt: skip
         controller.explain(traces)
         out.append(FeasibleRun(plant_name, spec, traces))
@@ -199,6 +208,7 @@ def feasible_rows(config: ExperimentConfig, result: FeasibleResult, start_rows: 
     )
     time, rows = result.reference.time, []
     late = time >= SLIP_GRACE
+    radius_and_track = (result.limits.params.wheel_radius, result.limits.params.half_track)
     for run in result.runs:
         traces = run.traces
         converged = convergence_time(time, traces.error, **tolerances)
@@ -224,6 +234,35 @@ def feasible_rows(config: ExperimentConfig, result: FeasibleResult, start_rows: 
                     "divergence": divergence(traces, i, run.plant),
                     "mujoco_warnings": robot_warnings(traces, i),
                     "indices": {name: indices(time, signal) for name, signal in signals.items()},
+                    **(
+                        {}
+                        if result.drive is None
+                        else as_built_fields(traces, i, result.drive, result.limits.motor_torque, radius_and_track)
+                    ),
                 }
             )
     return rows
+
+
+def as_built_fields(traces, i: int, drive, torque_limit: float, radius_and_track: tuple[float, float]) -> dict:
+    """What a run of the loop as built adds to its row: the estimate's error beside the true pose's
+    (``final_error`` is the true pose's), and where a DC motor drives the wheels, the steps at which
+    the limited command was outside what the motor gives at the true wheel speed."""
+    time = traces.time
+    settled = convergence_time(time, traces.error[:, i : i + 1], **AS_BUILT_TOLERANCE)[0]
+    out = {"within_as_built_bar_from_s": settled}
+    if traces.estimate is not None:
+        estimate_error = traces.estimate[:, i] - traces.pose[:, i]
+        out["estimate_final_error"] = estimate_error[-1]
+        out["estimate_max_abs_error"] = np.nanmax(np.abs(estimate_error), axis=0)
+        length = path_length(traces.pose[:, i : i + 1])[0]
+        out["position_drift_per_metre"] = float(np.nanmax(np.hypot(*estimate_error[:, :2].T))) / length
+        every = 1 if drive.control_period is None else round(drive.control_period / (time[1] - time[0]))
+        drift = slip_drift(time, traces.pose[:, i : i + 1], traces.wheel_speeds[:, i : i + 1], *radius_and_track, every)
+        out["slip_drift_per_metre"] = float(np.nanmax(drift)) / length
+    if drive.motor is not None:
+        least, most = drive.motor.envelope(traces.wheel_speeds[:, i])
+        command = np.clip(traces.torque_command[:, i], -torque_limit, torque_limit)
+        outside = np.any((command > most + 1e-9) | (command < least - 1e-9), axis=1)
+        out["steps_outside_motor_envelope"] = int(np.count_nonzero(outside))
+    return out

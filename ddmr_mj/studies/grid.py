@@ -19,8 +19,8 @@ from ddmr_mj.core.metrics import convergence_time
 from ddmr_mj.mj.analysis import grip_torque, tyre_friction
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.settings import ModelSettings
-from ddmr_mj.studies.circle import robot_settings, torque_limits
 from ddmr_mj.studies.feasible import SLIP_GRACE, FeasibleResult, feasible_steps, run_feasible, traction_limits
+from ddmr_mj.studies.robots import robot_settings, torque_limits
 
 
 @dataclasses.dataclass

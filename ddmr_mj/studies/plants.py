@@ -29,6 +29,7 @@ def make_plant(
     contact_terms: tuple = NO_CONTACT_TERMS,
     rollout: bool = False,
     nthread: int = 1,
+    motor=None,
 ):
     """The plant ``plant`` of ``robot`` for ``batch_size`` robots.
 
@@ -57,5 +58,6 @@ def make_plant(
             joint_terms=robot.joint_terms,  # the file's damping, friction loss, armature and limits
             scrub=scrub,
             castors=castors,
+            motor=motor,
         )
     raise DdmrError(f"unknown plant {plant!r}; choose one of mujoco, analytic")

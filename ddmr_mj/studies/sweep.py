@@ -36,9 +36,9 @@ from ddmr_mj.core.sweep_plan import (
 from ddmr_mj.mj.analysis import controlled_robot, extended_terms, grip_torque, settled, tyre_friction, wheel_contacts
 from ddmr_mj.mj.loading import load_robot
 from ddmr_mj.mj.settings import ModelSettings
-from ddmr_mj.studies.circle import torque_limits
 from ddmr_mj.studies.feasible import SLIP_GRACE, feasible_reference, traction_limits
 from ddmr_mj.studies.plants import make_plant
+from ddmr_mj.studies.robots import torque_limits
 
 
 def index_column(signal: str, name: str) -> str:

@@ -147,13 +147,18 @@ class TractionLimits:
         """Largest time-scaling factor s <= 1 with which a reference of (T, 2) velocities and
         accelerations fits ``share`` of the motor torque and the lateral budget: the reference run at
         s times its speed has velocities s(v, omega) ... along the same path, i.e. v -> s v,
-        omega -> s omega, accelerations -> s^2 (dv, domega), lateral acceleration -> s^2 v omega."""
+        omega -> s omega, accelerations -> s^2 (dv, domega), lateral acceleration -> s^2 v omega; and
+        where the wheels have a top speed (a DC motor's corner), ``share`` of it."""
         factors = [cap]
         inertial = np.max(np.abs(self.required_torque(np.zeros_like(velocity), acceleration)))
         coriolis = np.max(np.abs(coriolis_torque(self.params, apply_2x2(self.params.inverse_kinematics, velocity))))
         need = inertial + coriolis  # both scale with s^2
         if need > 0:
             factors.append(math.sqrt(share * self.motor_torque / need))
+        if math.isfinite(self.max_wheel_speed):  # a motor whose torque falls with speed: its corner speed
+            wheel_speed = np.max(np.abs(apply_2x2(self.params.inverse_kinematics, velocity)))
+            if wheel_speed > 0:
+                factors.append(share * self.max_wheel_speed / wheel_speed)
         lateral = np.max(np.abs(velocity[:, 0] * velocity[:, 1]))
         if lateral > 0:
             lateral_share = share if lateral_share is None else lateral_share

@@ -1,0 +1,224 @@
+"""The closed loop as a robot runs it: a controller at its own rate, late, on what its sensors say.
+
+An ideal run hands the controller the true pose and wheel speeds at every physics step and applies
+its torque at once (:func:`ddmr_mj.core.closed_loop.run_closed_loop`). A :class:`DigitalDrive`
+changes that, the same way on every plant:
+
+* **rate**: the controller runs every ``control_period`` [s] (a whole number of physics steps);
+  its output is held between runs (sample and hold);
+* **delay**: the output computed from the measurement at t is applied from the first physics step
+  at or after t + ``delay``;
+* **sensors and estimate**: the controller sees an estimate (:mod:`ddmr_mj.core.estimation`) of
+  its encoders, gyro and external pose (:mod:`ddmr_mj.core.sensing`), never the truth;
+* **motor**: where the wheels take volts (a DC motor, :class:`~ddmr_mj.core.motor.DCMotor`), the
+  torque command, limited, becomes the voltage that gives it at the measured wheel speed
+  (back-EMF compensated, within the supply).
+
+The traces record the truth: the pose, the wheel speeds, the torque the wheels get and the posture
+error (12) of the true pose against the reference; the estimate beside them.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from ddmr_mj.core.contract import Observation, control_step
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.estimation import ESTIMATORS, make_estimator
+from ddmr_mj.core.motor import DCMotor
+from ddmr_mj.core.outer import OuterCommand, posture_error
+from ddmr_mj.core.params import apply_2x2
+from ddmr_mj.core.sensing import Sensors, SensorSpec
+
+TRUTH = "truth"  # the estimator that is none: the controller sees the true state, sampled
+
+
+@dataclasses.dataclass(frozen=True)
+class DigitalDrive:
+    """How the robot's loop runs: rate, delay, what it senses and how it drives its wheels.
+
+    Attributes:
+        control_period: the controller's period [s]; none: every physics step.
+        delay: from a measurement to the output it produces [s].
+        sensors: what the robot senses (:class:`~ddmr_mj.core.sensing.SensorSpec`).
+        estimator: one of :data:`~ddmr_mj.core.estimation.ESTIMATORS`, or ``"truth"``: the true
+            pose and wheel speeds, sampled (the sensors are then unused).
+        motor: each wheel's DC motor where the plant's wheels take volts; none: torque.
+        seed: the sensors' seed (one run's numbers; the same for both plants).
+    """
+
+    control_period: float | None = None
+    delay: float = 0.0
+    sensors: SensorSpec = SensorSpec()
+    estimator: str = TRUTH
+    motor: DCMotor | None = None
+    seed: int = 0
+
+    def __post_init__(self):
+        period = self.control_period
+        if period is not None and not (isinstance(period, (int, float)) and 0 < period < math.inf):
+            raise DdmrError(f"control period must be a positive number of seconds, got {period!r}")
+        if not (isinstance(self.delay, (int, float)) and 0 <= self.delay < math.inf):
+            raise DdmrError(f"delay must be a finite number of seconds >= 0, got {self.delay!r}")
+        if self.estimator not in (TRUTH, *ESTIMATORS):
+            raise DdmrError(f"unknown estimator {self.estimator!r}; choose one of {', '.join((TRUTH, *ESTIMATORS))}")
+        if self.motor is not None and not isinstance(self.motor, DCMotor):
+            raise DdmrError(f"motor takes a DCMotor, got {self.motor!r}")
+
+    @property
+    def ideal(self) -> bool:
+        """Whether the loop is the ideal one (every step, on time, on the truth, torque in)."""
+        return self.control_period is None and self.delay == 0 and self.estimator == TRUTH and self.motor is None
+
+    @property
+    def senses(self) -> bool:
+        return self.estimator != TRUTH
+
+
+def steps_of(duration: float, timestep: float, what: str) -> int:
+    """``duration`` [s] as a whole number of physics steps of ``timestep`` [s] (one line if it is not)."""
+    steps = round(duration / timestep)
+    if steps < 1 or abs(steps * timestep - duration) > 1e-9 * max(duration, timestep):
+        raise DdmrError(f"{what} must be a whole number of physics steps of {timestep:g} s, got {duration:g} s")
+    return int(steps)
+
+
+def check_timing(drive: DigitalDrive, timestep: float, duration: float) -> tuple[int, int, int | None]:
+    """(physics steps a control period, steps of delay, steps between external poses or none) of
+    ``drive`` on a physics step ``timestep`` [s] over a run of ``duration`` [s]; one-line errors for a
+    period that is not a whole number of steps, or a delay longer than the run."""
+    every = 1 if drive.control_period is None else steps_of(drive.control_period, timestep, "control period")
+    if drive.delay > duration:
+        raise DdmrError(f"delay {drive.delay:g} s is longer than the run ({duration:g} s)")
+    pose_every = None
+    if drive.senses and drive.sensors.pose_rate is not None:
+        pose_every = steps_of(1 / drive.sensors.pose_rate, timestep, "the external pose's period")
+    return every, math.ceil(drive.delay / timestep - 1e-9), pose_every
+
+
+class DigitalLoop:
+    """One run of ``drive`` on ``plant``: which steps the controller runs, what it sees, what the wheels get."""
+
+    def __init__(self, drive: DigitalDrive, plant, steps: int):
+        self.drive, self.plant = drive, plant
+        timestep = float(plant.timestep)
+        self.every, self.delay_steps, self.pose_every = check_timing(drive, timestep, (steps - 1) * timestep)
+        self.period = self.every * timestep
+        kind = getattr(plant, "input_kind", "torque")
+        if kind == "voltage" and drive.motor is None:
+            raise DdmrError("this robot's wheels take volts (a DC motor): give the drive its motor")
+        if kind == "torque" and drive.motor is not None:
+            raise DdmrError("the drive has a DC motor but the plant's wheels take torques: load the robot with it")
+        spec, batch = drive.sensors, plant.batch_size
+        self.sensors = Sensors(spec, batch, self.period, np.random.SeedSequence(drive.seed)) if drive.senses else None
+        params = plant.params
+        self.estimator = (
+            make_estimator(drive.estimator, params.wheel_radius, params.half_track, spec, self.period)
+            if drive.senses
+            else None
+        )
+        self.latency_steps = math.ceil(spec.pose_latency / timestep - 1e-9)
+
+    def reset(self, start_pose: np.ndarray) -> None:
+        self._poses = collections.deque()  # external poses in flight: (arrival step, PoseSample)
+        self._start = np.array(start_pose, dtype=float)
+        if self.sensors is not None:
+            self.sensors.reset()
+
+    def observe(self, k: int, time: float, true_pose, true_speeds, reference) -> tuple[Observation, np.ndarray]:
+        """(the controller's observation at sample ``k``, the pose estimate (B, 3)); ``reference``:
+        (pose, velocity, acceleration) of every robot at ``k``."""
+        if self.sensors is None:
+            pose, speeds = true_pose, true_speeds
+        else:
+            angles, yaw_rate = self.plant.sensor_readings()
+            encoder_angles, speeds = self.sensors.encoders(angles)
+            rate = self.sensors.gyro(yaw_rate)
+            if k == 0:  # the start is known: the estimate starts there, the speeds are the start's
+                self.estimator.reset(self._start, encoder_angles)
+                speeds = true_speeds
+            else:
+                self.estimator.update(time, encoder_angles, rate, self.period)
+            arrived = []
+            while self._poses and self._poses[0][0] <= k:
+                arrived.append(self._poses.popleft()[1])
+            self.estimator.fuse(arrived)
+            pose = self.estimator.pose
+        observation = Observation(float(time), pose, speeds, *reference, self.period)
+        return observation, pose
+
+    def sample_external_pose(self, k: int, time: float, true_pose: np.ndarray) -> None:
+        """Take the external pose at physics step ``k`` where it is due (it arrives ``latency`` later)."""
+        if self.pose_every is not None and k % self.pose_every == 0:
+            self._poses.append((k + self.latency_steps, self.sensors.external_pose(time, true_pose)))
+
+    def plant_input(self, torque: np.ndarray, speeds: np.ndarray) -> np.ndarray:
+        """What the plant takes for the limited ``torque`` [N m]: it, or the motor's volts at ``speeds`` [rad/s]."""
+        return torque if self.drive.motor is None else self.drive.motor.voltage_for(torque, speeds)
+
+    def wheel_torque(self, plant_input: np.ndarray, true_speeds: np.ndarray) -> np.ndarray:
+        """The torque the wheels get [N m] (a motor's at the true speeds)."""
+        return plant_input if self.drive.motor is None else self.drive.motor.wheel_torque(plant_input, true_speeds)
+
+
+def run_digital_loop(plant, cascade, reference, starts, disturbance, torque_limit: float, drive: DigitalDrive,
+                     record: Callable, record_estimate: Callable | None, record_contacts=None, progress=None) -> None:  # fmt: skip
+    """:func:`~ddmr_mj.core.closed_loop.run_closed_loop` under ``drive``: ``record`` gets the true
+    pose, speeds and posture error at every physics step, the held command and torque;
+    ``record_estimate(k, pose)`` the estimate the controller last saw."""
+    from ddmr_mj.core.closed_loop import PROGRESS_EVERY  # the loop's own constant (no import cycle)
+
+    steps, batch = len(reference.time), plant.batch_size
+    loop = DigitalLoop(drive, plant, steps)
+    plant.reset(starts[:, :3], apply_2x2(plant.params.inverse_kinematics, starts[:, 3:]))
+    cascade.reset()
+    loop.reset(starts[:, :3])
+    after_step = getattr(plant, "measures_after_step", False)
+    poses = np.broadcast_to(reference.pose[:, None, :], (steps, batch, 3))
+    velocities = np.broadcast_to(reference.velocity[:, None, :], (steps, batch, 2))
+    accelerations = np.broadcast_to(reference.acceleration()[:, None, :], (steps, batch, 2))
+    if disturbance.ndim == 2:
+        disturbance = np.broadcast_to(disturbance[:, None, :], (steps, batch, 2))
+    pending = collections.deque()  # outputs not yet applied: (first step, plant input, step, torque command)
+    nothing = np.full((batch, 2), np.nan)
+    # (plant input, ControlStep, torque command) before the first output lands: no torque (a motor's
+    # driver holds the start's speeds against its back-EMF, as it was when the run began)
+    held = (loop.plant_input(np.zeros((batch, 2)), plant.wheel_speeds), None, np.zeros((batch, 2)))
+    estimate = None
+    time = reference.time
+    for k in range(steps):
+        pose, speeds = plant.pose, plant.wheel_speeds
+        loop.sample_external_pose(k, float(time[k]), pose)
+        if k % loop.every == 0:
+            obs, estimate = loop.observe(k, time[k], pose, speeds, (poses[k], velocities[k], accelerations[k]))
+            step = control_step(cascade(obs), obs)
+            limited = np.clip(step.torque, -torque_limit, torque_limit)
+            pending.append((k + loop.delay_steps, loop.plant_input(limited, obs.wheel_speeds), step, step.torque))
+        while pending and pending[0][0] <= k:
+            held = pending.popleft()[1:]
+        plant_input, step, torque_command = held
+        error = posture_error(pose, poses[k])
+        error[:, 2] = np.angle(np.exp(1j * error[:, 2]))  # wrapped, as the feasible cascades record it
+        if step is None:
+            command, wheel_reference = OuterCommand(nothing, error, nothing), nothing
+        else:
+            velocity = nothing if step.command is None else step.command.velocity
+            surface = nothing if step.command is None else step.command.surface
+            command = OuterCommand(velocity, error, surface)
+            wheel_reference = nothing if step.wheel_reference is None else step.wheel_reference
+        record(k, pose, speeds, command, wheel_reference, torque_command, loop.wheel_torque(plant_input, speeds))
+        if record_estimate is not None:
+            record_estimate(k, estimate)
+        if record_contacts and not after_step:
+            record_contacts(k)
+        if k + 1 < steps:
+            plant.step(plant_input, disturbance[k])
+            if record_contacts and after_step:
+                record_contacts(k)
+        if progress and (k % PROGRESS_EVERY == PROGRESS_EVERY - 1 or k + 1 == steps):
+            progress(k % PROGRESS_EVERY + 1)

@@ -1,0 +1,77 @@
+"""The circle report's "As built" section: the loop as run, and how the feasible cascades fared on it.
+
+Written only for a run with ``--realism as-built`` or ``lab`` (or any item of the loop set by its
+own flag); every number is the run's (``report.json["as_built"]`` and the feasible rows).
+"""
+
+from __future__ import annotations
+
+import math
+
+from ddmr_mj.reports.format import number, pose, table
+
+
+def _loop_words(loop: dict) -> str:
+    rate = "every physics step" if loop["control_rate_Hz"] is None else f"{loop['control_rate_Hz']:g} Hz"
+    words = f"The controller runs at {rate}, {loop['delay_s'] * 1e3:g} ms late, and sees "
+    sensors = loop["sensors"]
+    if sensors is None:
+        words += "the true pose and wheel speeds (sampled)."
+    else:
+        ticks = (
+            "exact angles" if sensors["encoder_ticks"] is None else f"{sensors['encoder_ticks']} counts a revolution"
+        )
+        words += (
+            f"the `{loop['estimator']}` estimate of its encoders ({ticks}) and gyro (noise "
+            f"{sensors['gyro_noise_density']:.3g} rad/s/sqrt(Hz), bias {sensors['gyro_bias']:.3g} rad/s, walk "
+            f"{sensors['gyro_bias_walk']:.3g} rad/s/sqrt(s))"
+        )
+        if sensors["pose_rate"] is not None:
+            words += (
+                f", with an external pose at {sensors['pose_rate']:g} Hz (sigma {sensors['pose_sigma'] * 1e3:g} mm, "
+                f"{sensors['pose_heading_sigma']:g} rad; {sensors['pose_latency'] * 1e3:g} ms late)"
+            )
+        words += "."
+    if loop["motor"] is not None:
+        words += (
+            f" Each wheel: {loop['motor']['describe']}; the torque command becomes its voltage at the measured speed."
+        )
+    return words
+
+
+def as_built_lines(payload: dict) -> list[str]:
+    """The section's lines (none for an ideal run)."""
+    loop = payload.get("as_built")
+    if loop is None:
+        return []
+    lines = ["## As built: the loop a robot runs", "", _loop_words(loop), ""]
+    if loop["sources"]:
+        lines += [f"Numbers from `{loop['profile']}`:", ""] + [f"- {line}" for line in loop["sources"]] + [""]
+    rows = (payload.get("feasible") or {}).get("rows", [])
+    if rows:
+        body = []
+        for row in rows:
+            settled = row.get("within_as_built_bar_from_s", math.inf)
+            body.append([
+                row["law"], row["plant"], pose(row["start"]),
+                "never" if not math.isfinite(settled) else f"{settled:.2f} s",
+                ", ".join(number(v) for v in row["final_error"]),
+                ", ".join(number(v) for v in row["estimate_final_error"]) if "estimate_final_error" in row else "-",
+                number(row["position_drift_per_metre"]) if "position_drift_per_metre" in row else "-",
+                number(row["slip_drift_per_metre"]) if "slip_drift_per_metre" in row else "-",
+                str(row["steps_outside_motor_envelope"]) if "steps_outside_motor_envelope" in row else "-",
+            ])  # fmt: skip
+        header = [
+            "law", "plant", "start", "within 2 cm, 0.02 rad from", "final error x_e, y_e, theta_e (true pose)",
+            "estimate - truth at the end", "estimate drift per metre", "slip's share per metre", "steps outside the motor",
+        ]  # fmt: skip
+        lines += [
+            "The feasible cascades on this loop. Errors are the **true** pose's against the reference; the estimate's error "
+            "is beside them. Drift per metre: the estimate's largest position error over the path length. The slip's "
+            "share: the same odometry on exact sensors (the true wheel angles and heading): what the wheels' slip alone "
+            "makes of it (on the analytic plant, whose wheels cannot slip, the arc's error only).",
+            "",
+            *table(header, body),
+            "",
+        ]
+    return lines

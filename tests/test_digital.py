@@ -1,0 +1,147 @@
+"""The closed loop as a robot runs it (ddmr_mj/core/digital.py): its rate, its delay, its sensors,
+its motor, on both plants; and the ideal loop left as it was, bit for bit."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from ddmr_mj.core.analytic import AnalyticPlant
+from ddmr_mj.core.closed_loop import simulate
+from ddmr_mj.core.controllers import Cascade
+from ddmr_mj.core.digital import DigitalDrive
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.motor import DCMotor
+from ddmr_mj.core.realism import RealismConfig, drive_of
+from ddmr_mj.core.references import sample_reference
+from ddmr_mj.core.sensing import SensorSpec
+from ddmr_mj.mj.as_built import load_as_built
+from ddmr_mj.mj.loading import load_robot, resolve_model
+from ddmr_mj.mj.plant import MujocoPlant
+from ddmr_mj.mj.settings import ModelSettings
+
+
+class Recorder:
+    """A controller that notes when it was called and returns its call's number as the torque."""
+
+    def __init__(self):
+        self.calls = []
+
+    def reset(self):
+        self.calls = []
+
+    def __call__(self, obs):
+        self.calls.append((obs.time, obs.period))
+        return np.full((len(obs.pose), 2), float(len(self.calls)))
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot("ddmr", settings=ModelSettings(imu_sensors=True))
+
+
+def test_the_controller_runs_at_its_rate_and_its_output_lands_late(robot):
+    plant = AnalyticPlant(robot.params, timestep=robot.timestep)
+    reference = sample_reference("circle", duration=0.1, timestep=robot.timestep)
+    controller = Recorder()
+    traces = simulate(plant, controller, reference, drive=DigitalDrive(control_period=0.02, delay=0.0125))
+    times = [time for time, _ in controller.calls]
+    np.testing.assert_allclose(times, np.arange(0, 0.1001, 0.02))
+    assert {period for _, period in controller.calls} == {0.02}
+    # the call at step 20 j gives j + 1; it lands 13 steps later (12.5 ms up to the next 1 ms step)
+    expected = np.zeros(len(reference.time))
+    for j in range(len(times)):
+        expected[20 * j + 13 :] = j + 1
+    np.testing.assert_array_equal(traces.torque[:, 0, 0], expected)
+
+
+def test_a_period_or_a_delay_that_does_not_fit_is_one_line(robot):
+    plant = AnalyticPlant(robot.params, timestep=robot.timestep)
+    reference = sample_reference("circle", duration=0.1, timestep=robot.timestep)
+    with pytest.raises(DdmrError, match="control period must be a whole number of physics steps"):
+        simulate(plant, Recorder(), reference, drive=DigitalDrive(control_period=0.0025))
+    with pytest.raises(DdmrError, match="delay 0.2 s is longer than the run"):
+        simulate(plant, Recorder(), reference, drive=DigitalDrive(delay=0.2))
+    with pytest.raises(DdmrError, match="delay must be a finite number of seconds >= 0"):
+        DigitalDrive(delay=-0.01)
+    with pytest.raises(DdmrError, match="the drive has a DC motor but the plant's wheels take torques"):
+        simulate(plant, Recorder(), reference, drive=DigitalDrive(motor=DCMotor(1.0, 0.1, supply_voltage=12.0)))
+
+
+def test_an_ideal_drive_is_the_ideal_loop_bit_for_bit(robot):
+    reference = sample_reference("circle", duration=0.3, timestep=robot.timestep)
+    starts = [(1.0, -1.0, 0.0), (0.0, 0.0, 0.0)]
+    for plant in (MujocoPlant(robot, batch_size=2), AnalyticPlant(robot.params, timestep=robot.timestep, batch_size=2)):
+        runs = []
+        for drive in (None, DigitalDrive()):
+            cascade = Cascade.from_names(robot.params, outer="paper", inner="gftsmc", period=robot.timestep)
+            runs.append(simulate(plant, cascade, reference, starts, drive=drive))
+        for field in ("pose", "wheel_speeds", "torque", "error", "command"):
+            np.testing.assert_array_equal(getattr(runs[0], field), getattr(runs[1], field))
+    assert drive_of(RealismConfig()) is None  # --realism ideal takes the ideal path itself
+
+
+def test_reading_mujocos_sensors_leaves_the_run_as_it_was(robot):
+    torque = np.array([[0.3, 0.1]])
+    runs = []
+    for read in (False, True):
+        plant = MujocoPlant(robot)
+        plant.reset(np.zeros((1, 3)))
+        for k in range(300):
+            if read and k % 7 == 0:
+                plant.sensor_readings()
+            plant.step(torque)
+        runs.append(plant.datas[0].qpos.copy())
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_both_plants_encoders_and_gyro_read_the_motion(robot):
+    """Rolling without slip on a turn, each plant's wheel angles are its speeds' integral and its gyro
+    the yaw rate of its pose."""
+    torque = np.array([[0.25, 0.1]])
+    for plant in (MujocoPlant(robot), AnalyticPlant(robot.params, timestep=robot.timestep)):
+        plant.reset(np.zeros((1, 3)))
+        angles0, _ = plant.sensor_readings()
+        speeds, headings = [plant.wheel_speeds[0]], [plant.pose[0, 2]]
+        for _ in range(1000):
+            plant.step(torque)
+            speeds.append(plant.wheel_speeds[0])
+            headings.append(plant.pose[0, 2])
+        angles, yaw_rate = plant.sensor_readings()
+        speeds = np.array(speeds)
+        turned = np.sum(0.5 * robot.timestep * (speeds[1:] + speeds[:-1]), axis=0)
+        np.testing.assert_allclose(angles[0] - angles0[0], turned, rtol=2e-3)
+        rate = (headings[-1] - headings[-3]) / (2 * robot.timestep)
+        assert abs(yaw_rate[0] - rate) < 2e-3 * abs(rate) + 1e-4, (type(plant).__name__, yaw_rate, rate)
+
+
+def test_a_voltage_drive_gives_the_commanded_torque_at_the_true_speed(robot):
+    """With the truth sensed and no delay, the volts the loop sends give the limited command exactly
+    (its back-EMF compensated at the speed the motor turns at), within the supply."""
+    motor = load_as_built(resolve_model("ddmr")).motor
+    plant = AnalyticPlant(robot.params, timestep=robot.timestep, motor=motor)
+    reference = sample_reference("circle", duration=1.0, timestep=robot.timestep)
+    cascade = Cascade.from_names(robot.params, outer="paper", inner="gftsmc", period=robot.timestep)
+    traces = simulate(plant, cascade, reference, [(0.2, -0.1, 0.0)], torque_limit=0.5, drive=DigitalDrive(motor=motor))
+    limited = np.clip(traces.torque_command, -0.5, 0.5)
+    least, most = motor.envelope(traces.wheel_speeds)
+    inside = (limited >= least) & (limited <= most)
+    assert inside.mean() > 0.9
+    np.testing.assert_allclose(traces.torque[inside], limited[inside], atol=1e-9)
+    assert np.all(traces.torque <= most + 1e-9) and np.all(traces.torque >= least - 1e-9)
+
+
+def test_sensing_runs_on_the_estimate_and_records_the_truth(robot):
+    reference = sample_reference("circle", duration=2.0, timestep=robot.timestep)
+    spec = SensorSpec(encoder_ticks=1024, gyro_noise_density=8.7e-5, gyro_bias=8.7e-4, gyro_bias_walk=1.7e-5)
+    drive = DigitalDrive(control_period=0.01, delay=0.01, sensors=spec, estimator="gyro-odometry", seed=2)
+    plant = AnalyticPlant(robot.params, timestep=robot.timestep, batch_size=2)
+    cascade = Cascade.from_names(robot.params, outer="paper", inner="gftsmc", period=0.01)
+    traces = simulate(plant, cascade, reference, [(0.5, -0.5, 0.0), (0.0, 0.0, 0.0)], drive=drive)
+    estimate_error = traces.estimate - traces.pose
+    assert 0 < np.abs(estimate_error[-1]).max() < 0.05  # it drifts a little, it is not the truth
+    np.testing.assert_array_equal(estimate_error[0], 0.0)  # the start is known
+    again = simulate(plant, cascade, reference, [(0.5, -0.5, 0.0), (0.0, 0.0, 0.0)], drive=drive)
+    np.testing.assert_array_equal(traces.pose, again.pose)  # seeded
+    other = simulate(plant, cascade, reference, [(0.5, -0.5, 0.0), (0.0, 0.0, 0.0)], drive=dataclasses.replace(drive, seed=3))
+    assert not np.array_equal(traces.estimate, other.estimate)
