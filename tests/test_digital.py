@@ -143,5 +143,7 @@ def test_sensing_runs_on_the_estimate_and_records_the_truth(robot):
     np.testing.assert_array_equal(estimate_error[0], 0.0)  # the start is known
     again = simulate(plant, cascade, reference, [(0.5, -0.5, 0.0), (0.0, 0.0, 0.0)], drive=drive)
     np.testing.assert_array_equal(traces.pose, again.pose)  # seeded
-    other = simulate(plant, cascade, reference, [(0.5, -0.5, 0.0), (0.0, 0.0, 0.0)], drive=dataclasses.replace(drive, seed=3))
+    other = simulate(
+        plant, cascade, reference, [(0.5, -0.5, 0.0), (0.0, 0.0, 0.0)], drive=dataclasses.replace(drive, seed=3)
+    )
     assert not np.array_equal(traces.estimate, other.estimate)
