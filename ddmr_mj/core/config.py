@@ -352,11 +352,8 @@ class SweepConfig:
     max_heading_error: float = setting(3.131592653589793, "grid/lhs: largest |heading error| [rad]")
     duration: float = setting(10.0, "simulated time of the paper cascade's runs [s]", flag="--duration")
     vary: tuple[str, ...] = setting(
-        (),
-        "FIELD=V1,V2,...: a dotted config field and its values (repeat: every combination)",
-        flag="--vary",
-        repeat=True,
-    )
+        (), "FIELD=V1,V2,...: a dotted config field and its values (repeat: every combination)", flag="--vary", repeat=True
+    )  # fmt: skip
     model_errors: tuple[str, ...] = setting(
         (),
         "NAME=FRACTION: the controller's model off from the plant's, one point each beside the nominal: "
@@ -372,6 +369,7 @@ class SweepConfig:
     analytic_coriolis: str = setting("derived", "Coriolis term of the analytic plant: derived, eq10, eq33")
     traces: bool = setting(False, "also keep every signal of every run (traces/part-*.npz; large)", flag="--traces")
     paths: bool = setting(False, "also keep every run's x, y every 0.1 s (traces/part-*.npz: path, path_time)")
+    realism: RealismConfig = RealismConfig()
 
     def __post_init__(self):
         _check_names("reference", self.references, REFERENCES)

@@ -27,7 +27,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ddmr_mj.core.contract import Observation, control_step
+from ddmr_mj.core.contract import ControlStep, Observation, control_step
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.estimation import ESTIMATORS, make_estimator
 from ddmr_mj.core.motor import DCMotor
@@ -104,7 +104,7 @@ def check_timing(drive: DigitalDrive, timestep: float, duration: float) -> tuple
 class DigitalLoop:
     """One run of ``drive`` on ``plant``: which steps the controller runs, what it sees, what the wheels get."""
 
-    def __init__(self, drive: DigitalDrive, plant, steps: int):
+    def __init__(self, drive: DigitalDrive, plant, steps: int, seeds=None):
         self.drive, self.plant = drive, plant
         timestep = float(plant.timestep)
         self.every, self.delay_steps, self.pose_every = check_timing(drive, timestep, (steps - 1) * timestep)
@@ -115,7 +115,8 @@ class DigitalLoop:
         if kind == "torque" and drive.motor is not None:
             raise DdmrError("the drive has a DC motor but the plant's wheels take torques: load the robot with it")
         spec, batch = drive.sensors, plant.batch_size
-        self.sensors = Sensors(spec, batch, self.period, np.random.SeedSequence(drive.seed)) if drive.senses else None
+        seeds = np.random.SeedSequence(drive.seed) if seeds is None else seeds  # or one per robot
+        self.sensors = Sensors(spec, batch, self.period, seeds) if drive.senses else None
         params = plant.params
         self.estimator = (
             make_estimator(drive.estimator, params.wheel_radius, params.half_track, spec, self.period)
@@ -167,14 +168,16 @@ class DigitalLoop:
 
 
 def run_digital_loop(plant, cascade, reference, starts, disturbance, torque_limit: float, drive: DigitalDrive,
-                     record: Callable, record_estimate: Callable | None, record_contacts=None, progress=None) -> None:  # fmt: skip
+                     record: Callable, record_estimate: Callable | None, record_contacts=None, progress=None,
+                     seeds=None) -> None:  # fmt: skip
     """:func:`~ddmr_mj.core.closed_loop.run_closed_loop` under ``drive``: ``record`` gets the true
     pose, speeds and posture error at every physics step, the held command and torque;
-    ``record_estimate(k, pose)`` the estimate the controller last saw."""
+    ``record_estimate(k, pose)`` the estimate the controller last saw. ``seeds``: one
+    :class:`numpy.random.SeedSequence` per robot for its sensors (default: children of ``drive.seed``)."""
     from ddmr_mj.core.closed_loop import PROGRESS_EVERY  # the loop's own constant (no import cycle)
 
     steps, batch = len(reference.time), plant.batch_size
-    loop = DigitalLoop(drive, plant, steps)
+    loop = DigitalLoop(drive, plant, steps, seeds)
     plant.reset(starts[:, :3], apply_2x2(plant.params.inverse_kinematics, starts[:, 3:]))
     cascade.reset()
     loop.reset(starts[:, :3])
@@ -186,9 +189,11 @@ def run_digital_loop(plant, cascade, reference, starts, disturbance, torque_limi
         disturbance = np.broadcast_to(disturbance[:, None, :], (steps, batch, 2))
     pending = collections.deque()  # outputs not yet applied: (first step, plant input, step, torque command)
     nothing = np.full((batch, 2), np.nan)
-    # (plant input, ControlStep, torque command) before the first output lands: no torque (a motor's
-    # driver holds the start's speeds against its back-EMF, as it was when the run began)
-    held = (loop.plant_input(np.zeros((batch, 2)), plant.wheel_speeds), None, np.zeros((batch, 2)))
+    # Before the first output lands: no torque, the start's speeds held (a motor's driver holds them
+    # against its back-EMF, as it was when the run began): (plant input, ControlStep, torque command).
+    start_speeds, no_torque = plant.wheel_speeds, np.zeros((batch, 2))
+    start_command = OuterCommand(apply_2x2(plant.params.forward_kinematics, start_speeds), nothing, nothing)
+    held = (loop.plant_input(no_torque, start_speeds), ControlStep(no_torque, start_command, start_speeds), no_torque)
     estimate = None
     time = reference.time
     for k in range(steps):
@@ -204,13 +209,10 @@ def run_digital_loop(plant, cascade, reference, starts, disturbance, torque_limi
         plant_input, step, torque_command = held
         error = posture_error(pose, poses[k])
         error[:, 2] = np.angle(np.exp(1j * error[:, 2]))  # wrapped, as the feasible cascades record it
-        if step is None:
-            command, wheel_reference = OuterCommand(nothing, error, nothing), nothing
-        else:
-            velocity = nothing if step.command is None else step.command.velocity
-            surface = nothing if step.command is None else step.command.surface
-            command = OuterCommand(velocity, error, surface)
-            wheel_reference = nothing if step.wheel_reference is None else step.wheel_reference
+        velocity = nothing if step.command is None else step.command.velocity
+        surface = nothing if step.command is None else step.command.surface
+        command = OuterCommand(velocity, error, surface)
+        wheel_reference = nothing if step.wheel_reference is None else step.wheel_reference
         record(k, pose, speeds, command, wheel_reference, torque_command, loop.wheel_torque(plant_input, speeds))
         if record_estimate is not None:
             record_estimate(k, estimate)

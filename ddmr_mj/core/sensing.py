@@ -17,8 +17,9 @@ identically for both plants:
   Gaussian noise (``pose_sigma`` [m] on x and y, ``pose_heading_sigma`` [rad]), delivered
   ``pose_latency`` seconds later, stamped with the time it was taken.
 
-Each sensor draws from its own stream of the run's :class:`numpy.random.SeedSequence`, so that a
-sensor switched on or off leaves the others' numbers as they were.
+Each robot's sensors draw from their own streams of its :class:`numpy.random.SeedSequence`, so that
+a sensor switched on or off leaves the others' numbers as they were, and a robot's numbers do not
+depend on the batch it runs in.
 """
 
 from __future__ import annotations
@@ -99,24 +100,33 @@ class Sensors:
         spec: what they sense.
         batch_size: robots.
         period: the control period [s] (the encoders' difference and the gyro's average span it).
-        seed: the run's seed; its children feed the encoders' phases, the gyro and the external pose.
+        seed: the run's :class:`numpy.random.SeedSequence` (each robot gets one of its children) or
+            one per robot; each robot's feeds its encoders' phases, its gyro and its external pose,
+            so that a robot's numbers do not depend on the batch it runs in.
     """
 
-    def __init__(self, spec: SensorSpec, batch_size: int, period: float, seed: np.random.SeedSequence):
+    def __init__(self, spec: SensorSpec, batch_size: int, period: float, seed):
         self.spec, self.batch_size, self.period = spec, batch_size, float(period)
-        self._streams = seed.spawn(3)  # once: a reset draws from the same three streams again
+        seeds = seed.spawn(batch_size) if isinstance(seed, np.random.SeedSequence) else list(seed)
+        if len(seeds) != batch_size:
+            raise DdmrError(f"the sensors take one seed per robot, {batch_size}, got {len(seeds)}")
+        self._streams = [robot_seed.spawn(3) for robot_seed in seeds]  # once: a reset draws the same again
         self.reset()
 
     def reset(self) -> None:
-        """Back to the start of a run: the same seed draws the same phases, biases and noise again."""
-        encoders, gyro, pose = (np.random.default_rng(stream) for stream in self._streams)
-        self._gyro_rng, self._pose_rng = gyro, pose
-        self._phase = encoders.uniform(0.0, 1.0, (self.batch_size, 2))  # of a count, where the wheel starts
-        self.gyro_bias = gyro.normal(0.0, self.spec.gyro_bias, self.batch_size) if self.spec.gyro_bias else 0.0
-        self.gyro_bias = np.zeros(self.batch_size) + self.gyro_bias
+        """Back to the start of a run: the same seeds draw the same phases, biases and noise again."""
+        rngs = [[np.random.default_rng(stream) for stream in streams] for streams in self._streams]
+        self._gyro_rngs, self._pose_rngs = [r[1] for r in rngs], [r[2] for r in rngs]
+        self._phase = np.array([r[0].uniform(0.0, 1.0, 2) for r in rngs]).reshape(-1, 2)  # where each count starts
+        self.gyro_bias = self._normal(self._gyro_rngs, 1)[:, 0] * self.spec.gyro_bias
         self._start_angles = None
         self._previous_angles = None
         self._previous_rate = None
+
+    @staticmethod
+    def _normal(rngs, size: int) -> np.ndarray:
+        """(B, size) standard normal numbers, each robot's row from its own stream."""
+        return np.array([rng.standard_normal(size) for rng in rngs]).reshape(len(rngs), size)
 
     def encoders(self, wheel_angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(angle each encoder's count gives, from its start [rad], (B, 2); wheel speed as the
@@ -141,14 +151,14 @@ class Sensors:
         rate = 0.5 * (previous + rate)
         if not spec.has_gyro_noise:
             return rate
-        noise = self._gyro_rng.normal(0.0, 1.0, (2, self.batch_size))
-        measured = rate + self.gyro_bias + spec.gyro_noise_density / math.sqrt(self.period) * noise[0]
-        self.gyro_bias = self.gyro_bias + spec.gyro_bias_walk * math.sqrt(self.period) * noise[1]
+        noise = self._normal(self._gyro_rngs, 2)
+        measured = rate + self.gyro_bias + spec.gyro_noise_density / math.sqrt(self.period) * noise[:, 0]
+        self.gyro_bias = self.gyro_bias + spec.gyro_bias_walk * math.sqrt(self.period) * noise[:, 1]
         return measured
 
     def external_pose(self, time: float, pose: np.ndarray) -> PoseSample:
         """The external pose of every robot taken at ``time`` [s] from the true ``pose`` (B, 3)."""
         spec = self.spec
-        noise = self._pose_rng.normal(0.0, 1.0, (self.batch_size, 3))
+        noise = self._normal(self._pose_rngs, 3)
         noise *= np.array([spec.pose_sigma, spec.pose_sigma, spec.pose_heading_sigma])
         return PoseSample(float(time), np.asarray(pose, dtype=float) + noise)

@@ -25,6 +25,7 @@ import dataclasses
 import numpy as np
 
 from ddmr_mj.core.closed_loop import _check_inputs, empty_traces, run_closed_loop, run_each_compiled
+from ddmr_mj.core.digital import run_digital_loop
 from ddmr_mj.core.metrics import wrap_angle
 from ddmr_mj.core.plant import Plant
 from ddmr_mj.core.references import ReferenceSamples
@@ -208,6 +209,8 @@ def summarize(
     record_traces: bool = False,
     path_every: int = 0,
     progress=None,
+    drive=None,
+    sensor_seeds=None,
 ) -> RunSummaries:
     """Run the closed loop like :func:`~ddmr_mj.core.closed_loop.simulate` and keep only its summary.
 
@@ -221,8 +224,13 @@ def summarize(
         record_traces: also keep every signal (``.traces``), from the same loop: the summary's
             numbers are the same either way.
         path_every: also keep each robot's x, y every this many samples (``.path``); 0: none.
+        drive, sensor_seeds: the loop as built (:class:`~ddmr_mj.core.digital.DigitalDrive`) and one
+            :class:`numpy.random.SeedSequence` per robot for its sensors, as
+            :func:`~ddmr_mj.core.digital.run_digital_loop` takes them; none: the ideal loop.
     """
-    starts, disturbance = _check_inputs(plant, reference, starts, disturbance, torque_limit)
+    digital = drive is not None and not drive.ideal
+    motor = drive.motor if digital else None
+    starts, disturbance = _check_inputs(plant, reference, starts, disturbance, torque_limit, motor)
     tolerances = (position_tolerance, heading_tolerance)
     accumulator = _Accumulator(
         reference.time, plant.batch_size, grip_coefficient, static_load, tolerances, slip_grace, measure_contacts, path_every
@@ -233,21 +241,35 @@ def summarize(
         traces = empty_traces(reference.time, plant.batch_size, disturbance, measure_contacts, None)
     record, on_contacts = _recorders(accumulator, traces)
 
-    def record_contacts(k):
-        on_contacts(k, plant.wheel_slip(), plant.wheel_normal_force())
-
-    controller = compiled_controller(cascade, plant.batch_size, reference) if hasattr(plant, "each_robot") else None
-    if controller is not None:  # every robot's loop compiled whole, then the same records
-        contacts = on_contacts if measure_contacts else None
-        run_each_compiled(plant, controller, reference, starts, disturbance, torque_limit, record, contacts, progress)
-    else:
-        contacts = record_contacts if measure_contacts else None
-        run_closed_loop(plant, cascade, reference, starts, disturbance, torque_limit, record, contacts, progress)
+    loop = (plant, cascade, reference, starts, disturbance, torque_limit, record)
+    _run(loop, on_contacts if measure_contacts else None, progress, drive if digital else None, sensor_seeds)
     result = accumulator.result(plant.diverged_at.copy(), plant.diverged_reason)
     if traces is not None:
         record_divergence(traces, plant)
         result.traces = traces
     return result
+
+
+def _run(loop: tuple, on_contacts, progress, drive, sensor_seeds) -> None:
+    """The loop of :func:`summarize`: under ``drive`` (the loop as built), else every robot's loop
+    compiled whole where the plant and the controller can, else the loop in Python; ``on_contacts(k,
+    slip, normal_force)``: the contacts' record, or none."""
+    plant, cascade, reference, starts, disturbance, torque_limit, record = loop
+
+    def record_contacts(k):
+        on_contacts(k, plant.wheel_slip(), plant.wheel_normal_force())
+
+    contacts = record_contacts if on_contacts else None
+    if drive is not None:
+        run_digital_loop(*loop[:6], drive, record, None, contacts, progress, sensor_seeds)
+        return
+    controller = compiled_controller(cascade, plant.batch_size, reference) if hasattr(plant, "each_robot") else None
+    if controller is not None:  # every robot's loop compiled whole, then the same records
+        run_each_compiled(
+            plant, controller, reference, starts, disturbance, torque_limit, record, on_contacts, progress
+        )
+    else:
+        run_closed_loop(*loop, contacts, progress)
 
 
 def _recorders(accumulator: _Accumulator, traces: Traces | None):

@@ -34,7 +34,8 @@ from ddmr_mj.core.sweep_plan import (
     seed_sequences,
 )
 from ddmr_mj.mj.analysis import controlled_robot, extended_terms, grip_torque, settled, tyre_friction, wheel_contacts
-from ddmr_mj.mj.loading import load_robot
+from ddmr_mj.mj.as_built import loop_as_built, settings_for_drive
+from ddmr_mj.mj.loading import load_robot, resolve_model
 from ddmr_mj.mj.settings import ModelSettings
 from ddmr_mj.studies.feasible import SLIP_GRACE, feasible_reference, traction_limits
 from ddmr_mj.studies.plants import make_plant
@@ -71,6 +72,7 @@ class _Setup:
     grip_coefficient: np.ndarray  # mu R per wheel [m]
     static_load: np.ndarray  # N per wheel at rest [N]
     disturbance: object  # DisturbanceConfig sized for the robot
+    drive: object = None  # the loop as built (ddmr_mj.core.digital.DigitalDrive); none: ideal
 
 
 @functools.lru_cache(maxsize=8)
@@ -122,11 +124,13 @@ def plant_settings(config: SweepConfig) -> ModelSettings:
 
 
 def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
-    settings = plant_settings(config)
     model, wheels = config.robot.model, tuple(config.robot.wheels)
+    drive, _ = loop_as_built(config.realism, resolve_model(model))
+    settings = settings_for_drive(plant_settings(config), drive)
     robot = _robot(model, wheels, settings)
     scrub, castors, grip_coefficient, static_load, grip, friction = _contact_terms(model, wheels, settings)
     params, timestep = robot.params, robot.timestep
+    period = timestep if drive is None or drive.control_period is None else drive.control_period
     controller = controller_params(params, run.model_error)
     inner_config = config.inner
     if run.model_error.startswith("coriolis="):
@@ -142,36 +146,45 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
                 controller,
                 outer=config.outer_law,
                 inner=run.law,
-                period=timestep,
+                period=period,
                 outer_config=config.outer,
                 inner_config=inner_config,
             )
 
-        plant_robot = (
-            robot if math.isinf(limit) else _robot(model, wheels, dataclasses.replace(settings, torque_limit=limit))
-        )
+        plant_robot, limit, _ = _limited(model, wheels, robot, settings, limit, drive)
     else:  # the feasible cascade, or one of yours on its reference
-        limit = torque_limits(config, robot, grip)["motor"]
-        plant_robot = _robot(model, wheels, dataclasses.replace(settings, torque_limit=limit))
-        limits = traction_limits(robot, limit, grip, friction)
+        motor_limit = torque_limits(config, robot, grip)["motor"]
+        plant_robot, limit, top_speed = _limited(model, wheels, robot, settings, motor_limit, drive)
+        limits = traction_limits(robot, limit, grip, friction, top_speed)
         _, function, reference = feasible_reference(reference_config, limits, config.feasible.duration, timestep)
         factor = float(getattr(function, "speed_factor", 1.0))
 
         def make_cascade():
             if run.cascade == CONTROLLER:  # imported again in each worker
                 told = controlled_robot(robot, limit, grip=grip, params=controller)
-                return make_controller(run.law, told, timestep, config.feasible.settings_of(run.law))
+                return make_controller(run.law, told, period, config.feasible.settings_of(run.law))
             feasible = config.feasible
-            return FEASIBLE_LAWS[run.law](controller, limits, function, timestep, feasible.governor, feasible.bounded)
+            return FEASIBLE_LAWS[run.law](controller, limits, function, period, feasible.governor, feasible.bounded)
 
     setup = _Setup(plant_robot, reference, make_cascade, limit, factor, grip_coefficient, static_load, disturbance)
-    return setup, (scrub, castors)
+    return dataclasses.replace(setup, drive=drive), (scrub, castors)
+
+
+def _limited(model: str, wheels: tuple[str, str], robot, settings: ModelSettings, limit: float, drive):
+    """(the robot with its actuators limited to ``limit`` [N m], the limit, the wheels' top speed
+    [rad/s]); with a DC motor on its wheels, the robot as it is and the motor's operating corner
+    under ``limit`` (:meth:`~ddmr_mj.core.motor.DCMotor.operating_corner`)."""
+    if drive is not None and drive.motor is not None:
+        return (robot, *drive.motor.operating_corner(limit))
+    if math.isinf(limit):
+        return robot, limit, math.inf
+    return _robot(model, wheels, dataclasses.replace(settings, torque_limit=limit)), limit, math.inf
 
 
 def _plant(config: SweepConfig, setup: _Setup, contact_terms, run: RunSpec, batch: int, nthread: int):
     return make_plant(
         run.plant, setup.robot, batch, coriolis=config.analytic_coriolis, contact_terms=contact_terms,
-        rollout=True, nthread=nthread,
+        rollout=True, nthread=nthread, motor=setup.drive.motor if setup.drive is not None else None,
     )  # fmt: skip
 
 
@@ -184,6 +197,13 @@ def _disturbances(config: SweepConfig, setup: _Setup, runs) -> np.ndarray:
         gaussian, rho = disturbance_samples(setup.disturbance, time, np.random.default_rng(seeds[run.seed_index]))
         columns.append(gaussian + rho)
     return np.stack(columns, axis=1)
+
+
+def _sensor_seeds(config: SweepConfig, runs) -> list[np.random.SeedSequence]:
+    """Each run's sensors' seed: a child of its disturbance seed's SeedSequence, its own stream (so a
+    run's noise depends on its seed, never on the batch it runs in)."""
+    seeds, _ = seed_sequences(config)
+    return [np.random.SeedSequence(seeds[run.seed_index].entropy, spawn_key=(*seeds[run.seed_index].spawn_key, 21)) for run in runs]  # fmt: skip
 
 
 TRACE_FIELDS = ("pose", "wheel_speeds", "torque", "error", "wheel_reference", "slip", "normal_force")
@@ -262,6 +282,8 @@ def _run_together(config: SweepConfig, runs, nthread: int) -> list[dict]:
             measure_contacts=first.plant == "mujoco",
             record_traces=config.traces,
             path_every=_path_every(setup.reference.time) if config.paths else 0,
+            drive=setup.drive,
+            sensor_seeds=_sensor_seeds(config, runs) if setup.drive is not None else None,
         )
     finally:
         if hasattr(plant, "close"):
