@@ -36,6 +36,8 @@ _EXPORTS = {
     "DisturbanceConfig": "ddmr_mj.core.disturbance",
     "disturbance_samples": "ddmr_mj.core.disturbance",
     "simulate": "ddmr_mj.core.closed_loop",
+    "DigitalDrive": "ddmr_mj.core.digital",
+    "SensorSpec": "ddmr_mj.core.sensing",
     "Traces": "ddmr_mj.core.traces",
     "indices": "ddmr_mj.core.metrics",
     "ExperimentConfig": "ddmr_mj.core.config",

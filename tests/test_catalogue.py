@@ -21,6 +21,7 @@ from ddmr_mj.core.config import (
     ValidationConfig,
 )
 from ddmr_mj.core.schema import leaves
+from ddmr_mj.studies.as_built_study import AsBuiltStudyConfig
 from ddmr_mj.studies.scorecard import ScorecardConfig
 
 BAD_FILES = {
@@ -87,6 +88,12 @@ CATALOGUE = [
         "encoders field 'ticks_per_revolution' must be a whole",
     ),
     ("claims", "--realism lab", "the claims are the paper's, about its ideal loop"),
+    ("as_built", "--rates 100,0", "--rates values must be finite and positive"),
+    ("as_built", "--delays 0,-1", "--delays values must be finite and >= 0"),
+    ("as_built", "--rates 100,100", "--rates takes at least one value, each once"),
+    ("as_built", "--robots {dir}/noprofile/robot.xml", "no as_built.json beside"),
+    ("as_built", "--seeds 0", "seeds and starts must be positive integers"),
+    ("as_built", "--resume {dir}/afile", "no config.json there"),
     ("circle", "--wheels a,b", "no joint named 'a'"),
     ("circle", "--model turtlebot3_burger", "no joint named 'right_wheel'"),
     # robots that are not a differential drive, each way the adapter checks
@@ -229,6 +236,7 @@ EXPERIMENT_CONFIGS = {
     "smc_step": SmcStepConfig,
     "sweep": SweepConfig,
     "scorecard": ScorecardConfig,
+    "as_built": AsBuiltStudyConfig,
 }
 TEXT_VALUES = {  # the field's last name -> (a bad value, the fragment of its line; {path} is the field)
     "name": ("spiral", "unknown reference 'spiral'"),
@@ -266,6 +274,11 @@ TEXT_VALUES = {  # the field's last name -> (a bad value, the fragment of its li
     "level": ("lab2", "unknown realism 'lab2'"),  # --realism of the closed loops
     "estimator": ("kalman", "unknown estimator 'kalman'"),
     "drive": ("servo", "unknown drive 'servo'"),
+    "rates": ("100,x", "{path}[1] must be a number"),  # the as-built study's items
+    "delays": ("0,x", "{path}[1] must be a number"),
+    "encoder_ticks": ("1024,x", "{path}[1] must be a whole number"),
+    "gyro_noise_scales": ("1,x", "{path}[1] must be a number"),
+    "supply_shares": ("1,x", "{path}[1] must be a number"),
 }
 NUMBER_VALUES = {  # a field's type -> bad values and their fragments
     float: [("abc", "{path} must be a number"), ("nan", "{path} must be a finite number")],

@@ -18,7 +18,14 @@ from browser import assert_report_opens  # test support beside this file (tests/
 
 from ddmr_mj.cli import run_main
 
-HTML_REPORTS = ("validate", "references", "grid", "sweep", "scorecard")  # and the circle: tests/test_circle.py
+HTML_REPORTS = (
+    "validate",
+    "references",
+    "grid",
+    "sweep",
+    "scorecard",
+    "as_built",
+)  # and the circle: tests/test_circle.py
 
 # The circle experiment's case is tests/test_circle.py::test_circle_cli_writes_video_and_reruns_from_its_config:
 # its --config rerun writes every file byte for byte again, its video included.
@@ -32,6 +39,9 @@ RUNS = {
     "claims": ["--duration", "0.1"],
     "scorecard": ["--quick", "--robots", "ddmr", "--references", "circle", "--duration", "0.3", "--executor", "serial",
                   "--no-progress"],
+    "as_built": ["--robots", "ddmr", "--seeds", "1", "--start-count", "1", "--duration", "0.2", "--plants", "analytic",
+                 "--rates", "100,50", "--delays", "0.01", "--encoder-ticks", "1024", "--gyro-noise-scales", "1",
+                 "--supply-shares", "1", "--executor", "serial", "--no-progress"],
 }  # fmt: skip
 
 

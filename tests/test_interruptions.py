@@ -85,6 +85,9 @@ EXPERIMENTS = {
     "bench": ["--no-sweep"],
     "sweep": ["--seeds", "4", "--batch-size", "2", "--workers", "1", "--no-progress"],
     "scorecard": ["--quick", "--robots", "ddmr", "--references", "circle", "--duration", "4", "--workers", "1", "--no-progress"],
+    "as_built": ["--robots", "ddmr", "--seeds", "1", "--start-count", "1", "--duration", "3", "--plants", "analytic",
+                 "--rates", "100", "--delays", "0.01", "--encoder-ticks", "1024", "--gyro-noise-scales", "1",
+                 "--supply-shares", "1", "--workers", "1", "--no-progress"],
 }  # fmt: skip
 AT_ONCE, A_SECOND_LATER = "as its folder appears", "a second later"
 
@@ -148,8 +151,8 @@ def test_every_experiment_stopped_by_any_signal_leaves_no_result(tmp_path, capsy
     assert returncode == 128 + sig, stderr
     lines = stderr.strip().splitlines()
     assert "Traceback" not in stderr and lines[-1].startswith(f"error: interrupted by {signal.Signals(sig).name}; ")
-    if left:  # only the sweep keeps its folder, once it holds its configuration, for --resume
-        assert experiment == "sweep" and len(left) == 1
+    if left:  # only the sweep and the as-built study keep their folder, once it holds the configuration, for --resume
+        assert experiment in ("sweep", "as_built") and len(left) == 1
         assert lines[-1].endswith(f"the finished runs are kept; resume with --resume {left[0]}")
     else:  # removed, or stopped before there was one (the one line says which)
         assert lines[-1].endswith(("the unfinished run folder was removed", "nothing was written"))

@@ -51,6 +51,7 @@ EXPERIMENTS: Registry[Experiment] = Registry(
             Experiment("smc_step", f"{_CONFIG}:SmcStepConfig", "the SMC's chattering against the control step"),
             Experiment("sweep", f"{_CONFIG}:SweepConfig", "GFTSMC against SMC over disturbance seeds, starts and plants"),
             Experiment("scorecard", "ddmr_mj.studies.scorecard:ScorecardConfig", "every controller, yours too, on scorecard v1: 3 robots x 4 references, both plants"),
+            Experiment("as_built", "ddmr_mj.studies.as_built_study:AsBuiltStudyConfig", "each controller's margins in the loop as built: rate, delay, encoders, gyro, supply"),
             Experiment("bench", "ddmr_mj.studies.bench:BenchConfig", "the speed of every engine, as ratios", deterministic=False),
         )
     },

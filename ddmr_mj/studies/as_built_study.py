@@ -1,0 +1,192 @@
+"""The robot as built, swept: how far each controller's loop can be slowed, delayed and degraded and still converge.
+
+For each robot, each item of its loop is varied on its own about the robot's as-built profile
+(``--realism lab``, the default, or ``as-built``), the others held at the profile's: the control rate, the
+delay, the encoders' counts per revolution, the gyro's noise (density, bias and walk together, by
+a factor) and the motor's supply voltage (a share of the profile's). Each item is one sweep
+(:class:`~ddmr_mj.core.config.SweepConfig` with ``--vary realism.<item>=...``), so a row of this
+study is a sweep row, run on the sweep's engine (resumable, Dask) with its robot and item.
+
+Each robot runs as the scorecard runs it (:data:`ddmr_mj.studies.scorecard.ROBOTS`: its references'
+scale, tyres and disturbance) on its reference, from a Latin hypercube of starts within two
+reference radii, every controller under the motor's limit: the paper's cascade (its outer law with
+the GFTSMC and the SMC inner laws), the feasible GFTSMC and SMC, Kanayama + computed torque, and
+any controller of yours.
+
+**Margins.** A point *converges* when every run of it (every seed and start) ends within 2 cm and
+0.02 rad of the reference on its true pose (:data:`~ddmr_mj.core.realism.AS_BUILT_TOLERANCE`). The
+default loop is ``lab``'s: on odometry and gyro alone (``as-built``) the estimate drifts, and the
+true pose with it, so that a long run ends outside any fixed bar whatever the controller; a controller's margin on an item is the most degraded value at which it, and every less
+degraded value tested, converges (the lowest rate, the largest delay, the fewest counts, the largest
+noise factor, the lowest supply); its interval is the 2.5-97.5 % range of that margin over
+bootstrap resamples of the seeds (each with all its starts). A margin is one of the values tested,
+never interpolated; "none" where even the least degraded value does not converge.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ddmr_mj.core.config import PLANTS, FeasibleConfig, RobotConfig, SweepConfig
+from ddmr_mj.core.disturbance import DisturbanceConfig
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.plugins import controller_settings_field, load_factory, settings_by_controller
+from ddmr_mj.core.realism import AS_BUILT_TOLERANCE, RealismConfig
+from ddmr_mj.core.references import ReferenceConfig
+from ddmr_mj.core.schema import setting
+from ddmr_mj.studies.scorecard import ROBOTS, START_RADII, CardRobot
+from ddmr_mj.studies.sweep_stats import controller_label, converged
+
+# Each item: (its realism field, whether a larger value is the less degraded one, its heading).
+ITEMS = {
+    "rate": ("control_rate", True, "control rate [Hz]"),
+    "delay": ("delay", False, "delay [s]"),
+    "encoders": ("encoder_ticks", True, "encoder counts per revolution"),
+    "gyro": ("gyro_noise_scale", False, "gyro noise x the profile's"),
+    "supply": ("supply_voltage", True, "supply [V]"),
+}
+RESAMPLES = 1000
+
+
+@dataclasses.dataclass(frozen=True)
+class AsBuiltStudyConfig:
+    """The study: robots, controllers, plants, seeds, and the values each item of the loop takes."""
+
+    robots: tuple[str, ...] = setting(tuple(ROBOTS), "robots: shipped names or MJCF files", flag="--robots")
+    level: str = setting("lab", "the loop each item varies about: lab (with motion capture), or as-built (odometry and gyro only)", flag="--realism")  # fmt: skip
+    controllers: tuple[str, ...] = setting(
+        (), "a controller of yours, MODULE:FACTORY (repeat for several)", flag="--controller", repeat=True
+    )
+    controller_settings: tuple[str, ...] = controller_settings_field()
+    plants: tuple[str, ...] = setting(PLANTS, "plants: analytic, mujoco", flag="--plants")
+    seeds: int = setting(3, "disturbance and sensor seeds", flag="--seeds")
+    starts: int = setting(2, "starts of the Latin hypercube, within two reference radii", flag="--start-count")
+    seed: int = setting(0, "root of the seeds", flag="--seed")
+    duration: float = setting(20.0, "simulated time of every run [s]", flag="--duration")
+    rates: tuple[float, ...] = setting((1000.0, 200.0, 100.0, 50.0, 20.0), "control rates [Hz]", flag="--rates")
+    delays: tuple[float, ...] = setting((0.0, 0.01, 0.02, 0.05), "delays [s]", flag="--delays")
+    encoder_ticks: tuple[int, ...] = setting((4096, 1024, 256, 64), "encoder counts per revolution", flag="--encoder-ticks")  # fmt: skip
+    gyro_noise_scales: tuple[float, ...] = setting((0.1, 1.0, 10.0), "factors on the gyro's noise", flag="--gyro-noise-scales")  # fmt: skip
+    supply_shares: tuple[float, ...] = setting((1.0, 0.75, 0.5), "supply voltages as shares of the profile's", flag="--supply-shares")  # fmt: skip
+
+    def __post_init__(self):
+        if self.level not in ("as-built", "lab"):
+            raise DdmrError(f"unknown realism {self.level!r}: the study varies the loop about as-built or lab")
+        if not self.robots or not self.plants:
+            raise DdmrError("the study needs at least one robot and one plant")
+        for plant in self.plants:
+            if plant not in PLANTS:
+                raise DdmrError(f"unknown plant {plant!r}; choose from {', '.join(PLANTS)}")
+        for spec in self.controllers:
+            load_factory(spec)
+        settings_by_controller(self.controller_settings, self.controllers)
+        if not isinstance(self.seeds, int) or self.seeds < 1 or not isinstance(self.starts, int) or self.starts < 1:
+            raise DdmrError(f"seeds and starts must be positive integers, got {self.seeds!r} and {self.starts!r}")
+        if not (math.isfinite(self.duration) and self.duration > 0):
+            raise DdmrError(f"duration must be a positive number of seconds, got {self.duration}")
+        for name, least in (("rates", 0), ("delays", None), ("encoder_ticks", 0), ("gyro_noise_scales", None), ("supply_shares", 0)):  # fmt: skip
+            values = getattr(self, name)
+            if not values or len(set(values)) != len(values):
+                raise DdmrError(f"--{name.replace('_', '-')} takes at least one value, each once")
+            if not all(math.isfinite(v) and (v > least if least is not None else v >= 0) for v in values):
+                raise DdmrError(f"--{name.replace('_', '-')} values must be finite and {'positive' if least is not None else '>= 0'}, got {values}")  # fmt: skip
+
+
+def item_values(config: AsBuiltStudyConfig, item: str, supply: float) -> tuple:
+    """The values item ``item`` takes (the supply's in volts, from the profile's ``supply`` [V])."""
+    if item == "supply":
+        return tuple(round(share * supply, 6) for share in config.supply_shares)
+    return {"rate": config.rates, "delay": config.delays, "encoders": config.encoder_ticks, "gyro": config.gyro_noise_scales}[item]  # fmt: skip
+
+
+def sweeps(config: AsBuiltStudyConfig, supplies: dict[str, float]) -> list[tuple[str, str, SweepConfig]]:
+    """(robot, item, its sweep) for every robot and item; ``supplies``: each robot's profile supply [V]."""
+    out = []
+    for robot in config.robots:
+        card = ROBOTS.get(robot, CardRobot())
+        for item, (field, _, _) in ITEMS.items():
+            values = ",".join(f"{v:g}" for v in item_values(config, item, supplies[robot]))
+            out.append((robot, item, _sweep(config, robot, card, f"realism.{field}={values}")))
+    return out
+
+
+def _sweep(config: AsBuiltStudyConfig, robot: str, card: CardRobot, vary: str) -> SweepConfig:
+    return SweepConfig(
+        robot=RobotConfig(model=robot, wheels=card.wheels, wheel_shape=card.wheel_shape),
+        reference=ReferenceConfig(speed=card.speed, turn_rate=card.turn_rate),
+        seeds=config.seeds,
+        seed=config.seed,
+        cascades=("paper", "feasible"),
+        paper_torque="motor",
+        inner_laws=("gftsmc", "smc", "kanayama"),
+        plants=config.plants,
+        starts="lhs",
+        start_count=config.starts,
+        max_position_error=START_RADII * card.speed / card.turn_rate,
+        duration=config.duration,
+        disturbance=DisturbanceConfig(scaling=card.disturbance_scaling),
+        feasible=FeasibleConfig(
+            laws=("gftsmc",),
+            controllers=config.controllers,
+            controller_settings=config.controller_settings,
+            duration=config.duration,
+            **AS_BUILT_TOLERANCE,
+        ),
+        vary=(vary,),
+        realism=RealismConfig(level=config.level),
+    )
+
+
+def value_of(row: dict) -> float:
+    """The varied item's value of a row (its sweep point ``realism.<field>=<value>``)."""
+    return float(row["point"].partition("=")[2])
+
+
+def _converges(rows: list[dict], seeds: np.ndarray | None = None) -> bool:
+    """Whether every run of ``rows`` (only those of ``seeds``, with repeats, where given) converged."""
+    if seeds is None:
+        return bool(rows) and all(converged(row) for row in rows)
+    by_seed = {}
+    for row in rows:
+        by_seed.setdefault(row["seed_index"], []).append(converged(row))
+    return all(all(by_seed.get(int(s), [False])) for s in seeds)
+
+
+def margin(rows: list[dict], values: tuple, larger_is_better: bool, seeds: np.ndarray | None = None) -> float:
+    """The most degraded value of ``values`` at which ``rows`` converge, and at every less degraded one
+    (NaN: not even the least degraded)."""
+    order = sorted(values, reverse=larger_is_better)  # the least degraded first
+    found = math.nan
+    for value in order:
+        if not _converges([row for row in rows if value_of(row) == value], seeds):
+            break
+        found = value
+    return found
+
+
+def margins(rows: list[dict], config: AsBuiltStudyConfig, supplies: dict[str, float]) -> list[dict]:
+    """Per robot, item, plant and controller: the margin, its bootstrap interval, and each value's converged share."""
+    found: dict[tuple, list[dict]] = {}
+    for row in rows:
+        found.setdefault((row["robot"], row["item"], row["plant"], controller_label(row)), []).append(row)
+    out = []
+    rng = np.random.default_rng(config.seed)
+    for (robot, item, plant, controller), group in found.items():
+        values = item_values(config, item, supplies[robot])
+        larger = ITEMS[item][1]
+        seeds = np.array(sorted({row["seed_index"] for row in group}))
+        resampled = [margin(group, values, larger, rng.choice(seeds, len(seeds))) for _ in range(RESAMPLES)]
+        finite = np.array([m for m in resampled if math.isfinite(m)])
+        low, high = (float(np.percentile(finite, 2.5)), float(np.percentile(finite, 97.5))) if finite.size else (math.nan, math.nan)  # fmt: skip
+        shares = {
+            f"{v:g}": float(np.mean([converged(r) for r in group if value_of(r) == v] or [math.nan])) for v in values
+        }
+        out.append({
+            "robot": robot, "item": item, "plant": plant, "controller": controller,
+            "margin": margin(group, values, larger), "low": low, "high": high,
+            "none_share": 1.0 - finite.size / RESAMPLES, "converged_share": shares,
+        })  # fmt: skip
+    return out
