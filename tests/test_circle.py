@@ -12,7 +12,7 @@ import ddmr_mj as dd
 from ddmr_mj.cli import run_main
 from ddmr_mj.core.config import ExperimentConfig, FeasibleConfig, ReferencesConfig, SmcStepConfig
 from ddmr_mj.core.disturbance import DisturbanceConfig
-from ddmr_mj.core.schema import with_overrides
+from ddmr_mj.core.schema import to_dict, with_overrides
 from ddmr_mj.reports.circle import report_payload, write_report
 from ddmr_mj.reports.format import json_ready
 from ddmr_mj.studies.circle import run_circle
@@ -97,6 +97,8 @@ def test_report_writes_tables_figures_and_json(short_result, tmp_path):
         "ITAE",
     }
     assert json.loads((tmp_path / "report.json").read_text())["config"]["duration"] == SHORT.duration
+    # an ideal run's report.json is as before --realism: no realism section, no as-built one
+    assert "realism" not in payload["config"] and "as_built" not in payload and "realism" in to_dict(SHORT)
     text = (tmp_path / "report.md").read_text()
     for expected in (
         "Table 2",

@@ -68,16 +68,20 @@ def test_a_period_or_a_delay_that_does_not_fit_is_one_line(robot):
         simulate(plant, Recorder(), reference, drive=DigitalDrive(motor=DCMotor(1.0, 0.1, supply_voltage=12.0)))
 
 
-def test_an_ideal_drive_is_the_ideal_loop_bit_for_bit(robot):
+def test_the_digital_loop_at_the_physics_rate_on_the_truth_is_the_ideal_loop(robot):
+    """A drive that runs every step, on time, on the truth goes through the digital loop and gives the
+    ideal loop's run bit for bit (its posture error is wrapped: equal to rounding)."""
     reference = sample_reference("circle", duration=0.3, timestep=robot.timestep)
     starts = [(1.0, -1.0, 0.0), (0.0, 0.0, 0.0)]
     for plant in (MujocoPlant(robot, batch_size=2), AnalyticPlant(robot.params, timestep=robot.timestep, batch_size=2)):
         runs = []
-        for drive in (None, DigitalDrive()):
+        for drive in (None, DigitalDrive(control_period=robot.timestep)):
             cascade = Cascade.from_names(robot.params, outer="paper", inner="gftsmc", period=robot.timestep)
             runs.append(simulate(plant, cascade, reference, starts, drive=drive))
-        for field in ("pose", "wheel_speeds", "torque", "error", "command"):
+        assert runs[0].estimate is None and runs[1].estimate is not None  # the second did go through it
+        for field in ("pose", "wheel_speeds", "torque", "command", "wheel_reference"):
             np.testing.assert_array_equal(getattr(runs[0], field), getattr(runs[1], field))
+        np.testing.assert_allclose(runs[0].error, runs[1].error, rtol=0, atol=1e-15)
     assert drive_of(RealismConfig()) is None  # --realism ideal takes the ideal path itself
 
 

@@ -110,13 +110,11 @@ def test_the_ekf_fuses_a_late_pose_as_a_filter_that_had_it_on_time():
         ekf.fuse([p for p in poses if time - period < p.time + spec.pose_latency <= time + 1e-12 and p.time <= time])
         estimates.append(ekf.state[0].copy())
     distances = [0.05 * (a[0, 0] + a[0, 1]) / 2 for a in np.diff(angles, axis=0)]
-    delivered = [p for p in poses if p.time + spec.pose_latency <= steps * period + 1e-12]
-    reference = _reference_ekf(ekf, start, distances, rates, delivered, period)
-    # from the first period whose every pose has arrived, the late filter holds what the prompt one does
-    settled = int(math.ceil(spec.pose_latency / period)) + 1
-    np.testing.assert_allclose(np.array(estimates)[-1], reference[-1], rtol=0, atol=1e-12)
-    assert np.abs(np.array(estimates)[:-settled] - reference[:-settled]).max() < 0.05  # close all along
-    assert len(delivered) > 50
+    for k in (7, 40, 81, steps):  # at each, the estimate of a filter that had on time every pose arrived by then
+        arrived = [p for p in poses if p.time + spec.pose_latency <= k * period + 1e-12]
+        reference = _reference_ekf(ekf, start, distances[:k], rates[:k], arrived, period)
+        np.testing.assert_allclose(estimates[k - 1], reference[-1], rtol=0, atol=1e-12)
+    assert len(arrived) > 50
 
 
 def test_the_ekf_covariance_is_consistent_on_the_analytic_plant():

@@ -56,15 +56,21 @@ def _check_cylinder(robot):
 
 
 def _check_imu_sensors(robot):
-    """The encoders read the wheel joints' angles, the gyro the chassis's angular velocity in its own frame."""
+    """The encoders read the wheel joints' angles, the gyro the chassis's angular velocity in its own
+    frame: on a base turned and tilted, the world-frame rate seen in the chassis's axes."""
     data = mujoco.MjData(robot.model)
     data.qpos[:] = robot.home_qpos
     data.qpos[robot.model.jnt_qposadr[robot.right.joint_id]] = 0.7
-    data.qvel[robot.base_dof_address + 3 : robot.base_dof_address + 6] = [0.1, -0.2, 0.5]  # world frame
+    turned = np.array([np.cos(0.6), 0.2, 0.1, np.sin(0.6)])
+    data.qpos[robot.base_qpos_address + 3 : robot.base_qpos_address + 7] = turned / np.linalg.norm(turned)
+    data.qvel[robot.base_dof_address + 3 : robot.base_dof_address + 6] = [0.1, -0.2, 0.5]  # a free joint's: body frame
     mujoco.mj_forward(robot.model, data)
     assert data.sensor("ddmr_right_wheel_angle").data[0] == 0.7
     rotation = data.xmat[robot.base_body_id].reshape(3, 3)
-    np.testing.assert_allclose(data.sensor("ddmr_imu_gyro").data, rotation.T @ [0.1, -0.2, 0.5], atol=1e-12)
+    world = data.cvel[robot.base_body_id][:3]  # the body's angular velocity in the world frame
+    np.testing.assert_allclose(data.sensor("ddmr_imu_gyro").data, rotation.T @ world, atol=1e-12)
+    np.testing.assert_allclose(data.sensor("ddmr_imu_gyro").data, [0.1, -0.2, 0.5], atol=1e-12)
+    assert np.abs(rotation - np.eye(3)).max() > 0.5  # the check above tells the frames apart
 
 
 def _check_sphere(robot):

@@ -15,20 +15,22 @@ import shutil
 
 from ddmr_mj.app.sweep import Execution, run_tasks
 from ddmr_mj.core.errors import DdmrError, Interrupted
-from ddmr_mj.core.sweep_plan import batch_tasks, plan_runs
+from ddmr_mj.core.schema import with_overrides
+from ddmr_mj.core.sweep_plan import batch_tasks, plan_runs, point_overrides, sweep_points
 from ddmr_mj.mj.as_built import load_as_built
-from ddmr_mj.mj.loading import resolve_model
+from ddmr_mj.mj.loading import load_robot, resolve_model
 from ddmr_mj.reports.as_built_study import write_study
 from ddmr_mj.reports.rundir import finish_run_dir, read_config, reserve_run_dir, write_config
 from ddmr_mj.reports.sweep import PARTS, read_rows
-from ddmr_mj.studies.as_built_study import AsBuiltStudyConfig, sweeps
+from ddmr_mj.studies.as_built_study import AsBuiltStudyConfig, profile_values, sweeps
+from ddmr_mj.studies.sweep import check_loop, plant_settings
 
 EXPERIMENT = "as_built"
 
 
-def _supplies(config: AsBuiltStudyConfig) -> dict[str, float]:
-    """Each robot's profile supply [V] (a robot without a profile is refused here, in one line)."""
-    return {robot: load_as_built(resolve_model(robot)).motor.supply_voltage for robot in config.robots}
+def _profiles(config: AsBuiltStudyConfig) -> dict[str, dict]:
+    """Each robot's profile values (a robot without a profile is refused here, in one line)."""
+    return {robot: profile_values(load_as_built(resolve_model(robot))) for robot in config.robots}
 
 
 def run_as_built_study(
@@ -40,9 +42,15 @@ def run_as_built_study(
         if not (folder / "config.json").is_file():
             raise DdmrError(f"--resume {folder}: no config.json there (is it an as-built study's folder?)")
         config = read_config(folder, AsBuiltStudyConfig, EXPERIMENT, flag="--resume")
-    supplies = _supplies(config)
-    cards = sweeps(config, supplies)
+    profiles = _profiles(config)
+    cards = sweeps(config, profiles)
     plans = [plan_runs(card) for _, _, card in cards]  # a bad plan fails here, before any folder
+    for robot in config.robots:  # and a loop that does not fit a robot's physics step or its runs
+        card = next(card for name, _, card in cards if name == robot)
+        timestep = load_robot(card.robot.model, wheels=card.robot.wheels, settings=plant_settings(card)).timestep
+        for _, _, point_config in (entry for entry in cards if entry[0] == robot):
+            for point in sweep_points(point_config):
+                check_loop(with_overrides(point_config, point_overrides(point_config, point)), timestep)
     if resume is None:
         run = reserve_run_dir(out, EXPERIMENT, "this study did not finish: resume it with --resume\n")
         try:
@@ -65,7 +73,7 @@ def run_as_built_study(
             (row for row in read_rows(folder) if row["run_id"] in order), key=lambda row: order[row["run_id"]]
         )
         rows = [dict(row, robot=tags[row["run_id"]][0], item=tags[row["run_id"]][1]) for row in rows]
-        write_study(folder, config, rows, supplies)
+        write_study(folder, config, rows, profiles)
         final = folder.with_name(folder.name[1 : -len(".partial")]) if folder.name.endswith(".partial") else folder
         finish_run_dir(folder, final)
     except Interrupted as stop:  # from here on, the folder is kept for --resume

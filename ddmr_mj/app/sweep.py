@@ -28,7 +28,7 @@ from ddmr_mj.core.sweep_plan import batch_tasks, plan_runs, point_overrides, swe
 from ddmr_mj.reports.format import write_json
 from ddmr_mj.reports.rundir import INCOMPLETE, finish_run_dir, read_config, reserve_run_dir, write_config
 from ddmr_mj.reports.sweep import PARTS, TRACES, read_rows, write_report, write_rows, write_traces
-from ddmr_mj.studies.sweep import check_controllers, plant_settings
+from ddmr_mj.studies.sweep import check_controllers, check_loop, plant_settings
 from ddmr_mj.workers import SerialExecutor, executor, run_batch_task
 
 
@@ -125,6 +125,7 @@ def run_sweep(
                     robot = robots[point.robot, settings]
                     traction_limits(robot, torque_limits(point, robot, grip)["motor"], grip, tyre_friction(robot))
             timestep = robots[point.robot, settings].timestep
+            check_loop(point, timestep)  # its loop as built fits the step and the runs
             for cascade, duration in (("paper", point.duration), ("feasible", point.feasible.duration)):
                 if cascade in point.cascades:
                     samples = sample_count(duration, timestep)

@@ -49,6 +49,7 @@ def simulate(
     snapshot_every: int | None = None,
     progress: Callable[[int], None] | None = None,
     drive: DigitalDrive | None = None,
+    sensor_seeds=None,
 ) -> Traces:
     """Run ``cascade`` on ``plant`` from each of ``starts`` along ``reference``; every signal recorded.
 
@@ -70,7 +71,8 @@ def simulate(
         progress: called with the number of steps done since the last call.
         drive: the loop as built (:class:`~ddmr_mj.core.digital.DigitalDrive`: rate, delay,
             sensors, estimate, motor); none or ideal: the ideal loop. The traces then hold the
-            ``estimate`` the controller saw; ``error`` is the true pose's.
+            ``estimate`` the controller saw; ``error`` is the true pose's. ``sensor_seeds``: one
+            :class:`numpy.random.SeedSequence` per robot (default: children of ``drive.seed``).
     """
     digital = drive is not None and not drive.ideal
     motor = drive.motor if digital else None
@@ -90,7 +92,7 @@ def simulate(
             traces.estimate[k] = pose
 
         loop = (plant, cascade, reference, starts, disturbance, torque_limit, drive)
-        run_digital_loop(*loop, record, record_estimate, contacts, progress)
+        run_digital_loop(*loop, record, record_estimate, contacts, progress, sensor_seeds)
     else:
         run_closed_loop(plant, cascade, reference, starts, disturbance, torque_limit, record, contacts, progress)
     record_divergence(traces, plant)

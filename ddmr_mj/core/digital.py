@@ -33,7 +33,7 @@ from ddmr_mj.core.estimation import ESTIMATORS, make_estimator
 from ddmr_mj.core.motor import DCMotor
 from ddmr_mj.core.outer import OuterCommand, posture_error
 from ddmr_mj.core.params import apply_2x2
-from ddmr_mj.core.sensing import Sensors, SensorSpec
+from ddmr_mj.core.sensing import Sensors, SensorSpec, child
 
 TRUTH = "truth"  # the estimator that is none: the controller sees the true state, sampled
 
@@ -69,6 +69,13 @@ class DigitalDrive:
             raise DdmrError(f"unknown estimator {self.estimator!r}; choose one of {', '.join((TRUTH, *ESTIMATORS))}")
         if self.motor is not None and not isinstance(self.motor, DCMotor):
             raise DdmrError(f"motor takes a DCMotor, got {self.motor!r}")
+        spec = self.sensors
+        if (
+            self.estimator == "ekf"
+            and spec.pose_rate is not None
+            and not (spec.pose_sigma > 0 and spec.pose_heading_sigma > 0)
+        ):
+            raise DdmrError("the EKF fuses an external pose by its noise: give it a pose sigma and heading sigma > 0")  # fmt: skip
 
     @property
     def ideal(self) -> bool:
@@ -86,6 +93,14 @@ def steps_of(duration: float, timestep: float, what: str) -> int:
     if steps < 1 or abs(steps * timestep - duration) > 1e-9 * max(duration, timestep):
         raise DdmrError(f"{what} must be a whole number of physics steps of {timestep:g} s, got {duration:g} s")
     return int(steps)
+
+
+def start_seeds(seed: int, starts: int, rows: int) -> list[np.random.SeedSequence]:
+    """One sensor seed per row of a batch whose rows go through ``starts`` starts in turn (a stack of
+    laws, each on every start): row i takes start i mod ``starts``'s, so that every law on one start
+    sees the same sensors, whatever else the batch holds."""
+    root = np.random.SeedSequence(seed)
+    return [child(root, i % starts) for i in range(rows)]
 
 
 def check_timing(drive: DigitalDrive, timestep: float, duration: float) -> tuple[int, int, int | None]:

@@ -117,7 +117,8 @@ class DCMotor:
         torque, whichever is less (the largest rectangle under the envelope is at half); the motor
         gives that torque at every speed up to that speed, either way."""
         torque = min(float(torque_limit), 0.5 * self.stall_torque)
-        return torque, self.no_load_speed * (1.0 - torque / self.stall_torque)
+        unsaturated = self.torque_gain * self.supply_voltage  # the envelope's line, below any saturation
+        return torque, self.no_load_speed * (1.0 - torque / unsaturated)
 
     def describe(self) -> str:
         saturation = (

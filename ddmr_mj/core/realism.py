@@ -111,6 +111,7 @@ def drive_of(config: RealismConfig, profile=None, seed: int = 0) -> DigitalDrive
     sensors seeded by ``seed``; none where it is the ideal loop (the ideal path runs, bit for bit)."""
     if config.needs_profile and profile is None:
         raise DdmrError(f"--realism {config.level} needs the robot's as_built.json profile")
+    _refuse_unused(config, config.estimator or _ESTIMATOR_OF[config.level])
     level, lab = config.level, config.level == "lab"
     built = profile if level != "ideal" else None  # the ideal loop takes no number of the profile but its motor
     rate = config.control_rate if config.control_rate is not None else (built.control_rate if built else None)
@@ -135,6 +136,17 @@ def drive_of(config: RealismConfig, profile=None, seed: int = 0) -> DigitalDrive
         estimator=estimator, motor=motor, seed=seed,
     )  # fmt: skip
     return None if drive.ideal else drive
+
+
+def _refuse_unused(config: RealismConfig, estimator: str) -> None:
+    """A flag whose item the loop would not use is a one-line error, never silently dropped."""
+    if config.level == "ideal" and config.gyro_noise_scale != 1.0:
+        raise DdmrError("--gyro-noise-scale scales the profile's gyro: it takes --realism as-built or lab")
+    given_pose = [name for name in LAB_POSE if getattr(config, name) is not None]
+    if estimator == TRUTH and (config.encoder_ticks is not None or config.gyro_noise_scale != 1.0 or given_pose):
+        raise DdmrError("--estimator truth: the controller sees the true state, and the sensors' flags would go unused")
+    if estimator != "ekf" and given_pose:
+        raise DdmrError(f"only the ekf fuses an external pose: --realism.{given_pose[0].replace('_', '-')} takes --estimator ekf")  # fmt: skip
 
 
 def describe_drive(drive: DigitalDrive, profile=None) -> dict:

@@ -85,6 +85,12 @@ def _non_negative(name: str, value) -> None:
         raise DdmrError(f"{name.replace('_', ' ')} must be a finite number >= 0, got {value!r}")
 
 
+def child(seed: np.random.SeedSequence, key: int) -> np.random.SeedSequence:
+    """``seed``'s child number ``key``, made without spawning (``spawn`` counts its children in
+    ``seed`` itself: a seed handed in twice would give other children the second time)."""
+    return np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, key))
+
+
 @dataclasses.dataclass(frozen=True)
 class PoseSample:
     """External poses taken at ``time`` [s] of every robot, (B, 3), noise included."""
@@ -107,10 +113,10 @@ class Sensors:
 
     def __init__(self, spec: SensorSpec, batch_size: int, period: float, seed):
         self.spec, self.batch_size, self.period = spec, batch_size, float(period)
-        seeds = seed.spawn(batch_size) if isinstance(seed, np.random.SeedSequence) else list(seed)
+        seeds = [child(seed, i) for i in range(batch_size)] if isinstance(seed, np.random.SeedSequence) else list(seed)
         if len(seeds) != batch_size:
             raise DdmrError(f"the sensors take one seed per robot, {batch_size}, got {len(seeds)}")
-        self._streams = [robot_seed.spawn(3) for robot_seed in seeds]  # once: a reset draws the same again
+        self._streams = [[child(robot_seed, k) for k in range(3)] for robot_seed in seeds]
         self.reset()
 
     def reset(self) -> None:

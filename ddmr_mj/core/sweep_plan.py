@@ -243,6 +243,8 @@ def run_identity(config: SweepConfig) -> dict:
         table.pop(name)
     table["feasible"].pop("controllers")  # a run of one is keyed by its spec (its law) ...
     table["feasible"].pop("controller_settings")  # ... and its settings (plan_runs), not the others' runs
+    if config.realism == type(config.realism)():  # an ideal run keeps the id it had before --realism
+        table.pop("realism")
     return table
 
 

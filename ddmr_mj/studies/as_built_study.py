@@ -13,20 +13,26 @@ reference radii, every controller under the motor's limit: the paper's cascade (
 the GFTSMC and the SMC inner laws), the feasible GFTSMC and SMC, Kanayama + computed torque, and
 any controller of yours.
 
-**Margins.** A point *converges* when every run of it (every seed and start) ends within 2 cm and
+**Margins.** Each item's values include the profile's own. A point *converges* when every run of it (every seed and start) ends within 2 cm and
 0.02 rad of the reference on its true pose (:data:`~ddmr_mj.core.realism.AS_BUILT_TOLERANCE`). The
 default loop is ``lab``'s: on odometry and gyro alone (``as-built``) the estimate drifts, and the
-true pose with it, so that a long run ends outside any fixed bar whatever the controller; a controller's margin on an item is the most degraded value at which it, and every less
-degraded value tested, converges (the lowest rate, the largest delay, the fewest counts, the largest
-noise factor, the lowest supply); its interval is the 2.5-97.5 % range of that margin over
-bootstrap resamples of the seeds (each with all its starts). A margin is one of the values tested,
-never interpolated; "none" where even the least degraded value does not converge.
+true pose with it, so that a long run ends outside any fixed bar whatever the controller. A
+controller's margin on an item is the most degraded value it reaches from the profile's, converging
+at every value tested on the way (the lowest rate, the largest delay, the fewest counts, the largest
+noise factor, the lowest supply). A less degraded value need not converge: at 1 kHz a wheel speed
+taken as the difference of two counts over one period is quantised to 2 pi / (counts x period), 6
+rad/s on 1024 counts (the figures show every value's converged share). A margin's interval is the
+2.5-97.5 % range of that margin over bootstrap resamples of the seeds (each with all its starts). A
+margin is one of the values tested, never interpolated; "none" where the profile's own value does
+not converge. A run that
+failed (diverged, raised) counts as not converged, and the report says how many did.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import zlib
 
 import numpy as np
 
@@ -95,20 +101,33 @@ class AsBuiltStudyConfig:
                 raise DdmrError(f"--{name.replace('_', '-')} values must be finite and {'positive' if least is not None else '>= 0'}, got {values}")  # fmt: skip
 
 
-def item_values(config: AsBuiltStudyConfig, item: str, supply: float) -> tuple:
-    """The values item ``item`` takes (the supply's in volts, from the profile's ``supply`` [V])."""
+def profile_values(profile) -> dict[str, float]:
+    """Each item's value in a robot's as-built profile (:class:`~ddmr_mj.mj.as_built.AsBuilt`): the
+    point every item varies about."""
+    return {
+        "rate": profile.control_rate, "delay": profile.delay, "encoders": float(profile.encoder_ticks), "gyro": 1.0,
+        "supply": profile.motor.supply_voltage,
+    }  # fmt: skip
+
+
+def item_values(config: AsBuiltStudyConfig, item: str, profile: dict[str, float]) -> tuple:
+    """The values item ``item`` takes, the profile's own among them, from the least degraded to the
+    most (the supply's in volts, as shares of the profile's)."""
     if item == "supply":
-        return tuple(round(share * supply, 6) for share in config.supply_shares)
-    return {"rate": config.rates, "delay": config.delays, "encoders": config.encoder_ticks, "gyro": config.gyro_noise_scales}[item]  # fmt: skip
+        given = [round(share * profile["supply"], 6) for share in config.supply_shares]
+    else:
+        given = list({"rate": config.rates, "delay": config.delays, "encoders": config.encoder_ticks, "gyro": config.gyro_noise_scales}[item])  # fmt: skip
+    values = {float(text_of(v)) for v in [*given, profile[item]]}
+    return tuple(sorted(values, reverse=ITEMS[item][1]))
 
 
-def sweeps(config: AsBuiltStudyConfig, supplies: dict[str, float]) -> list[tuple[str, str, SweepConfig]]:
-    """(robot, item, its sweep) for every robot and item; ``supplies``: each robot's profile supply [V]."""
+def sweeps(config: AsBuiltStudyConfig, profiles: dict[str, dict]) -> list[tuple[str, str, SweepConfig]]:
+    """(robot, item, its sweep) for every robot and item; ``profiles``: each robot's :func:`profile_values`."""
     out = []
     for robot in config.robots:
         card = ROBOTS.get(robot, CardRobot())
         for item, (field, _, _) in ITEMS.items():
-            values = ",".join(f"{v:g}" for v in item_values(config, item, supplies[robot]))
+            values = ",".join(text_of(v) for v in item_values(config, item, profiles[robot]))
             out.append((robot, item, _sweep(config, robot, card, f"realism.{field}={values}")))
     return out
 
@@ -140,9 +159,14 @@ def _sweep(config: AsBuiltStudyConfig, robot: str, card: CardRobot, vary: str) -
     )
 
 
-def value_of(row: dict) -> float:
-    """The varied item's value of a row (its sweep point ``realism.<field>=<value>``)."""
-    return float(row["point"].partition("=")[2])
+def text_of(value: float) -> str:
+    """A value as its sweep point writes it, and as a row is matched to it (12 digits: never rounded away)."""
+    return f"{value:.12g}"
+
+
+def value_of(row: dict) -> str:
+    """The varied item's value of a row, as its sweep point wrote it (``realism.<field>=<value>``)."""
+    return row["point"].partition("=")[2]
 
 
 def _converges(rows: list[dict], seeds: np.ndarray | None = None) -> bool:
@@ -155,38 +179,41 @@ def _converges(rows: list[dict], seeds: np.ndarray | None = None) -> bool:
     return all(all(by_seed.get(int(s), [False])) for s in seeds)
 
 
-def margin(rows: list[dict], values: tuple, larger_is_better: bool, seeds: np.ndarray | None = None) -> float:
-    """The most degraded value of ``values`` at which ``rows`` converge, and at every less degraded one
-    (NaN: not even the least degraded)."""
+def margin(rows: list[dict], values: tuple, larger_is_better: bool, seeds: np.ndarray | None = None, start=None) -> float:  # fmt: skip
+    """The most degraded value of ``values`` that ``rows`` reach converging at every value from ``start``
+    (the profile's; default the least degraded) on (NaN: not even at ``start``)."""
     order = sorted(values, reverse=larger_is_better)  # the least degraded first
     found = math.nan
-    for value in order:
-        if not _converges([row for row in rows if value_of(row) == value], seeds):
+    for value in order[order.index(start) if start is not None else 0 :]:
+        if not _converges([row for row in rows if value_of(row) == text_of(value)], seeds):
             break
         found = value
     return found
 
 
-def margins(rows: list[dict], config: AsBuiltStudyConfig, supplies: dict[str, float]) -> list[dict]:
+def margins(rows: list[dict], config: AsBuiltStudyConfig, profiles: dict[str, dict]) -> list[dict]:
     """Per robot, item, plant and controller: the margin, its bootstrap interval, and each value's converged share."""
     found: dict[tuple, list[dict]] = {}
     for row in rows:
         found.setdefault((row["robot"], row["item"], row["plant"], controller_label(row)), []).append(row)
     out = []
-    rng = np.random.default_rng(config.seed)
     for (robot, item, plant, controller), group in found.items():
-        values = item_values(config, item, supplies[robot])
+        key = zlib.crc32(f"{robot}/{item}/{plant}/{controller}".encode())
+        rng = np.random.default_rng([config.seed, key])  # each group's own resamples, whatever else the study holds
+        values, start = item_values(config, item, profiles[robot]), profiles[robot][item]
         larger = ITEMS[item][1]
         seeds = np.array(sorted({row["seed_index"] for row in group}))
-        resampled = [margin(group, values, larger, rng.choice(seeds, len(seeds))) for _ in range(RESAMPLES)]
+        resampled = [margin(group, values, larger, rng.choice(seeds, len(seeds)), start) for _ in range(RESAMPLES)]
         finite = np.array([m for m in resampled if math.isfinite(m)])
         low, high = (float(np.percentile(finite, 2.5)), float(np.percentile(finite, 97.5))) if finite.size else (math.nan, math.nan)  # fmt: skip
         shares = {
-            f"{v:g}": float(np.mean([converged(r) for r in group if value_of(r) == v] or [math.nan])) for v in values
+            text_of(v): float(np.mean([converged(r) for r in group if value_of(r) == text_of(v)] or [math.nan]))
+            for v in values
         }
         out.append({
             "robot": robot, "item": item, "plant": plant, "controller": controller,
-            "margin": margin(group, values, larger), "low": low, "high": high,
+            "profile": start, "margin": margin(group, values, larger, start=start), "low": low, "high": high,
             "none_share": 1.0 - finite.size / RESAMPLES, "converged_share": shares,
+            "failed_runs": sum(row["status"] != "ok" for row in group),
         })  # fmt: skip
     return out

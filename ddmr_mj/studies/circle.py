@@ -19,6 +19,7 @@ from ddmr_mj.core.budget import sample_count
 from ddmr_mj.core.closed_loop import simulate, start_array
 from ddmr_mj.core.config import PLANTS, ExperimentConfig
 from ddmr_mj.core.controllers import INNER_LAWS, Cascade, finite_reaching_time
+from ddmr_mj.core.digital import start_seeds
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
 from ddmr_mj.core.metrics import indices, path_length, position_gap, reaching_time
 from ddmr_mj.core.references import ReferenceSamples, sample_reference
@@ -197,6 +198,7 @@ def _paper_runs(config, robots, limits, reference, starts, disturbance, progress
                 snapshot_every=snapshot_every if is_mujoco else None,
                 progress=per_run_progress(progress, len(pairs)),
                 drive=drive,
+                sensor_seeds=start_seeds(config.seed, len(starts), batch) if drive else None,
             )
             for (outer, inner), part in zip(pairs, split_traces(traces, cascade.sizes)):
                 done[plant_name, setting, outer, inner] = part

@@ -17,6 +17,7 @@ import numpy as np
 from ddmr_mj.core.budget import sample_count
 from ddmr_mj.core.closed_loop import simulate
 from ddmr_mj.core.config import PLANTS, ExperimentConfig
+from ddmr_mj.core.digital import start_seeds
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
 from ddmr_mj.core.estimation import slip_drift
 from ddmr_mj.core.feasible import ReferenceFunction, TractionLimits, stacked_feasible
@@ -113,7 +114,7 @@ def run_feasible(
             plant, cascade, reference, np.tile(initial, (len(laws), 1)), gaussian + rho,
             torque_limit=limits.motor_torque, measure_contacts=is_mujoco,
             snapshot_every=snapshot_every if is_mujoco else None, progress=per_run_progress(progress, len(laws)),
-            drive=drive,
+            drive=drive, sensor_seeds=start_seeds(config.seed, len(initial), batch) if drive else None,
         )  # fmt: skip
         parts = split_traces(traces, [len(initial)] * len(order))
         runs += [FeasibleRun(plant_name, law, part) for law, part in zip(order, parts)]
@@ -146,7 +147,7 @@ def _controller_runs(spec, config, robot, limits, reference, starts, disturbance
         traces = simulate(
             plant, controller, reference, starts, disturbance, torque_limit=limits.motor_torque,
             measure_contacts=is_mujoco, snapshot_every=snapshot_every if is_mujoco else None, progress=progress,
-            drive=drive,
+            drive=drive, sensor_seeds=start_seeds(config.seed, len(starts), len(starts)) if drive else None,
         )  # fmt: skip
         controller.explain(traces)
         out.append(FeasibleRun(plant_name, spec, traces))
@@ -251,13 +252,13 @@ def as_built_fields(traces, i: int, drive, torque_limit: float, radius_and_track
     time = traces.time
     settled = convergence_time(time, traces.error[:, i : i + 1], **AS_BUILT_TOLERANCE)[0]
     out = {"within_as_built_bar_from_s": settled}
-    if traces.estimate is not None:
-        estimate_error = traces.estimate[:, i] - traces.pose[:, i]
+    every = 1 if drive.control_period is None else round(drive.control_period / (time[1] - time[0]))
+    if traces.estimate is not None:  # at the control samples, where the estimate was made (held between)
+        estimate_error = traces.estimate[::every, i] - traces.pose[::every, i]
         out["estimate_final_error"] = estimate_error[-1]
         out["estimate_max_abs_error"] = np.nanmax(np.abs(estimate_error), axis=0)
         length = path_length(traces.pose[:, i : i + 1])[0]
         out["position_drift_per_metre"] = float(np.nanmax(np.hypot(*estimate_error[:, :2].T))) / length
-        every = 1 if drive.control_period is None else round(drive.control_period / (time[1] - time[0]))
         drift = slip_drift(time, traces.pose[:, i : i + 1], traces.wheel_speeds[:, i : i + 1], *radius_and_track, every)
         out["slip_drift_per_metre"] = float(np.nanmax(drift)) / length
     if drive.motor is not None:

@@ -18,6 +18,7 @@ import numpy as np
 
 from ddmr_mj.core.config import CONTROLLER, SweepConfig
 from ddmr_mj.core.controllers import Cascade
+from ddmr_mj.core.digital import check_timing
 from ddmr_mj.core.disturbance import disturbance_samples, for_robot
 from ddmr_mj.core.feasible import FEASIBLE_LAWS
 from ddmr_mj.core.metrics import wrap_angle
@@ -101,6 +102,16 @@ def check_controllers(config: SweepConfig, robot, grip: np.ndarray) -> None:
         )
 
 
+def check_loop(point: SweepConfig, timestep: float) -> None:
+    """The loop of a sweep point (its ``realism``) against the physics step ``timestep`` [s] and its
+    runs' lengths: a period that is not a whole number of steps, or a delay longer than a run, is a
+    one-line error before any run (in a run it would be a failed row, read as not converging)."""
+    drive, _ = loop_as_built(point.realism, resolve_model(point.robot.model))
+    if drive is not None:
+        lengths = {"paper": point.duration, "feasible": point.feasible.duration}
+        check_timing(drive, timestep, min([lengths[c] for c in point.cascades if c in lengths] or [point.duration]))
+
+
 def sweep_point(config: SweepConfig, run: RunSpec) -> SweepConfig:
     """The configuration of ``run``'s point: its ``vary`` values applied."""
     return with_overrides(config, point_overrides(config, run.point)) if run.point else config
@@ -174,10 +185,10 @@ def _limited(model: str, wheels: tuple[str, str], robot, settings: ModelSettings
     """(the robot with its actuators limited to ``limit`` [N m], the limit, the wheels' top speed
     [rad/s]); with a DC motor on its wheels, the robot as it is and the motor's operating corner
     under ``limit`` (:meth:`~ddmr_mj.core.motor.DCMotor.operating_corner`)."""
+    if math.isinf(limit):  # unlimited (a motor's own supply is then its only limit, as in the circle's)
+        return robot, limit, math.inf
     if drive is not None and drive.motor is not None:
         return (robot, *drive.motor.operating_corner(limit))
-    if math.isinf(limit):
-        return robot, limit, math.inf
     return _robot(model, wheels, dataclasses.replace(settings, torque_limit=limit)), limit, math.inf
 
 
