@@ -69,10 +69,9 @@ def simulate(
         measure_contacts: record wheel slip and normal force (MuJoCo plants).
         snapshot_every: record the MuJoCo state every this many steps (for video).
         progress: called with the number of steps done since the last call.
-        drive: the loop as built (:class:`~ddmr_mj.core.digital.DigitalDrive`: rate, delay,
-            sensors, estimate, motor); none or ideal: the ideal loop. The traces then hold the
-            ``estimate`` the controller saw; ``error`` is the true pose's. ``sensor_seeds``: one
-            :class:`numpy.random.SeedSequence` per robot (default: children of ``drive.seed``).
+        drive, sensor_seeds: the loop as built (:class:`~ddmr_mj.core.digital.DigitalDrive`) and a
+            seed per robot for its sensors (:func:`~ddmr_mj.core.digital.run_digital_loop`); none:
+            the ideal loop. The traces then hold the ``estimate``; ``error`` is the true pose's.
     """
     digital = drive is not None and not drive.ideal
     motor = drive.motor if digital else None
