@@ -48,9 +48,8 @@ def simulate(
     measure_contacts: bool = False,
     snapshot_every: int | None = None,
     progress: Callable[[int], None] | None = None,
-    drive: DigitalDrive | None = None,
-    sensor_seeds=None,
-) -> Traces:
+    drive: DigitalDrive | None = None, sensor_seeds=None,
+) -> Traces:  # fmt: skip
     """Run ``cascade`` on ``plant`` from each of ``starts`` along ``reference``; every signal recorded.
 
     Args:
