@@ -401,4 +401,4 @@ def test_the_catalogue_says_how_many_entries_it_holds(capsys):
     experiments = sorted({experiment for experiment, _, _ in CATALOGUE})
     with capsys.disabled():
         print(f"\nbad-input catalogue: {len(CATALOGUE)} entries over {', '.join(experiments)}")
-    assert len(CATALOGUE) >= 300 and len(experiments) == 9
+    assert len(CATALOGUE) >= 300 and len(experiments) == 10

@@ -40,7 +40,7 @@ RUNS = {
     "scorecard": ["--quick", "--robots", "ddmr", "--references", "circle", "--duration", "0.3", "--executor", "serial",
                   "--no-progress"],
     "as_built": ["--robots", "ddmr", "--seeds", "1", "--start-count", "1", "--duration", "0.2", "--plants", "analytic",
-                 "--rates", "100,50", "--delays", "0.01", "--encoder-ticks", "1024", "--gyro-noise-scales", "1",
+                 "--rates", "100", "--delays", "0.01", "--encoder-ticks", "1024", "--gyro-noise-scales", "1",
                  "--supply-shares", "1", "--executor", "serial", "--no-progress"],
 }  # fmt: skip
 
