@@ -72,6 +72,7 @@ _PER_ROBOT = (
     "wheel_reference",
     "slip",
     "normal_force",
+    "estimate",
 )
 
 

@@ -21,7 +21,7 @@ from ddmr_mj.core.digital import start_seeds
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
 from ddmr_mj.core.estimation import slip_drift
 from ddmr_mj.core.feasible import ReferenceFunction, TractionLimits, stacked_feasible
-from ddmr_mj.core.metrics import convergence_time, indices, path_length, position_gap
+from ddmr_mj.core.metrics import convergence_time, indices, path_length, position_gap, wrap_angle
 from ddmr_mj.core.plugins import GuardedController, make_controller
 from ddmr_mj.core.realism import AS_BUILT_TOLERANCE
 from ddmr_mj.core.references import REFERENCES, ReferenceConfig, ReferenceSamples, sample_reference
@@ -255,6 +255,7 @@ def as_built_fields(traces, i: int, drive, torque_limit: float, radius_and_track
     every = 1 if drive.control_period is None else round(drive.control_period / (time[1] - time[0]))
     if traces.estimate is not None:  # at the control samples, where the estimate was made (held between)
         estimate_error = traces.estimate[::every, i] - traces.pose[::every, i]
+        estimate_error[:, 2] = wrap_angle(estimate_error[:, 2])  # a heading is the same 2 pi on
         out["estimate_final_error"] = estimate_error[-1]
         out["estimate_max_abs_error"] = np.nanmax(np.abs(estimate_error), axis=0)
         length = path_length(traces.pose[:, i : i + 1])[0]
