@@ -15,6 +15,7 @@ from ddmr_mj.core.motor import DCMotor
 from ddmr_mj.core.realism import RealismConfig, drive_of
 from ddmr_mj.core.references import sample_reference
 from ddmr_mj.core.sensing import SensorSpec
+from ddmr_mj.core.stacked import split_traces
 from ddmr_mj.mj.as_built import load_as_built
 from ddmr_mj.mj.loading import load_robot, resolve_model
 from ddmr_mj.mj.plant import MujocoPlant
@@ -151,3 +152,6 @@ def test_sensing_runs_on_the_estimate_and_records_the_truth(robot):
         plant, cascade, reference, [(0.5, -0.5, 0.0), (0.0, 0.0, 0.0)], drive=dataclasses.replace(drive, seed=3)
     )
     assert not np.array_equal(traces.estimate, other.estimate)
+    first, second = split_traces(traces, [1, 1])  # a stacked batch's parts each keep their own robots' estimate
+    np.testing.assert_array_equal(second.estimate[:, 0], traces.estimate[:, 1])
+    assert first.estimate.shape == second.estimate.shape == (len(reference.time), 1, 3)
