@@ -102,5 +102,5 @@ def refuse_voltage_drive(plant) -> None:
     if getattr(plant, "input_kind", "torque") != "torque":
         raise DdmrError(
             "this robot's wheels are driven by DC motors (volts in) and the controllers give torques:"
-            " closed loops on a robot as built are not built yet (the open-loop validation takes --realism as-built)"
+            " run the loop with its motor (a DigitalDrive with it, or --realism as-built), which sends the torque as volts"
         )
