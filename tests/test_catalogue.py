@@ -285,6 +285,7 @@ TEXT_VALUES = {  # the field's last name -> (a bad value, the fragment of its li
     "encoder_ticks": ("1024,x", "{path}[1] must be a whole number"),
     "gyro_noise_scales": ("1,x", "{path}[1] must be a number"),
     "supply_shares": ("1,x", "{path}[1] must be a number"),
+    "items": ("rate,speed", "unknown item 'speed'; choose from rate, delay, encoders, gyro, supply"),
 }
 NUMBER_VALUES = {  # a field's type -> bad values and their fragments
     float: [("abc", "{path} must be a number"), ("nan", "{path} must be a finite number")],

@@ -39,9 +39,8 @@ RUNS = {
     "claims": ["--duration", "0.1"],
     "scorecard": ["--quick", "--robots", "ddmr", "--references", "circle", "--duration", "0.3", "--executor", "serial",
                   "--no-progress"],
-    "as_built": ["--robots", "ddmr", "--seeds", "1", "--start-count", "1", "--duration", "0.2", "--plants", "analytic",
-                 "--rates", "100", "--delays", "0.01", "--encoder-ticks", "1024", "--gyro-noise-scales", "1",
-                 "--supply-shares", "1", "--executor", "serial", "--no-progress"],
+    "as_built": ["--robots", "ddmr", "--items", "rate,supply", "--seeds", "1", "--start-count", "1", "--duration", "0.2",
+                 "--plants", "analytic", "--rates", "100", "--supply-shares", "1", "--executor", "serial", "--no-progress"],
 }  # fmt: skip
 
 

@@ -85,9 +85,8 @@ EXPERIMENTS = {
     "bench": ["--no-sweep"],
     "sweep": ["--seeds", "4", "--batch-size", "2", "--workers", "1", "--no-progress"],
     "scorecard": ["--quick", "--robots", "ddmr", "--references", "circle", "--duration", "4", "--workers", "1", "--no-progress"],
-    "as_built": ["--robots", "ddmr", "--seeds", "1", "--start-count", "1", "--duration", "3", "--plants", "analytic",
-                 "--rates", "100", "--delays", "0.01", "--encoder-ticks", "1024", "--gyro-noise-scales", "1",
-                 "--supply-shares", "1", "--workers", "1", "--no-progress"],
+    "as_built": ["--robots", "ddmr", "--items", "rate", "--seeds", "1", "--start-count", "1", "--duration", "3",
+                 "--plants", "analytic", "--rates", "100", "--workers", "1", "--no-progress"],
 }  # fmt: skip
 AT_ONCE, A_SECOND_LATER = "as its folder appears", "a second later"
 

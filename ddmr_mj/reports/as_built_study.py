@@ -5,8 +5,6 @@ from __future__ import annotations
 import math
 import pathlib
 
-import numpy as np
-
 from ddmr_mj.core.schema import to_dict
 from ddmr_mj.reports.format import table, write_json
 from ddmr_mj.reports.html import write_report_html
@@ -42,14 +40,14 @@ def write_study(folder: pathlib.Path, config: AsBuiltStudyConfig, rows: list[dic
         "",
     ]
     for robot in config.robots:
-        profile = ", ".join(f"{ITEMS[item][2]} {profiles[robot][item]:g}" for item in ITEMS)
+        profile = ", ".join(f"{ITEMS[item][2]} {profiles[robot][item]:g}" for item in config.items)
         lines += [f"## {robot}", "", f"Its profile: {profile}.", ""]
-        header = ["plant", "controller"] + [f"{ITEMS[item][2]}: margin" for item in ITEMS]
+        header = ["plant", "controller"] + [f"{ITEMS[item][2]}: margin" for item in config.items]
         body = []
         keys = sorted({(e["plant"], e["controller"]) for e in found if e["robot"] == robot})
         for plant, controller in keys:
             cells = []
-            for item in ITEMS:
+            for item in config.items:
                 entry = next((e for e in found if (e["robot"], e["item"], e["plant"], e["controller"]) == (robot, item, plant, controller)), None)  # fmt: skip
                 cells.append("-" if entry is None else _margin_text(entry))
             body.append([plant, controller, *cells])
@@ -61,10 +59,11 @@ def write_study(folder: pathlib.Path, config: AsBuiltStudyConfig, rows: list[dic
 
 
 def _figure(folder, config, robot: str, found: list[dict], profile: dict) -> str:
-    fig, axes = plt.subplots(1, len(ITEMS), figsize=(3.2 * len(ITEMS), 3.4))
+    fig, axes = plt.subplots(1, len(config.items), figsize=(3.2 * len(config.items) + 1.0, 3.4), squeeze=False)
+    axes = axes[0]
     controllers = sorted({e["controller"] for e in found if e["robot"] == robot})
     colours = {name: plt.cm.tab10(i % 10) for i, name in enumerate(controllers)}  # one colour a controller
-    for ax, item in zip(np.atleast_1d(axes), ITEMS):
+    for ax, item in zip(axes, config.items):
         values = item_values(config, item, profile)
         for entry in sorted((e for e in found if e["robot"] == robot and e["item"] == item), key=lambda e: e["plant"]):
             shares = [entry["converged_share"][text_of(v)] for v in values]
@@ -76,12 +75,10 @@ def _figure(folder, config, robot: str, found: list[dict], profile: dict) -> str
         ax.set_xlabel(ITEMS[item][2])
         ax.set_ylim(-0.05, 1.05)
         ax.axvline(profile[item], color="0.6", lw=0.8, ls=":")  # the profile's value
-        if item in ("rate", "encoders"):
+        if item in ("rate", "encoders") and len(values) > 1:
             ax.set_xscale("log")
-    np.atleast_1d(axes)[0].set_ylabel("converged share")
-    fig.legend(
-        *np.atleast_1d(axes)[0].get_legend_handles_labels(), loc="lower center", ncol=len(controllers), fontsize=7
-    )
+    axes[0].set_ylabel("converged share")
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=len(controllers), fontsize=7)
     fig.suptitle(
         f"{robot}: converged share against each item of the loop (solid, o: MuJoCo; dashed, x: analytic; dotted: the profile's)"
     )

@@ -62,6 +62,7 @@ class AsBuiltStudyConfig:
     """The study: robots, controllers, plants, seeds, and the values each item of the loop takes."""
 
     robots: tuple[str, ...] = setting(tuple(ROBOTS), "robots: shipped names or MJCF files", flag="--robots")
+    items: tuple[str, ...] = setting(tuple(ITEMS), f"items of the loop to vary: {', '.join(ITEMS)}", flag="--items")
     level: str = setting("lab", "the loop each item varies about: lab (with motion capture), or as-built (odometry and gyro only)", flag="--realism")  # fmt: skip
     controllers: tuple[str, ...] = setting(
         (), "a controller of yours, MODULE:FACTORY (repeat for several)", flag="--controller", repeat=True
@@ -81,8 +82,11 @@ class AsBuiltStudyConfig:
     def __post_init__(self):
         if self.level not in ("as-built", "lab"):
             raise DdmrError(f"unknown realism {self.level!r}: the study varies the loop about as-built or lab")
-        if not self.robots or not self.plants:
-            raise DdmrError("the study needs at least one robot and one plant")
+        if not self.robots or not self.plants or not self.items:
+            raise DdmrError("the study needs at least one robot, one plant and one item")
+        for item in self.items:
+            if item not in ITEMS:
+                raise DdmrError(f"unknown item {item!r}; choose from {', '.join(ITEMS)}")
         for plant in self.plants:
             if plant not in PLANTS:
                 raise DdmrError(f"unknown plant {plant!r}; choose from {', '.join(PLANTS)}")
@@ -126,7 +130,8 @@ def sweeps(config: AsBuiltStudyConfig, profiles: dict[str, dict]) -> list[tuple[
     out = []
     for robot in config.robots:
         card = ROBOTS.get(robot, CardRobot())
-        for item, (field, _, _) in ITEMS.items():
+        for item in config.items:
+            field = ITEMS[item][0]
             values = ",".join(text_of(v) for v in item_values(config, item, profiles[robot]))
             out.append((robot, item, _sweep(config, robot, card, f"realism.{field}={values}")))
     return out
