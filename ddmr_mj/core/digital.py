@@ -87,6 +87,11 @@ class DigitalDrive:
         return self.estimator != TRUTH
 
 
+def control_period(drive: DigitalDrive | None, timestep: float) -> float:
+    """The controller's period [s] under ``drive``: its own, or (none, or none given) the physics step."""
+    return timestep if drive is None or drive.control_period is None else drive.control_period
+
+
 def steps_of(duration: float, timestep: float, what: str) -> int:
     """``duration`` [s] as a whole number of physics steps of ``timestep`` [s] (one line if it is not)."""
     steps = round(duration / timestep)

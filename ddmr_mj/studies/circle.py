@@ -19,7 +19,7 @@ from ddmr_mj.core.budget import sample_count
 from ddmr_mj.core.closed_loop import simulate, start_array
 from ddmr_mj.core.config import PLANTS, ExperimentConfig
 from ddmr_mj.core.controllers import INNER_LAWS, Cascade, finite_reaching_time
-from ddmr_mj.core.digital import start_seeds
+from ddmr_mj.core.digital import control_period, start_seeds
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
 from ddmr_mj.core.metrics import indices, path_length, position_gap, reaching_time
 from ddmr_mj.core.references import ReferenceSamples, sample_reference
@@ -172,7 +172,7 @@ def _paper_runs(config, robots, limits, reference, starts, disturbance, progress
     the runs come out in the order setting, outer law, inner law, plant.
     """
     params, timestep = robots["unlimited"].params, robots["unlimited"].timestep
-    period = timestep if drive is None or drive.control_period is None else drive.control_period
+    period = control_period(drive, timestep)
     pairs = [(outer, inner) for outer in config.outer_laws for inner in config.inner_laws]
     done = {}
     for setting, limit in limits.items():

@@ -17,7 +17,7 @@ import numpy as np
 from ddmr_mj.core.budget import sample_count
 from ddmr_mj.core.closed_loop import simulate
 from ddmr_mj.core.config import PLANTS, ExperimentConfig
-from ddmr_mj.core.digital import start_seeds
+from ddmr_mj.core.digital import control_period, start_seeds
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
 from ddmr_mj.core.estimation import slip_drift
 from ddmr_mj.core.feasible import ReferenceFunction, TractionLimits, stacked_feasible
@@ -92,7 +92,7 @@ def run_feasible(
     """
     full, function, reference = feasible_reference(config.reference, limits, config.feasible.duration, robot.timestep)
     timestep = robot.timestep
-    period = timestep if drive is None or drive.control_period is None else drive.control_period
+    period = control_period(drive, timestep)
     disturbance, disturbance_factor = for_robot(config.disturbance, robot.params)
     gaussian, rho = disturbance_samples(disturbance, reference.time, np.random.default_rng(config.seed))
     initial = starts(reference)
@@ -142,7 +142,7 @@ def _controller_runs(spec, config, robot, limits, reference, starts, disturbance
             plant_name, robot, len(starts), coriolis=config.analytic_coriolis, contact_terms=contact_terms,
             motor=drive.motor if drive else None,
         )  # fmt: skip
-        period = robot.timestep if drive is None or drive.control_period is None else drive.control_period
+        period = control_period(drive, robot.timestep)
         controller = GuardedController(make_controller(spec, told, period, config.feasible.settings_of(spec)))
         traces = simulate(
             plant, controller, reference, starts, disturbance, torque_limit=limits.motor_torque,

@@ -18,7 +18,7 @@ import numpy as np
 
 from ddmr_mj.core.config import CONTROLLER, SweepConfig
 from ddmr_mj.core.controllers import Cascade
-from ddmr_mj.core.digital import check_timing
+from ddmr_mj.core.digital import check_timing, control_period
 from ddmr_mj.core.disturbance import disturbance_samples, for_robot
 from ddmr_mj.core.feasible import FEASIBLE_LAWS
 from ddmr_mj.core.metrics import wrap_angle
@@ -141,7 +141,7 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
     robot = _robot(model, wheels, settings)
     scrub, castors, grip_coefficient, static_load, grip, friction = _contact_terms(model, wheels, settings)
     params, timestep = robot.params, robot.timestep
-    period = timestep if drive is None or drive.control_period is None else drive.control_period
+    period = control_period(drive, timestep)
     controller = controller_params(params, run.model_error)
     inner_config = config.inner
     if run.model_error.startswith("coriolis="):
