@@ -292,7 +292,7 @@ def run_validation_experiment(config: ValidationConfig, *, out) -> tuple[pathlib
             if config.study
             else None
         )
-        payload = validation.write_report(run.work, result, structure, study, budget, as_built)
+        payload = validation.write_report(run.work, result, structure, study, budget, as_built, config.realism)
     return run.final, payload
 
 

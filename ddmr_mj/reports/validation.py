@@ -13,12 +13,14 @@ from ddmr_mj.studies.validation import Validation
 
 
 def write_report(
-    folder: pathlib.Path, result: Validation, structure: dict, study: list[dict] | None, budget=None, as_built=None
-) -> dict:
+    folder: pathlib.Path, result: Validation, structure: dict, study: list[dict] | None, budget=None, as_built=None,
+    realism: str = "as-built",
+) -> dict:  # fmt: skip
     """validation.json, validation.md and the figures, into ``folder``; ``budget``: the gap budget
     (:func:`ddmr_mj.studies.gap_budget.gap_budget`), where it was measured; ``as_built``: the
     robot's as-built profile (:class:`~ddmr_mj.mj.as_built.AsBuilt`) where its DC motor drove the
-    wheels (the payload then says so; an ideal run's payload is what it was before)."""
+    wheels (the payload then says so, with the ``realism`` asked for: ``lab`` runs as ``as-built`` in
+    an open loop; an ideal run's payload is what it was before)."""
     figures = _figures(folder, result, budget)
     robot = result.robot
     timings = {"mujoco_profiles_wall_s": result.wall_time}
@@ -58,7 +60,7 @@ def write_report(
         "figures": figures,
     }
     if as_built is not None:
-        payload.update(_as_built_payload(as_built))
+        payload.update(_as_built_payload(as_built, realism))
     write_json(folder / "validation.json", payload)
     text = _markdown(payload)
     (folder / "validation.md").write_text(text)
@@ -89,12 +91,12 @@ def _figures(folder: pathlib.Path, result: Validation, budget: dict | None) -> d
     return figures
 
 
-def _as_built_payload(as_built) -> dict:
+def _as_built_payload(as_built, realism: str) -> dict:
     """What an as-built run adds to validation.json: its realism and its motor with the sources."""
     motor = as_built.motor
     numbers = ("resistance", "motor_constant", "gear", "supply_voltage", "torque_saturation")
     return {
-        "realism": "as-built",
+        "realism": realism,
         "motor": {
             "profile": str(as_built.path),
             **{name: getattr(motor, name) for name in numbers},
@@ -121,7 +123,7 @@ def _markdown(payload: dict) -> str:
     ]
     if motor:
         lines += [
-            f"**As built** (`--realism as-built`, `{motor['profile']}`): each wheel driven by MuJoCo's `dcmotor` and the "
+            f"**As built** (`--realism {payload['realism']}`, `{motor['profile']}`): each wheel driven by MuJoCo's `dcmotor` and the "
             f"analytic plant's motor (`ddmr_mj/core/motor.py`), {motor['summary']}. Where each number comes from:",
             "",
             *[f"- {field}: {source}" for field, source in motor["sources"].items()],
