@@ -9,10 +9,11 @@ identically for both plants:
 * **encoders**: a count of ``ticks`` per revolution from a random phase drawn at the start, the
   angle the count gives (quantised), and the wheel speed as the difference of two counts over the
   control period, as ROS 2's ``diff_drive_controller`` computes it from a position interface;
-* **gyro**: the rate over the period plus a turn-on bias (drawn per robot, standard deviation ``gyro_bias``), a
-  bias random walk (``gyro_bias_walk`` [rad/s/sqrt(s)]) and white noise of density
-  ``gyro_noise_density`` [rad/s/sqrt(Hz)], averaged over the control period (its standard
-  deviation is the density over sqrt(period));
+* **gyro**: the rate over the period (the trapezoid of its values at the period's ends) plus a
+  turn-on bias (drawn per robot, standard deviation ``gyro_bias``), a bias random walk
+  (``gyro_bias_walk`` [rad/s/sqrt(s)]) and white noise of density ``gyro_noise_density``
+  [rad/s/sqrt(Hz)], averaged over the control period (its standard deviation is the density over
+  sqrt(period));
 * **external pose** (motion capture, UWB): the true pose every ``1 / pose_rate`` seconds with
   Gaussian noise (``pose_sigma`` [m] on x and y, ``pose_heading_sigma`` [rad]), delivered
   ``pose_latency`` seconds later, stamped with the time it was taken.
