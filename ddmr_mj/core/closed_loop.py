@@ -197,14 +197,24 @@ def run_closed_loop(
         torque_command, command, wheel_reference = step.torque, step.command, step.wheel_reference
         torque = np.clip(torque_command, -torque_limit, torque_limit)
         record(k, pose, speeds, command, wheel_reference, torque_command, torque)
-        if record_contacts and not after_step:
+        step_plant(plant, k, steps, torque, disturbance[k], record_contacts, after_step, progress)
+
+
+def step_plant(
+    plant, k: int, steps: int, plant_input, disturbance, record_contacts, after_step: bool, progress
+) -> None:
+    """The end of sample ``k`` of a closed loop, after its record: its contacts' record (before the
+    step, or after it for a plant whose measurements describe the state its step started from), the
+    plant's step under ``plant_input`` and ``disturbance`` (none after the last sample), and the
+    progress callback every :data:`PROGRESS_EVERY` samples."""
+    if record_contacts and not after_step:
+        record_contacts(k)
+    if k + 1 < steps:
+        plant.step(plant_input, disturbance)
+        if record_contacts and after_step:
             record_contacts(k)
-        if k + 1 < steps:
-            plant.step(torque, disturbance[k])
-            if record_contacts and after_step:
-                record_contacts(k)
-        if progress and (k % PROGRESS_EVERY == PROGRESS_EVERY - 1 or k + 1 == steps):
-            progress(k % PROGRESS_EVERY + 1)
+    if progress and (k % PROGRESS_EVERY == PROGRESS_EVERY - 1 or k + 1 == steps):
+        progress(k % PROGRESS_EVERY + 1)
 
 
 def run_each_compiled(

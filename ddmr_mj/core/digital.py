@@ -194,7 +194,7 @@ def run_digital_loop(plant, cascade, reference, starts, disturbance, torque_limi
     pose, speeds and posture error at every physics step, the held command and torque;
     ``record_estimate(k, pose)`` the estimate the controller last saw. ``seeds``: one
     :class:`numpy.random.SeedSequence` per robot for its sensors (default: children of ``drive.seed``)."""
-    from ddmr_mj.core.closed_loop import PROGRESS_EVERY  # the loop's own constant (no import cycle)
+    from ddmr_mj.core.closed_loop import step_plant  # the ideal loop's own step (imported here: no cycle)
 
     steps, batch = len(reference.time), plant.batch_size
     loop = DigitalLoop(drive, plant, steps, seeds)
@@ -236,11 +236,4 @@ def run_digital_loop(plant, cascade, reference, starts, disturbance, torque_limi
         record(k, pose, speeds, command, wheel_reference, torque_command, loop.wheel_torque(plant_input, speeds))
         if record_estimate is not None:
             record_estimate(k, estimate)
-        if record_contacts and not after_step:
-            record_contacts(k)
-        if k + 1 < steps:
-            plant.step(plant_input, disturbance[k])
-            if record_contacts and after_step:
-                record_contacts(k)
-        if progress and (k % PROGRESS_EVERY == PROGRESS_EVERY - 1 or k + 1 == steps):
-            progress(k % PROGRESS_EVERY + 1)
+        step_plant(plant, k, steps, plant_input, disturbance[k], record_contacts, after_step, progress)
