@@ -95,24 +95,10 @@ def load_as_built(model_path: str | pathlib.Path) -> AsBuilt:
         data = json.loads(path.read_text())
     except (OSError, ValueError) as error:
         raise DdmrError(f"{path} is not a JSON profile: {' '.join(str(error).split())}") from None
-    motor = data.get("motor") if isinstance(data, dict) else None
-    if not isinstance(motor, dict):
+    if not isinstance(data, dict):
         raise DdmrError(f"{path} has no 'motor' section")
-    sources = motor.get("sources")
-    if not isinstance(sources, dict):
-        raise DdmrError(f"{path}: its motor has no 'sources' (each number says where it comes from)")
-    values = {}
-    for field in _MOTOR_FIELDS:
-        if field not in motor:
-            raise DdmrError(f"{path}: motor field {field!r} is missing")
-        if not isinstance(sources.get(field), str) or not sources[field].strip():
-            raise DdmrError(f"{path}: motor field {field!r} has no source")
-        value = motor[field]
-        if value is None and field == "torque_saturation_Nm":
-            value = math.inf
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise DdmrError(f"{path}: motor field {field!r} must be a number, got {value!r}")
-        values[field] = float(value)
+    # the motor's numbers are checked as numbers here, their ranges by DCMotor (its own one lines)
+    values, sources = _section(path, data, "motor", _MOTOR_FIELDS, ranged=False, none_is_inf=("torque_saturation_Nm",))
     loop_values, loop_sources = {}, {}
     for section, fields in (("control", _CONTROL_FIELDS), ("encoders", _ENCODER_FIELDS), ("imu", _IMU_FIELDS)):
         numbers, sources_of = _section(path, data, section, fields)
@@ -130,15 +116,17 @@ def load_as_built(model_path: str | pathlib.Path) -> AsBuilt:
         torque_saturation=values["torque_saturation_Nm"],
     )
     return AsBuilt(
-        path=path, robot=str(data.get("robot", "")), motor=dc_motor, sources=dict(sources),
+        path=path, robot=str(data.get("robot", "")), motor=dc_motor, sources=dict(data["motor"]["sources"]),
         control_rate=loop_values["rate_Hz"], delay=loop_values["delay_s"], encoder_ticks=int(ticks),
         gyro=tuple(loop_values[field] for field in _IMU_FIELDS), loop_sources=loop_sources,
     )  # fmt: skip
 
 
-def _section(path: pathlib.Path, data: dict, section: str, fields: tuple[str, ...]) -> tuple[dict, dict]:
-    """({field: number}, {field: source}) of the profile's ``section``: every field a finite number
-    >= 0 (a rate and a count > 0), each with its source; one-line errors."""
+def _section(path: pathlib.Path, data: dict, section: str, fields: tuple[str, ...], *, ranged: bool = True,
+             none_is_inf: tuple[str, ...] = ()) -> tuple[dict, dict]:  # fmt: skip
+    """({field: number}, {field: source}) of the profile's ``section``: every field a number (where
+    ``ranged``, finite and >= 0, a rate and a count > 0; a field of ``none_is_inf`` may be null:
+    none, inf), each with its source; one-line errors."""
     part = data.get(section)
     if not isinstance(part, dict):
         raise DdmrError(f"{path} has no {section!r} section (see models/turtlebot3_burger/{PROFILE_FILE})")
@@ -151,8 +139,10 @@ def _section(path: pathlib.Path, data: dict, section: str, fields: tuple[str, ..
             raise DdmrError(f"{path}: {section} field {field!r} is missing")
         if not isinstance(sources.get(field), str) or not sources[field].strip():
             raise DdmrError(f"{path}: {section} field {field!r} has no source")
-        value = part[field]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value < math.inf:
+        value = math.inf if part[field] is None and field in none_is_inf else part[field]
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise DdmrError(f"{path}: {section} field {field!r} must be a number, got {value!r}")
+        if ranged and not 0 <= value < math.inf:
             raise DdmrError(f"{path}: {section} field {field!r} must be a finite number >= 0, got {value!r}")
         if field in ("rate_Hz", "ticks_per_revolution") and value == 0:
             raise DdmrError(f"{path}: {section} field {field!r} must be positive, got {value!r}")

@@ -36,14 +36,12 @@ import zlib
 
 import numpy as np
 
-from ddmr_mj.core.config import PLANTS, FeasibleConfig, RobotConfig, SweepConfig
-from ddmr_mj.core.disturbance import DisturbanceConfig
+from ddmr_mj.core.config import PLANTS, SweepConfig
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.plugins import controller_settings_field, load_factory, settings_by_controller
 from ddmr_mj.core.realism import AS_BUILT_TOLERANCE, RealismConfig
-from ddmr_mj.core.references import ReferenceConfig
 from ddmr_mj.core.schema import setting
-from ddmr_mj.studies.scorecard import ROBOTS, START_RADII, CardRobot
+from ddmr_mj.studies.scorecard import ROBOTS, CardRobot, card_sweep
 from ddmr_mj.studies.sweep_stats import controller_label, converged
 
 # Each item: (its realism field, whether a larger value is the less degraded one, its heading).
@@ -138,30 +136,12 @@ def sweeps(config: AsBuiltStudyConfig, profiles: dict[str, dict]) -> list[tuple[
 
 
 def _sweep(config: AsBuiltStudyConfig, robot: str, card: CardRobot, vary: str) -> SweepConfig:
-    return SweepConfig(
-        robot=RobotConfig(model=robot, wheels=card.wheels, wheel_shape=card.wheel_shape),
-        reference=ReferenceConfig(speed=card.speed, turn_rate=card.turn_rate),
-        seeds=config.seeds,
-        seed=config.seed,
-        cascades=("paper", "feasible"),
-        paper_torque="motor",
-        inner_laws=("gftsmc", "smc", "kanayama"),
-        plants=config.plants,
-        starts="lhs",
-        start_count=config.starts,
-        max_position_error=START_RADII * card.speed / card.turn_rate,
-        duration=config.duration,
-        disturbance=DisturbanceConfig(scaling=card.disturbance_scaling),
-        feasible=FeasibleConfig(
-            laws=("gftsmc",),
-            controllers=config.controllers,
-            controller_settings=config.controller_settings,
-            duration=config.duration,
-            **AS_BUILT_TOLERANCE,
-        ),
-        vary=(vary,),
-        realism=RealismConfig(level=config.level),
-    )
+    """The scorecard's sweep of ``robot`` (:func:`~ddmr_mj.studies.scorecard.card_sweep`) on ``config``'s
+    plants, seeds and starts, judged by the as-built bar, with the loop of ``config.level`` and one item varied."""
+    return card_sweep(
+        robot, card, config, tolerance=AS_BUILT_TOLERANCE, seeds=config.seeds, plants=config.plants,
+        start_count=config.starts, vary=(vary,), realism=RealismConfig(level=config.level),
+    )  # fmt: skip
 
 
 def text_of(value: float) -> str:

@@ -153,27 +153,35 @@ def sweeps(config: ScorecardConfig) -> list[SweepConfig]:
 
 def _sweep(config: ScorecardConfig, robot: str, card: CardRobot, references, reference: ReferenceConfig) -> SweepConfig:
     design = QUICK if config.quick else FULL
+    return card_sweep(
+        robot, card, config, reference=reference, references=references, seeds=design["seeds"],
+        start_count=design["start_count"], paths=True,
+    )  # fmt: skip
+
+
+def card_sweep(robot: str, card: CardRobot, config, *, tolerance: dict | None = None, **fields) -> SweepConfig:
+    """The sweep a card runs of ``robot`` as ``card`` says (its wheels, tyres, references' scale and
+    disturbance): every controller under the motor limit, from a Latin hypercube of starts within
+    :data:`START_RADII` reference radii, for ``config.duration``, with ``config``'s seed and
+    controllers of yours; ``tolerance``: the feasible cascades' (default the sweep's); ``fields``:
+    the sweep's other fields (seeds, start count, ...). The scorecard's and the as-built study's."""
+    feasible = FeasibleConfig(
+        laws=("gftsmc",), controllers=config.controllers, controller_settings=config.controller_settings,
+        duration=config.duration, **(tolerance or {}),
+    )  # fmt: skip
+    fields.setdefault("reference", ReferenceConfig(speed=card.speed, turn_rate=card.turn_rate))
     return SweepConfig(
         robot=RobotConfig(model=robot, wheels=card.wheels, wheel_shape=card.wheel_shape),
-        reference=reference,
-        references=references,
-        seeds=design["seeds"],
         seed=config.seed,
         cascades=("paper", "feasible"),
         paper_torque="motor",
         inner_laws=("gftsmc", "smc", "kanayama"),
         starts="lhs",
-        start_count=design["start_count"],
         max_position_error=START_RADII * card.speed / card.turn_rate,
         duration=config.duration,
         disturbance=DisturbanceConfig(scaling=card.disturbance_scaling),
-        feasible=FeasibleConfig(
-            laws=("gftsmc",),
-            controllers=config.controllers,
-            controller_settings=config.controller_settings,
-            duration=config.duration,
-        ),
-        paths=True,
+        feasible=feasible,
+        **fields,
     )
 
 
