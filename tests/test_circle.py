@@ -279,3 +279,23 @@ def test_smc_chattering_scales_with_the_step(tmp_path):
     assert coarse["smc_max_wheel_error_rad_s"] == pytest.approx(coarse["eta_dt_rad_s"], rel=0.1)
     assert fine["smc_max_wheel_error_rad_s"] == pytest.approx(fine["eta_dt_rad_s"], rel=0.1)
     assert coarse["gftsmc_rms_wheel_error_rad_s"] < 0.01 * coarse["smc_rms_wheel_error_rad_s"]
+
+
+def test_an_as_built_run_takes_each_rows_drift_apart():
+    """--realism as-built: each feasible row has its estimate's drift, the sensors' part and the
+    slip's; the analytic plant's slip part is its arc's error only, and each MuJoCo row says what of
+    the plants' difference the slip leaves unexplained; the report's "As built" section shows them."""
+    from ddmr_mj.reports.as_built import as_built_lines
+
+    config = with_overrides(SHORT, {"realism.level": "as-built", "inner_laws": "gftsmc", "feasible.duration": "1"})
+    payload = report_payload(run_circle(config))
+    rows = payload["feasible"]["rows"]
+    assert {row["plant"] for row in rows} == {"analytic", "mujoco"}
+    for row in rows:
+        drift, sensors, slip = (row[f"{name}_drift_per_metre"] for name in ("position", "sensor", "slip"))
+        assert 0 < drift and 0 < sensors and 0 <= slip, row
+        assert ("drift_beyond_slip_per_metre" in row) == (row["plant"] == "mujoco")
+        if row["plant"] == "analytic":  # it cannot slip: the arc's error, far below the sensors'
+            assert slip < 0.05 * sensors, row
+    text = "\n".join(as_built_lines(payload))
+    assert "Drift on the two plants, taken apart" in text and "left unexplained" in text

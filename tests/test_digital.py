@@ -11,6 +11,7 @@ from ddmr_mj.core.closed_loop import simulate
 from ddmr_mj.core.controllers import Cascade
 from ddmr_mj.core.digital import DigitalDrive
 from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.estimation import exact_dead_reckoning
 from ddmr_mj.core.motor import DCMotor
 from ddmr_mj.core.realism import RealismConfig, drive_of
 from ddmr_mj.core.references import sample_reference
@@ -155,3 +156,34 @@ def test_sensing_runs_on_the_estimate_and_records_the_truth(robot):
     first, second = split_traces(traces, [1, 1])  # a stacked batch's parts each keep their own robots' estimate
     np.testing.assert_array_equal(second.estimate[:, 0], traces.estimate[:, 1])
     assert first.estimate.shape == second.estimate.shape == (len(reference.time), 1, 3)
+
+
+@pytest.mark.parametrize("estimator", ["odometry", "gyro-odometry"])
+def test_the_drift_comes_apart_into_the_sensors_and_the_slip(robot, estimator):
+    """The loop records the sensors' true readings beside the estimate: dead reckoning on them is the
+    estimate itself when the sensors are exact (to rounding), and on the analytic plant (it cannot
+    slip) it stays on the truth but for the arc's error, far below what the counts and the gyro's
+    noise make of the estimate. (Under a limit: the unlimited paper cascade's wheel accelerations
+    take the trapezoid of the wheel speeds millimetres off the plant's RK4 in 2 s.)"""
+    reference = sample_reference("circle", duration=2.0, timestep=robot.timestep)
+    plant = AnalyticPlant(robot.params, timestep=robot.timestep, batch_size=2)
+    cascade = Cascade.from_names(robot.params, outer="paper", inner="gftsmc", period=0.01)
+    starts = [(0.5, -0.5, 0.0), (0.0, 0.0, 0.0)]
+    params, every = robot.params, 10
+    noisy = SensorSpec(encoder_ticks=1024, gyro_noise_density=8.7e-5, gyro_bias=8.7e-4, gyro_bias_walk=1.7e-5)
+    parts = {}
+    for name, spec in (("exact", SensorSpec()), ("noisy", noisy)):
+        drive = DigitalDrive(control_period=0.01, delay=0.01, sensors=spec, estimator=estimator, seed=4)
+        traces = simulate(plant, cascade, reference, starts, torque_limit=0.5, drive=drive)
+        pose, angles, rate = (t[::every] for t in (traces.pose, traces.wheel_angles, traces.gyro_rate))
+        assert angles.shape == (len(pose), 2, 2) and rate.shape == (len(pose), 2) and np.isfinite(rate).all()
+        reckoned = exact_dead_reckoning(
+            traces.time[::every], pose[0], angles, rate, params.wheel_radius, params.half_track, estimator
+        )
+        estimate = traces.estimate[::every]
+        parts[name] = (np.abs(estimate - reckoned).max(), np.hypot(*(reckoned - pose)[..., :2].T).max())
+    assert parts["exact"][0] < 1e-12  # the estimate is the dead reckoning of the readings recorded
+    sensors, arc = parts["noisy"]
+    assert sensors > 1e-4 and arc < 2e-5 and arc < 0.1 * sensors
+    with pytest.raises(DdmrError, match="exact dead reckoning is of odometry or gyro-odometry"):
+        exact_dead_reckoning(traces.time[:2], pose[0], angles[:2], rate[:2], 0.05, 0.25, "ekf")

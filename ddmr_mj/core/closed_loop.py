@@ -84,19 +84,30 @@ def simulate(
     traces = empty_traces(reference.time, plant.batch_size, disturbance, measure_contacts, snapshot_every)
     record, contacts, snapshots = _recorders(traces, plant, measure_contacts, snapshot_every)
     if digital:
-        traces.estimate = np.empty_like(traces.pose)
-
-        def record_estimate(k, pose):
-            traces.estimate[k] = pose
-
         loop = (plant, cascade, reference, starts, disturbance, torque_limit, drive)
-        run_digital_loop(*loop, record, record_estimate, contacts, progress, sensor_seeds)
+        run_digital_loop(*loop, record, _estimate_recorder(traces, drive), contacts, progress, sensor_seeds)
     else:
         run_closed_loop(plant, cascade, reference, starts, disturbance, torque_limit, record, contacts, progress)
     record_divergence(traces, plant)
     if snapshot_every:
         traces.snapshots = np.array(snapshots)
     return traces
+
+
+def _estimate_recorder(traces: Traces, drive: DigitalDrive):
+    """``record_estimate`` of :func:`~ddmr_mj.core.digital.run_digital_loop` into ``traces``: the
+    estimate and, where the loop senses, the sensors' true readings."""
+    traces.estimate = np.empty_like(traces.pose)
+    if drive.senses:
+        traces.wheel_angles = np.full_like(traces.wheel_speeds, np.nan)
+        traces.gyro_rate = np.full_like(traces.wheel_speeds[:, :, 0], np.nan)
+
+    def record_estimate(k, pose, readings):
+        traces.estimate[k] = pose
+        if readings is not None:
+            traces.wheel_angles[k], traces.gyro_rate[k] = readings
+
+    return record_estimate
 
 
 def _recorders(traces: Traces, plant, measure_contacts: bool, snapshot_every: int | None):

@@ -151,13 +151,16 @@ class DigitalLoop:
         if self.sensors is not None:
             self.sensors.reset()
 
-    def observe(self, k: int, time: float, true_pose, true_speeds, reference) -> tuple[Observation, np.ndarray]:
-        """(the controller's observation at sample ``k``, the pose estimate (B, 3)); ``reference``:
-        (pose, velocity, acceleration) of every robot at ``k``."""
+    def observe(self, k: int, time: float, true_pose, true_speeds, reference):
+        """(the controller's observation at sample ``k``, the pose estimate (B, 3), the sensors' true
+        readings: the wheel angles (B, 2) [rad] and yaw rate (B,) [rad/s] before quantisation and
+        noise, or none where the loop does not sense); ``reference``: (pose, velocity, acceleration)
+        of every robot at ``k``."""
+        readings = None
         if self.sensors is None:
             pose, speeds = true_pose, true_speeds
         else:
-            angles, yaw_rate = self.plant.sensor_readings()
+            angles, yaw_rate = readings = self.plant.sensor_readings()
             encoder_angles, speeds = self.sensors.encoders(angles)
             rate = self.sensors.gyro(yaw_rate)
             if k == 0:  # the start is known: the estimate starts there, the speeds are the start's
@@ -171,7 +174,7 @@ class DigitalLoop:
             self.estimator.fuse(arrived)
             pose = self.estimator.pose
         observation = Observation(float(time), pose, speeds, *reference, self.period)
-        return observation, pose
+        return observation, pose, readings
 
     def sample_external_pose(self, k: int, time: float, true_pose: np.ndarray) -> None:
         """Take the external pose at physics step ``k`` where it is due (it arrives ``latency`` later)."""
@@ -192,7 +195,8 @@ def run_digital_loop(plant, cascade, reference, starts, disturbance, torque_limi
                      seeds=None) -> None:  # fmt: skip
     """:func:`~ddmr_mj.core.closed_loop.run_closed_loop` under ``drive``: ``record`` gets the true
     pose, speeds and posture error at every physics step, the held command and torque;
-    ``record_estimate(k, pose)`` the estimate the controller last saw. ``seeds``: one
+    ``record_estimate(k, pose, readings)`` the estimate the controller last saw and the sensors' true
+    readings it was made from (:meth:`DigitalLoop.observe`). ``seeds``: one
     :class:`numpy.random.SeedSequence` per robot for its sensors (default: children of ``drive.seed``)."""
     from ddmr_mj.core.closed_loop import step_plant  # the ideal loop's own step (imported here: no cycle)
 
@@ -214,13 +218,15 @@ def run_digital_loop(plant, cascade, reference, starts, disturbance, torque_limi
     start_speeds, no_torque = plant.wheel_speeds, np.zeros((batch, 2))
     start_command = OuterCommand(apply_2x2(plant.params.forward_kinematics, start_speeds), nothing, nothing)
     held = (loop.plant_input(no_torque, start_speeds), ControlStep(no_torque, start_command, start_speeds), no_torque)
-    estimate = None
+    estimate = readings = None
     time = reference.time
     for k in range(steps):
         pose, speeds = plant.pose, plant.wheel_speeds
         loop.sample_external_pose(k, float(time[k]), pose)
         if k % loop.every == 0:
-            obs, estimate = loop.observe(k, time[k], pose, speeds, (poses[k], velocities[k], accelerations[k]))
+            obs, estimate, readings = loop.observe(
+                k, time[k], pose, speeds, (poses[k], velocities[k], accelerations[k])
+            )
             step = control_step(cascade(obs), obs)
             limited = np.clip(step.torque, -torque_limit, torque_limit)
             pending.append((k + loop.delay_steps, loop.plant_input(limited, obs.wheel_speeds), step, step.torque))
@@ -235,5 +241,5 @@ def run_digital_loop(plant, cascade, reference, starts, disturbance, torque_limi
         wheel_reference = nothing if step.wheel_reference is None else step.wheel_reference
         record(k, pose, speeds, command, wheel_reference, torque_command, loop.wheel_torque(plant_input, speeds))
         if record_estimate is not None:
-            record_estimate(k, estimate)
+            record_estimate(k, estimate, readings)
         step_plant(plant, k, steps, plant_input, disturbance[k], record_contacts, after_step, progress)

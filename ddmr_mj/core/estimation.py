@@ -236,21 +236,22 @@ def make_estimator(name: str, wheel_radius: float, half_track: float, spec: Sens
     raise DdmrError(f"unknown estimator {name!r}; choose one of {', '.join(ESTIMATORS)}")
 
 
-def slip_drift(time: np.ndarray, pose: np.ndarray, wheel_speeds: np.ndarray, wheel_radius: float, half_track: float,
-               every: int) -> np.ndarray:  # fmt: skip
-    """The odometry's position error [m], (T', B), on exact sensors: the wheel angles integrated from
-    the true wheel speeds (T, B, 2) (trapezoid) and the true heading, sampled every ``every`` physics
-    steps and integrated as :class:`GyroOdometry` does, against the true ``pose`` (T, B, 3). What is
-    left is the wheels' slip and the arc's error, no quantisation and no noise: on a plant that
-    cannot slip it is the arc's error alone."""
-    steps = np.arange(0, len(time), every)
-    dt = np.diff(time)[:, None, None]
-    angles = np.concatenate([np.zeros((1, *wheel_speeds.shape[1:])), np.cumsum(0.5 * dt * (wheel_speeds[1:] + wheel_speeds[:-1]), axis=0)])  # fmt: skip
-    odometry = GyroOdometry(wheel_radius, half_track)
-    odometry.reset(pose[0], angles[0])
-    error = [np.zeros(pose.shape[1])]
-    for previous, k in zip(steps[:-1], steps[1:]):
-        period = float(time[k] - time[previous])
-        odometry.update(float(time[k]), angles[k], (pose[k, :, 2] - pose[previous, :, 2]) / period, period)
-        error.append(np.hypot(*(odometry.pose[:, :2] - pose[k, :, :2]).T))
-    return np.array(error)
+def exact_dead_reckoning(time: np.ndarray, start: np.ndarray, wheel_angles: np.ndarray, gyro_rate: np.ndarray,
+                         wheel_radius: float, half_track: float, estimator: str = "gyro-odometry") -> np.ndarray:  # fmt: skip
+    """The dead reckoning of ``estimator`` (``odometry`` or ``gyro-odometry``) on exact sensors, (T, B, 3),
+    from the pose ``start`` (B, 3), at the control samples ``time`` [s] (T,): the sensors' true
+    readings, the wheels' angles (T, B, 2) [rad] and the gyro's rate (T, B) [rad/s], taken as the
+    estimators take them (the gyro's over a period: the trapezoid of its ends) with no quantisation,
+    bias or noise. Against the true pose, what is left is what the wheels' slip makes of the
+    estimate (and the arc's error: all of it on a plant that cannot slip); against the estimate,
+    what the sensors' quantisation and noise make of it."""
+    if estimator not in ("odometry", "gyro-odometry"):
+        raise DdmrError(f"exact dead reckoning is of odometry or gyro-odometry, got {estimator!r}")
+    odometry = (WheelOdometry if estimator == "odometry" else GyroOdometry)(wheel_radius, half_track)
+    odometry.reset(start, wheel_angles[0])
+    poses = [odometry.pose.copy()]
+    for k in range(1, len(time)):
+        period = float(time[k] - time[k - 1])
+        odometry.update(float(time[k]), wheel_angles[k], 0.5 * (gyro_rate[k - 1] + gyro_rate[k]), period)
+        poses.append(odometry.pose.copy())
+    return np.array(poses)

@@ -73,6 +73,8 @@ _PER_ROBOT = (
     "slip",
     "normal_force",
     "estimate",
+    "wheel_angles",
+    "gyro_rate",
 )
 
 

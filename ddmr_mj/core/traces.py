@@ -34,6 +34,11 @@ class Traces:
     snapshot_every: int | None = None
     diverged_reason: tuple[str | None, ...] | None = None  # (B,) why a run diverged (none where it did not)
     estimate: np.ndarray | None = None  # (T, B, 3) the pose the controller last saw (a loop that senses)
+    # the sensors' true readings at the last control sample (held), before quantisation and noise,
+    # the plant's own (a loop that senses): the wheels' angles (T, B, 2) [rad] as the encoders'
+    # shafts turned, and the chassis's yaw rate (T, B) [rad/s] as the gyro's axis sees it
+    wheel_angles: np.ndarray | None = None
+    gyro_rate: np.ndarray | None = None
     warnings: tuple[dict, ...] | None = None  # MuJoCo's warnings: robot, warning, first_s, last_s, count (MujocoPlant)
 
     @property

@@ -57,21 +57,58 @@ def as_built_lines(payload: dict) -> list[str]:
                 "never" if not math.isfinite(settled) else f"{settled:.2f} s",
                 ", ".join(number(v) for v in row["final_error"]),
                 ", ".join(number(v) for v in row["estimate_final_error"]) if "estimate_final_error" in row else "-",
-                number(row["position_drift_per_metre"]) if "position_drift_per_metre" in row else "-",
-                number(row["slip_drift_per_metre"]) if "slip_drift_per_metre" in row else "-",
+                *(number(row[name]) if name in row else "-" for name in _DRIFTS),
                 str(row["steps_outside_motor_envelope"]) if "steps_outside_motor_envelope" in row else "-",
             ])  # fmt: skip
         header = [
             "law", "plant", "start", "within 2 cm, 0.02 rad from", "final error x_e, y_e, theta_e (true pose)",
-            "estimate - truth at the end", "estimate drift per metre", "slip's share per metre", "steps outside the motor",
+            "estimate - truth at the end", "estimate drift per metre", "sensors' part", "slip's part",
+            "steps outside the motor",
         ]  # fmt: skip
         lines += [
             "The feasible cascades on this loop. Errors are the **true** pose's against the reference; the estimate's error "
-            "is beside them. Drift per metre: the estimate's largest position error over the path length. The slip's "
-            "share: the same odometry on exact sensors (the true wheel angles and heading): what the wheels' slip alone "
-            "makes of it (on the analytic plant, whose wheels cannot slip, the arc's error only).",
+            "is beside them. Drift per metre: the estimate's largest position error over the path length, taken apart "
+            "along the run. The slip's part: the same dead reckoning on exact sensors (the sensors' true readings, the "
+            "wheel angles and the gyro's rate, with no quantisation, bias or noise) against the truth, what the wheels' "
+            "slip alone makes of it (on the analytic plant, whose wheels "
+            "cannot slip, the arc's error only). The sensors' part: the estimate against that exact dead reckoning, "
+            "what the encoders' quantisation and the gyro's noise make of it (none for an EKF, which the external pose "
+            "corrects).",
             "",
             *table(header, body),
             "",
+            *_drift_accounting(rows),
         ]
     return lines
+
+
+_DRIFTS = ("position_drift_per_metre", "sensor_drift_per_metre", "slip_drift_per_metre")
+
+
+def _drift_accounting(rows: list[dict]) -> list[str]:
+    """Per law and start run on both plants: the drift on each, and what of it is the slip's."""
+    by_run = {(row["law"], pose(row["start"]), row["plant"]): row for row in rows if "sensor_drift_per_metre" in row}
+    body = []
+    for (law, start, plant), mujoco in by_run.items():
+        analytic = by_run.get((law, start, "analytic"))
+        if plant != "mujoco" or analytic is None:
+            continue
+        body.append([
+            law, start, *(f"{row[name] * 1e3:.3g}" for row in (analytic, mujoco) for name in _DRIFTS),
+            f"{mujoco['drift_beyond_slip_per_metre'] * 1e3:.3g}",
+        ])  # fmt: skip
+    if not body:
+        return []
+    header = [
+        "law", "start", "analytic: drift [mm/m]", "sensors'", "arc's", "MuJoCo: drift [mm/m]", "sensors'", "slip's",
+        "left unexplained",
+    ]  # fmt: skip
+    return [
+        "Drift on the two plants, taken apart. The same sensors' streams on both (one seed per start), so the sensors' "
+        "parts differ only as the two paths do. Left unexplained: at every control sample, the difference of the two "
+        "plants' estimate errors less MuJoCo's slip part (both vectors), its largest over the path length; where it is "
+        "well below MuJoCo's slip part, the slip is what sets MuJoCo's drift apart from the analytic plant's.",
+        "",
+        *table(header, body),
+        "",
+    ]

@@ -19,7 +19,7 @@ from ddmr_mj.core.closed_loop import simulate
 from ddmr_mj.core.config import PLANTS, ExperimentConfig
 from ddmr_mj.core.digital import control_period, start_seeds
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
-from ddmr_mj.core.estimation import slip_drift
+from ddmr_mj.core.estimation import exact_dead_reckoning
 from ddmr_mj.core.feasible import ReferenceFunction, TractionLimits, stacked_feasible
 from ddmr_mj.core.metrics import convergence_time, indices, path_length, position_gap, wrap_angle
 from ddmr_mj.core.plugins import GuardedController, make_controller
@@ -238,17 +238,49 @@ def feasible_rows(config: ExperimentConfig, result: FeasibleResult, start_rows: 
                     **(
                         {}
                         if result.drive is None
-                        else as_built_fields(traces, i, result.drive, result.limits.motor_torque, radius_and_track)
+                        else as_built_fields(
+                            traces,
+                            i,
+                            result.drive,
+                            result.limits.motor_torque,
+                            radius_and_track,
+                            analytic=other if run.plant == "mujoco" else None,
+                        )  # fmt: skip
                     ),
                 }
             )
     return rows
 
 
-def as_built_fields(traces, i: int, drive, torque_limit: float, radius_and_track: tuple[float, float]) -> dict:
+def _drift_parts(traces, i: int, drive, radius_and_track, every: int, length: float, analytic) -> dict:
+    """The estimate's drift split in two along the run: the wheels' slip (the same dead reckoning on
+    the sensors' true readings, :func:`~ddmr_mj.core.estimation.exact_dead_reckoning`, against the
+    truth) and the sensors' quantisation and noise (the estimate against that exact dead reckoning). The second exists where the estimate is dead reckoning (odometry,
+    gyro-odometry); an EKF's is corrected by the external pose, so only the slip's share is given.
+    With the ``analytic`` plant's traces of the same run (a MuJoCo row): what of the difference
+    between the two plants' estimate errors the slip leaves unexplained, at every sample."""
+    estimator = drive.estimator if drive.estimator in ("odometry", "gyro-odometry") else "gyro-odometry"
+    pose, angles, rate = (t[::every, i : i + 1] for t in (traces.pose, traces.wheel_angles, traces.gyro_rate))
+    reckoned = exact_dead_reckoning(traces.time[::every], pose[0], angles, rate, *radius_and_track, estimator)
+    slip = reckoned[:, 0, :2] - pose[:, 0, :2]
+    out = {"slip_drift_per_metre": float(np.nanmax(np.hypot(*slip.T))) / length}
+    if drive.estimator != estimator:
+        return out
+    sensors = traces.estimate[::every, i, :2] - reckoned[:, 0, :2]
+    out["sensor_drift_per_metre"] = float(np.nanmax(np.hypot(*sensors.T))) / length
+    if analytic is not None:
+        errors = [t.estimate[::every, i, :2] - t.pose[::every, i, :2] for t in (traces, analytic)]
+        out["drift_beyond_slip_per_metre"] = float(np.nanmax(np.hypot(*(errors[0] - errors[1] - slip).T))) / length
+    return out
+
+
+def as_built_fields(
+    traces, i: int, drive, torque_limit: float, radius_and_track: tuple[float, float], analytic=None
+) -> dict:
     """What a run of the loop as built adds to its row: the estimate's error beside the true pose's
-    (``final_error`` is the true pose's), and where a DC motor drives the wheels, the steps at which
-    the limited command was outside what the motor gives at the true wheel speed."""
+    (``final_error`` is the true pose's), its drift taken apart (:func:`_drift_parts`; ``analytic``:
+    the analytic plant's traces of a MuJoCo row's run), and where a DC motor drives the wheels, the
+    steps at which the limited command was outside what the motor gives at the true wheel speed."""
     time = traces.time
     settled = convergence_time(time, traces.error[:, i : i + 1], **AS_BUILT_TOLERANCE)[0]
     out = {"within_as_built_bar_from_s": settled}
@@ -260,8 +292,8 @@ def as_built_fields(traces, i: int, drive, torque_limit: float, radius_and_track
         out["estimate_max_abs_error"] = np.nanmax(np.abs(estimate_error), axis=0)
         length = path_length(traces.pose[:, i : i + 1])[0]
         out["position_drift_per_metre"] = float(np.nanmax(np.hypot(*estimate_error[:, :2].T))) / length
-        drift = slip_drift(time, traces.pose[:, i : i + 1], traces.wheel_speeds[:, i : i + 1], *radius_and_track, every)
-        out["slip_drift_per_metre"] = float(np.nanmax(drift)) / length
+        if traces.wheel_angles is not None:  # it senses: the estimate is made from the sensors
+            out.update(_drift_parts(traces, i, drive, radius_and_track, every, length, analytic))
     if drive.motor is not None:
         least, most = drive.motor.envelope(traces.wheel_speeds[:, i])
         command = np.clip(traces.torque_command[:, i], -torque_limit, torque_limit)
