@@ -57,6 +57,37 @@ def test_the_controller_runs_at_its_rate_and_its_output_lands_late(robot):
     np.testing.assert_array_equal(traces.torque[:, 0, 0], expected)
 
 
+class Watcher(Recorder):
+    """A :class:`Recorder` that also keeps what each call saw: the pose and the reference pose."""
+
+    def __call__(self, obs):
+        self.seen = getattr(self, "seen", []) + [(obs.pose.copy(), obs.reference_pose.copy())]
+        return super().__call__(obs)
+
+
+def test_a_predicting_controller_acts_for_the_moment_its_output_lands(robot):
+    """With ``predict``: the call at t sees the reference of t + delay (its time too), and its pose
+    carried forward that far along the arc of the measured speeds."""
+    plant = AnalyticPlant(robot.params, timestep=robot.timestep)
+    reference = sample_reference("circle", duration=0.1, timestep=robot.timestep)
+    plain, ahead = Watcher(), Watcher()
+    drive = DigitalDrive(control_period=0.02, delay=0.0125)
+    simulate(plant, plain, reference, drive=drive)
+    simulate(plant, ahead, reference, drive=dataclasses.replace(drive, predict=True))
+    last = len(reference.time) - 1
+    ahead_steps = np.minimum(np.arange(0, last + 1, 20) + 13, last)  # 13 steps ahead, never past the run
+    np.testing.assert_allclose([time for time, _ in ahead.calls], reference.time[ahead_steps])
+    for j, (_, reference_pose) in enumerate(ahead.seen):
+        np.testing.assert_array_equal(reference_pose[0], reference.pose[ahead_steps[j]])
+    # the first call: on the reference at its speed, the pose carried 13 ms along its arc
+    (pose, _), (predicted, _) = plain.seen[0], ahead.seen[0]
+    v, w = reference.velocity[0]
+    np.testing.assert_allclose(predicted[0, 2], pose[0, 2] + w * 0.013, atol=1e-12)
+    assert np.hypot(*(predicted[0, :2] - pose[0, :2])) == pytest.approx(2 * v / w * np.sin(w * 0.013 / 2), rel=1e-9)
+    with pytest.raises(DdmrError, match="predict takes true or false"):
+        DigitalDrive(delay=0.01, predict="yes")
+
+
 def test_a_period_or_a_delay_that_does_not_fit_is_one_line(robot):
     plant = AnalyticPlant(robot.params, timestep=robot.timestep)
     reference = sample_reference("circle", duration=0.1, timestep=robot.timestep)

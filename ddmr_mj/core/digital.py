@@ -7,7 +7,9 @@ changes that, the same way on every plant:
 * **rate**: the controller runs every ``control_period`` [s] (a whole number of physics steps);
   its output is held between runs (sample and hold);
 * **delay**: the output computed from the measurement at t is applied from the first physics step
-  at or after t + ``delay``;
+  at or after t + ``delay``; with ``predict``, the controller computes it for that moment: its
+  estimate carried forward by the delay along the arc of the measured wheel speeds, against the
+  reference of that moment (a predictor for the known delay);
 * **sensors and estimate**: the controller sees an estimate (:mod:`ddmr_mj.core.estimation`) of
   its encoders, gyro and external pose (:mod:`ddmr_mj.core.sensing`), never the truth;
 * **motor**: where the wheels take volts (a DC motor, :class:`~ddmr_mj.core.motor.DCMotor`), the
@@ -29,7 +31,7 @@ import numpy as np
 
 from ddmr_mj.core.contract import ControlStep, Observation, control_step
 from ddmr_mj.core.errors import DdmrError
-from ddmr_mj.core.estimation import ESTIMATORS, make_estimator
+from ddmr_mj.core.estimation import ESTIMATORS, arc_step, make_estimator
 from ddmr_mj.core.motor import DCMotor
 from ddmr_mj.core.outer import OuterCommand, posture_error
 from ddmr_mj.core.params import apply_2x2
@@ -50,6 +52,8 @@ class DigitalDrive:
             pose and wheel speeds, sampled (the sensors are then unused).
         motor: each wheel's DC motor where the plant's wheels take volts; none: torque.
         seed: the sensors' seed (one run's numbers; the same for both plants).
+        predict: the controller acts on its pose predicted to when its output lands (``delay``
+            later, along the arc of the measured wheel speeds) and on the reference of that moment.
     """
 
     control_period: float | None = None
@@ -58,6 +62,7 @@ class DigitalDrive:
     estimator: str = TRUTH
     motor: DCMotor | None = None
     seed: int = 0
+    predict: bool = False
 
     def __post_init__(self):
         period = self.control_period
@@ -67,6 +72,8 @@ class DigitalDrive:
             raise DdmrError(f"delay must be a finite number of seconds >= 0, got {self.delay!r}")
         if self.estimator not in (TRUTH, *ESTIMATORS):
             raise DdmrError(f"unknown estimator {self.estimator!r}; choose one of {', '.join((TRUTH, *ESTIMATORS))}")
+        if not isinstance(self.predict, bool):
+            raise DdmrError(f"predict takes true or false, got {self.predict!r}")
         if self.motor is not None and not isinstance(self.motor, DCMotor):
             raise DdmrError(f"motor takes a DCMotor, got {self.motor!r}")
         spec = self.sensors
@@ -129,6 +136,7 @@ class DigitalLoop:
         timestep = float(plant.timestep)
         self.every, self.delay_steps, self.pose_every = check_timing(drive, timestep, (steps - 1) * timestep)
         self.period = self.every * timestep
+        self.lead_steps = self.delay_steps if drive.predict else 0  # how far ahead the controller acts
         kind = getattr(plant, "input_kind", "torque")
         if kind == "voltage" and drive.motor is None:
             raise DdmrError("this robot's wheels take volts (a DC motor): give the drive its motor")
@@ -151,11 +159,12 @@ class DigitalLoop:
         if self.sensors is not None:
             self.sensors.reset()
 
-    def observe(self, k: int, time: float, true_pose, true_speeds, reference):
-        """(the controller's observation at sample ``k``, the pose estimate (B, 3), the sensors' true
-        readings: the wheel angles (B, 2) [rad] and yaw rate (B,) [rad/s] before quantisation and
-        noise, or none where the loop does not sense); ``reference``: (pose, velocity, acceleration)
-        of every robot at ``k``."""
+    def observe(self, k: int, time: float, true_pose, true_speeds, reference, acts_at: float | None = None):
+        """(the controller's observation at sample ``k``, at ``time`` [s], the pose estimate (B, 3),
+        the sensors' true readings: the wheel angles (B, 2) [rad] and yaw rate (B,) [rad/s] before
+        quantisation and noise, or none where the loop does not sense); ``reference``: (pose,
+        velocity, acceleration) of every robot at the moment ``acts_at`` [s] the controller acts
+        for (default ``time``; with ``predict``, ``delay`` later)."""
         readings = None
         if self.sensors is None:
             pose, speeds = true_pose, true_speeds
@@ -173,8 +182,15 @@ class DigitalLoop:
                 arrived.append(self._poses.popleft()[1])
             self.estimator.fuse(arrived)
             pose = self.estimator.pose
-        observation = Observation(float(time), pose, speeds, *reference, self.period)
+        seen = pose if not self.lead_steps else self.predicted(pose, speeds)
+        observation = Observation(float(time if acts_at is None else acts_at), seen, speeds, *reference, self.period)
         return observation, pose, readings
+
+    def predicted(self, pose: np.ndarray, speeds: np.ndarray) -> np.ndarray:
+        """``pose`` (B, 3) carried forward by the delay, along the arc of the wheel ``speeds`` (B, 2) [rad/s]."""
+        lead = self.lead_steps * float(self.plant.timestep)
+        velocity = apply_2x2(self.plant.params.forward_kinematics, speeds)
+        return arc_step(pose, velocity[:, 0] * lead, velocity[:, 1] * lead)
 
     def sample_external_pose(self, k: int, time: float, true_pose: np.ndarray) -> None:
         """Take the external pose at physics step ``k`` where it is due (it arrives ``latency`` later)."""
@@ -224,8 +240,9 @@ def run_digital_loop(plant, cascade, reference, starts, disturbance, torque_limi
         pose, speeds = plant.pose, plant.wheel_speeds
         loop.sample_external_pose(k, float(time[k]), pose)
         if k % loop.every == 0:
+            ahead = min(k + loop.lead_steps, steps - 1)  # the moment the controller acts for
             obs, estimate, readings = loop.observe(
-                k, time[k], pose, speeds, (poses[k], velocities[k], accelerations[k])
+                k, time[k], pose, speeds, (poses[ahead], velocities[ahead], accelerations[ahead]), time[ahead]
             )
             step = control_step(cascade(obs), obs)
             limited = np.clip(step.torque, -torque_limit, torque_limit)

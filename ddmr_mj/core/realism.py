@@ -10,7 +10,7 @@
 
 Every item has its own flag, which overrides the level's value (``--control-rate``, ``--delay``,
 ``--estimator``, ``--encoder-ticks``, ``--gyro-noise-scale``, ``--drive``, the external pose's
-rate, noise and latency). Pure Python: the profile is read by the caller and handed in.
+rate, noise and latency). ``--predict`` adds what no level has: a predictor for the delay. Pure Python: the profile is read by the caller and handed in.
 """
 
 from __future__ import annotations
@@ -74,6 +74,11 @@ class RealismConfig:
     pose_sigma: float | None = setting(None, "its noise on x and y [m]; none: 0.005 (lab)")
     pose_heading_sigma: float | None = setting(None, "its noise on the heading [rad]; none: 0.02 (lab, ours)")
     pose_latency: float | None = setting(None, "its latency [s]; none: 0.02 (lab)")
+    predict: bool = setting(
+        False, "the controller acts on its estimate carried forward by the delay, against the reference of"
+        " the moment its output lands (a predictor for the known delay; not the robots' firmware's)",
+        flag="--predict",
+    )  # fmt: skip
 
     def __post_init__(self):
         if self.level not in REALISMS:
@@ -92,6 +97,8 @@ class RealismConfig:
                 raise DdmrError(f"{name.replace('_', ' ')} must be a finite number >= 0, got {value}")
         if not (0 <= self.gyro_noise_scale < math.inf):
             raise DdmrError(f"gyro noise scale must be a finite number >= 0, got {self.gyro_noise_scale}")
+        if not isinstance(self.predict, bool):
+            raise DdmrError(f"predict takes true or false, got {self.predict!r}")
         if self.encoder_ticks is not None and self.encoder_ticks < 1:
             raise DdmrError(f"encoder ticks must be a positive whole number, got {self.encoder_ticks}")
 
@@ -131,9 +138,11 @@ def drive_of(config: RealismConfig, profile=None, seed: int = 0) -> DigitalDrive
         if config.supply_voltage is not None:
             motor = dataclasses.replace(motor, supply_voltage=float(config.supply_voltage))
     estimator = config.estimator or _ESTIMATOR_OF[level]
+    if config.predict and not delay > 0:
+        raise DdmrError("--predict carries the estimate over the loop's delay, and this loop has none: give --delay")
     drive = DigitalDrive(
         control_period=None if rate is None else 1.0 / rate, delay=float(delay), sensors=sensors,
-        estimator=estimator, motor=motor, seed=seed,
+        estimator=estimator, motor=motor, seed=seed, predict=config.predict,
     )  # fmt: skip
     return None if drive.ideal else drive
 
@@ -156,6 +165,7 @@ def describe_drive(drive: DigitalDrive, profile=None) -> dict:
         "control_period_s": drive.control_period,
         "control_rate_Hz": None if drive.control_period is None else 1.0 / drive.control_period,
         "delay_s": drive.delay,
+        "predict": drive.predict,
         "estimator": drive.estimator,
         "sensors": sensors if drive.senses else None,
         "motor": None

@@ -172,7 +172,7 @@ class FeasibleController:
     def prepare(self, states: np.ndarray) -> None:
         cascade, governor = self.cascade, self.cascade.governor
         if governor.pose is None:
-            cascade._start(states[:, :3], states[:, 3:])
+            cascade._start(states[:, :3], states[:, 3:], 0.0)  # the compiled loops run the ideal loop: from t = 0
         self.clocks[:] = (float(governor._has_previous), governor.time, governor.period)
 
     def arguments(self, row: int) -> tuple:

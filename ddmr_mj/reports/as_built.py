@@ -13,7 +13,10 @@ from ddmr_mj.reports.format import number, pose, table
 
 def _loop_words(loop: dict) -> str:
     rate = "every physics step" if loop["control_rate_Hz"] is None else f"{loop['control_rate_Hz']:g} Hz"
-    words = f"The controller runs at {rate}, {loop['delay_s'] * 1e3:g} ms late, and sees "
+    late = f"{loop['delay_s'] * 1e3:g} ms late"
+    if loop.get("predict"):
+        late += " (it acts for the moment its output lands: its estimate carried forward by the delay)"
+    words = f"The controller runs at {rate}, {late}, and sees "
     sensors = loop["sensors"]
     if sensors is None:
         words += "the true pose and wheel speeds (sampled)."

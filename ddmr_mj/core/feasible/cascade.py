@@ -80,7 +80,7 @@ class FeasibleCascade:
     def __call__(self, obs: Observation) -> ControlStep:
         pose, wheel_speeds, reference_pose = obs.pose, obs.wheel_speeds, obs.reference_pose
         if self.governor.pose is None:
-            self._start(pose, wheel_speeds)
+            self._start(pose, wheel_speeds, obs.time)
         governor = self.governor
         ref = governor.reference
         if ref.row >= 0:  # the kernel samples the reference at each robot's clock
@@ -95,9 +95,9 @@ class FeasibleCascade:
         governor.advance()
         return ControlStep(rows[:, 0:2], OuterCommand(rows[:, 5:7], rows[:, 2:5], rows[:, 7:9]), rows[:, 9:11])
 
-    def _start(self, pose, wheel_speeds) -> None:
-        """Start the governor at the robots' measured motion, before the first step."""
-        self.governor.start(pose, apply_2x2(self.params.forward_kinematics, wheel_speeds))
+    def _start(self, pose, wheel_speeds, time: float) -> None:
+        """Start the governor at the robots' measured motion and ``time`` [s], before the first step."""
+        self.governor.start(pose, apply_2x2(self.params.forward_kinematics, wheel_speeds), time)
         self._correction = np.zeros((len(pose), 2))
         self._inner_rows = _inner_law_rows(self.inner_laws, len(pose))
 

@@ -72,13 +72,15 @@ class FeasibleGovernor:
     def reset(self) -> None:
         self.pose = None
 
-    def start(self, pose: np.ndarray, velocity: np.ndarray) -> None:
-        """Start the virtual robot at the real robot's pose (B,3) and body velocity (B,2)."""
+    def start(self, pose: np.ndarray, velocity: np.ndarray, time: float = 0.0) -> None:
+        """Start the virtual robot at the real robot's pose (B,3) and body velocity (B,2), its own
+        clock at ``time`` [s] (the run's start; a controller that acts ahead of its measurements
+        starts that far ahead)."""
         batch = len(pose)
         self.pose = np.array(pose, dtype=float, order="C")  # the kernels' one layout (kernels.rows_of)
         self.velocity = np.array(velocity, dtype=float, order="C")
         self._previous_command, self._has_previous = np.zeros((batch, 2)), False
-        self.time = 0.0
+        self.time = float(time)
         ref = self.reference
         # Join the reference where it is nearest (position, plus heading through l(1 - cos)).
         if math.isfinite(ref.period):
@@ -145,7 +147,7 @@ class FeasibleGovernor:
         if ref.row >= 0:  # the whole coarse simulation in one compiled call
             last_bad = _planned_join_rows(
                 pose, velocity, sigma0.copy(), np.repeat(factor, count), count, steps, float(plan_period),
-                self.law.gains, self.row_constants, ref.row, ref.terms,
+                self.law.gains, self.row_constants, ref.row, ref.terms, self.time,
             )  # fmt: skip
         else:
             last_bad = self._planned_join_through(ref, pose, velocity, sigma0, plan_period, steps)
@@ -156,11 +158,11 @@ class FeasibleGovernor:
         """The last time [s] each candidate of :meth:`_planned_join` is off the reference, for a
         reference without a compiled sampler: the same governor, stepped from Python."""
         trial = FeasibleGovernor(self.limits, ref, plan_period, dataclasses.replace(self.settings, plan_candidates=0))
-        trial.start(pose, velocity)
+        trial.start(pose, velocity, self.time)
         trial.sigma = sigma0.copy()  # the trial advances its clock in place
         last_bad = np.zeros(len(sigma0))
         for k in range(steps):
-            t = k * plan_period
+            t = self.time + k * plan_period
             pose, _, _ = trial.step()
             paper_pose, _ = ref.pose_velocity(np.full(1, t))
             e = posture_error(pose, np.repeat(paper_pose, len(pose), axis=0))
@@ -275,10 +277,11 @@ def _governor_rows(pose, velocity, sigma, factor, previous_command, has_previous
 
 
 @kernel
-def _planned_join_rows(pose, velocity, sigma, factor, count, steps, h, law_gains, terms, kind, reference_terms):
+def _planned_join_rows(pose, velocity, sigma, factor, count, steps, h, law_gains, terms, kind, reference_terms, origin):  # fmt: skip
     """:meth:`FeasibleGovernor._planned_join`'s coarse simulation: each candidate row (its pose, velocity,
     clock ``sigma`` and speed factor, all updated in place; ``count`` consecutive rows a robot)
-    governed for up to ``steps`` steps of ``h`` [s] along shipped reference ``kind``. Returns, per
+    governed for up to ``steps`` steps of ``h`` [s] from the time ``origin`` [s] along shipped
+    reference ``kind``. Returns, per
     row, the last time [s] it is off the paper's reference, or for a candidate that cannot be chosen
     any more (off it at a time no earlier than the last of a candidate before it: the choice is the
     first of the smallest), that time, where its simulation stops."""
@@ -288,9 +291,9 @@ def _planned_join_rows(pose, velocity, sigma, factor, count, steps, h, law_gains
     for i in range(len(pose)):  # the candidates are independent: each runs its horizon in turn
         first = i - i % count
         best = math.inf if i == first else last_bad[first:i].min()
-        time = 0.0
+        time = origin
         for k in range(steps):
-            t = k * h
+            t = origin + k * h
             x_d, y_d, theta_d, v_d, omega_d = reference_row(kind, sigma[i], speed, turn_rate, x0, y0, theta0)
             x, y, theta, _, _, _, _ = _governor_row(i, pose, velocity, sigma, factor, previous_command, k > 0, time, h, x_d, y_d, theta_d, v_d, omega_d, law_gains, terms)  # fmt: skip
             paper_x, paper_y, paper_theta, _, _ = reference_row(kind, t, speed, turn_rate, x0, y0, theta0)
