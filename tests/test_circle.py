@@ -283,8 +283,10 @@ def test_smc_chattering_scales_with_the_step(tmp_path):
 
 def test_an_as_built_run_takes_each_rows_drift_apart():
     """--realism as-built: each feasible row has its estimate's drift, the sensors' part and the
-    slip's; the analytic plant's slip part is its arc's error only, and each MuJoCo row says what of
-    the plants' difference the slip leaves unexplained; the report's "As built" section shows them."""
+    slip's; the analytic plant's slip part is its integration's error only, and each MuJoCo row says
+    what of the plants' difference the slip leaves unexplained; the report's "As built" section shows
+    them. With exact sensors the sensors' parts vanish, and what is left unexplained of MuJoCo's is
+    the analytic plant's own integration error."""
     from ddmr_mj.reports.as_built import as_built_lines
 
     config = with_overrides(SHORT, {"realism.level": "as-built", "inner_laws": "gftsmc", "feasible.duration": "1"})
@@ -295,7 +297,15 @@ def test_an_as_built_run_takes_each_rows_drift_apart():
         drift, sensors, slip = (row[f"{name}_drift_per_metre"] for name in ("position", "sensor", "slip"))
         assert 0 < drift and 0 < sensors and 0 <= slip, row
         assert ("drift_beyond_slip_per_metre" in row) == (row["plant"] == "mujoco")
-        if row["plant"] == "analytic":  # it cannot slip: the arc's error, far below the sensors'
+        if row["plant"] == "analytic":  # it cannot slip: the integration's error, far below the sensors'
             assert slip < 0.05 * sensors, row
     text = "\n".join(as_built_lines(payload))
     assert "Drift on the two plants, taken apart" in text and "left unexplained" in text
+    exact = with_overrides(config, {"realism.encoder_ticks": "100000000", "realism.gyro_noise_scale": "0"})
+    rows = report_payload(run_circle(exact))["feasible"]["rows"]
+    analytic = {tuple(row["start"]): row for row in rows if row["plant"] == "analytic"}
+    for row in (row for row in rows if row["plant"] == "mujoco"):
+        ticks = 5e-8  # [m/m] a few counts of 1e8 a revolution over the path
+        assert row["sensor_drift_per_metre"] < ticks < 0.1 * row["slip_drift_per_metre"], row
+        integration = analytic[tuple(row["start"])]["slip_drift_per_metre"]
+        assert row["drift_beyond_slip_per_metre"] == pytest.approx(integration, abs=ticks)

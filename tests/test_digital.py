@@ -193,7 +193,7 @@ def test_sensing_runs_on_the_estimate_and_records_the_truth(robot):
 def test_the_drift_comes_apart_into_the_sensors_and_the_slip(robot, estimator):
     """The loop records the sensors' true readings beside the estimate: dead reckoning on them is the
     estimate itself when the sensors are exact (to rounding), and on the analytic plant (it cannot
-    slip) it stays on the truth but for the arc's error, far below what the counts and the gyro's
+    slip) it stays on the truth but for its integration's error, far below what the counts and the gyro's
     noise make of the estimate. (Under a limit: the unlimited paper cascade's wheel accelerations
     take the trapezoid of the wheel speeds millimetres off the plant's RK4 in 2 s.)"""
     reference = sample_reference("circle", duration=2.0, timestep=robot.timestep)

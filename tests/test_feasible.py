@@ -153,3 +153,31 @@ def test_feasible_gftsmc_converges_on_the_turtlebot_with_its_own_limits(name):
     assert np.all(converged < config.feasible.duration), converged
     assert np.max(np.abs(mujoco.torque)) <= limits.motor_torque + 1e-12
     assert np.max(mujoco.slip[mujoco.time >= SLIP_GRACE]) < 0.05
+
+
+def test_the_governor_starts_its_clock_at_the_first_observation():
+    """A controller that acts ahead (``--predict``) first observes the robot at t = delay: the
+    governor joins the reference where that pose is and keeps t, not 0, as its own time, so that a
+    robot on the reference is seen with no lag. The same start at t = 0 is seen a delay behind."""
+    from ddmr_mj.core.config import ReferenceConfig
+    from ddmr_mj.core.contract import Observation
+    from ddmr_mj.core.feasible.cascade import FEASIBLE_LAWS
+    from ddmr_mj.studies.feasible import feasible_reference
+
+    robot = dd.load_robot()
+    limits = traction_limits(robot, 1.0, grip_torque(robot), tyre_friction(robot))
+    function, _, samples = feasible_reference(ReferenceConfig(), limits, 1.0, robot.timestep)
+    k = 20  # the robot on the reference at t = 20 ms, moving with it
+    pose, velocity = samples.pose[k : k + 1], samples.velocity[k : k + 1]
+    speeds = (robot.params.inverse_kinematics @ velocity[0])[None, :]
+    lags = {}
+    for time in (samples.time[k], 0.0):
+        cascade = FEASIBLE_LAWS["gftsmc"](robot.params, limits, function, 0.01)
+        cascade.reset()
+        obs = Observation(float(time), pose, speeds, pose, velocity, np.zeros((1, 2)), 0.01)
+        cascade(obs)
+        governor = cascade.governor
+        assert governor.time == pytest.approx(time + 0.01)
+        lags[time] = float(governor.time - governor.sigma[0])  # [s] how far its clock is behind the time
+    # the join is found on a grid of 1/720 of the period (4.4 ms here): on time to within it, or 20 ms ahead
+    assert abs(lags[samples.time[k]]) < 0.0044 and lags[0.0] == pytest.approx(-samples.time[k], abs=0.0044)

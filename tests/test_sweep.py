@@ -62,6 +62,19 @@ def test_the_plan_names_every_run_once_and_pairs_the_laws():
     assert all(len({run.batch_key for run in task.runs}) == 1 and len(task.runs) <= 3 for task in tasks)
 
 
+def test_a_sweep_keeps_its_run_ids_when_a_setting_it_does_not_use_is_added():
+    """Resuming a sweep finds its finished runs by id: an ideal sweep keeps the ids it had before
+    --realism, a lab sweep those it had before --predict (both as 8033987 gave them); --predict
+    itself is a different run."""
+    from ddmr_mj.core.realism import RealismConfig
+
+    ideal, lab = SweepConfig(seeds=1), SweepConfig(seeds=1, realism=RealismConfig(level="lab"))
+    assert plan_runs(ideal)[0].run_id == "208703581484f426"
+    assert plan_runs(lab)[0].run_id == "cef0c92f92955d3d"
+    predicting = dataclasses.replace(lab, realism=RealismConfig(level="lab", predict=True))
+    assert {run.run_id for run in plan_runs(predicting)}.isdisjoint(run.run_id for run in plan_runs(lab))
+
+
 @pytest.mark.slow
 def test_serial_sweep_writes_every_run_and_a_summary(serial):
     folder, ran = serial

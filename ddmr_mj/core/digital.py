@@ -74,6 +74,8 @@ class DigitalDrive:
             raise DdmrError(f"unknown estimator {self.estimator!r}; choose one of {', '.join((TRUTH, *ESTIMATORS))}")
         if not isinstance(self.predict, bool):
             raise DdmrError(f"predict takes true or false, got {self.predict!r}")
+        if self.predict and self.delay == 0:
+            raise DdmrError("predict carries the estimate over the loop's delay, and this loop has none: give a delay")
         if self.motor is not None and not isinstance(self.motor, DCMotor):
             raise DdmrError(f"motor takes a DCMotor, got {self.motor!r}")
         spec = self.sensors
@@ -211,7 +213,8 @@ def run_digital_loop(plant, cascade, reference, starts, disturbance, torque_limi
                      seeds=None) -> None:  # fmt: skip
     """:func:`~ddmr_mj.core.closed_loop.run_closed_loop` under ``drive``: ``record`` gets the true
     pose, speeds and posture error at every physics step, the held command and torque;
-    ``record_estimate(k, pose, readings)`` the estimate the controller last saw and the sensors' true
+    ``record_estimate(k, pose, readings)`` the estimate of the last sample (what the controller saw, or
+    with ``predict`` the pose it carried forward from) and the sensors' true
     readings it was made from (:meth:`DigitalLoop.observe`). ``seeds``: one
     :class:`numpy.random.SeedSequence` per robot for its sensors (default: children of ``drive.seed``)."""
     from ddmr_mj.core.closed_loop import step_plant  # the ideal loop's own step (imported here: no cycle)

@@ -160,10 +160,11 @@ class FeasibleController:
     """A :class:`~ddmr_mj.core.feasible.FeasibleCascade` of ``batch`` robots as a compiled controller:
     its batch kernel's row (:func:`~ddmr_mj.core.feasible.cascade.feasible_step`) on the cascade's
     own arrays. The governor plans every robot's join in :meth:`prepare` (one compiled call) and gets
-    its clock back in :meth:`finish`; each robot's loop keeps a copy of the clock."""
+    its clock back in :meth:`finish`; each robot's loop keeps a copy of the clock, started at
+    ``start_time`` [s] (the reference's first sample, as the batch path's first observation)."""
 
-    def __init__(self, cascade: FeasibleCascade, batch: int = 1):
-        self.cascade = cascade
+    def __init__(self, cascade: FeasibleCascade, batch: int = 1, start_time: float = 0.0):
+        self.cascade, self.start_time = cascade, float(start_time)
         self.clocks = np.zeros((batch, 3))  # per robot: (1 if there is a previous command, time [s], period [s])
 
     def reset(self) -> None:
@@ -172,7 +173,7 @@ class FeasibleController:
     def prepare(self, states: np.ndarray) -> None:
         cascade, governor = self.cascade, self.cascade.governor
         if governor.pose is None:
-            cascade._start(states[:, :3], states[:, 3:], 0.0)  # the compiled loops run the ideal loop: from t = 0
+            cascade._start(states[:, :3], states[:, 3:], self.start_time)
         self.clocks[:] = (float(governor._has_previous), governor.time, governor.period)
 
     def arguments(self, row: int) -> tuple:
@@ -207,7 +208,9 @@ def compiled_controller(
         pays = runs_its_step and len(reference.time) * batch >= least
         return RowLoop(cascade, batch, reference) if pays else None
     if type(cascade) is FeasibleCascade:  # with a compiled reference (one sampled in Python takes the batch path)
-        return FeasibleController(cascade, batch) if cascade.governor.reference.row >= 0 else None
+        if cascade.governor.reference.row < 0:
+            return None
+        return FeasibleController(cascade, batch, 0.0 if reference is None else float(reference.time[0]))
     if type(cascade) is not Cascade:
         return None
     if not all(_runs_its_row_kernel(law, rows) for law, rows in ((cascade.outer, OUTER_ROWS), (cascade.inner, INNER_ROWS))):  # fmt: skip

@@ -245,6 +245,8 @@ def run_identity(config: SweepConfig) -> dict:
     table["feasible"].pop("controller_settings")  # ... and its settings (plan_runs), not the others' runs
     if config.realism == type(config.realism)():  # an ideal run keeps the id it had before --realism
         table.pop("realism")
+    elif not config.realism.predict:  # ... and a run as built the id it had before --predict
+        table["realism"].pop("predict")
     return table
 
 

@@ -33,7 +33,9 @@ class Traces:
     snapshots: np.ndarray | None = None  # (frames, B, nq) MuJoCo qpos every ``snapshot_every`` steps
     snapshot_every: int | None = None
     diverged_reason: tuple[str | None, ...] | None = None  # (B,) why a run diverged (none where it did not)
-    estimate: np.ndarray | None = None  # (T, B, 3) the pose the controller last saw (a loop that senses)
+    # (T, B, 3) the estimate of the last control sample (a loop as built): what the controller saw,
+    # or with ``predict`` the pose it carried forward from
+    estimate: np.ndarray | None = None
     # the sensors' true readings at the last control sample (held), before quantisation and noise,
     # the plant's own (a loop that senses): the wheels' angles (T, B, 2) [rad] as the encoders'
     # shafts turned, and the chassis's yaw rate (T, B) [rad/s] as the gyro's axis sees it

@@ -71,12 +71,13 @@ def as_built_lines(payload: dict) -> list[str]:
         lines += [
             "The feasible cascades on this loop. Errors are the **true** pose's against the reference; the estimate's error "
             "is beside them. Drift per metre: the estimate's largest position error over the path length, taken apart "
-            "along the run. The slip's part: the same dead reckoning on exact sensors (the sensors' true readings, the "
-            "wheel angles and the gyro's rate, with no quantisation, bias or noise) against the truth, what the wheels' "
-            "slip alone makes of it (on the analytic plant, whose wheels "
-            "cannot slip, the arc's error only). The sensors' part: the estimate against that exact dead reckoning, "
-            "what the encoders' quantisation and the gyro's noise make of it (none for an EKF, which the external pose "
-            "corrects).",
+            "along the run where the estimate is dead reckoning (an EKF's is corrected by the external pose, and has no "
+            "parts). The slip's part: the same dead reckoning on exact sensors (the sensors' true readings, the wheel "
+            "angles and the gyro's rate, with no quantisation, bias or noise) against the truth, what the wheels' slip "
+            "alone makes of it; on the analytic plant, whose wheels cannot slip, the integration's error only (its "
+            "encoders' angles, the trapezoid of each step's wheel speeds, against its RK4 pose, and the arc). The "
+            "sensors' part: the estimate against that exact dead reckoning, what the encoders' quantisation and the "
+            "gyro's noise make of it. Each part is its own largest over the run: they need not add up to the drift.",
             "",
             *table(header, body),
             "",
@@ -103,7 +104,8 @@ def _drift_accounting(rows: list[dict]) -> list[str]:
     if not body:
         return []
     header = [
-        "law", "start", "analytic: drift [mm/m]", "sensors'", "arc's", "MuJoCo: drift [mm/m]", "sensors'", "slip's",
+        "law", "start", "analytic: drift [mm/m]", "sensors'", "integration's", "MuJoCo: drift [mm/m]", "sensors'",
+        "slip's",
         "left unexplained",
     ]  # fmt: skip
     return [

@@ -253,21 +253,25 @@ def feasible_rows(config: ExperimentConfig, result: FeasibleResult, start_rows: 
 
 
 def _drift_parts(traces, i: int, drive, radius_and_track, every: int, length: float, analytic) -> dict:
-    """The estimate's drift split in two along the run: the wheels' slip (the same dead reckoning on
-    the sensors' true readings, :func:`~ddmr_mj.core.estimation.exact_dead_reckoning`, against the
-    truth) and the sensors' quantisation and noise (the estimate against that exact dead reckoning). The second exists where the estimate is dead reckoning (odometry,
-    gyro-odometry); an EKF's is corrected by the external pose, so only the slip's share is given.
-    With the ``analytic`` plant's traces of the same run (a MuJoCo row): what of the difference
-    between the two plants' estimate errors the slip leaves unexplained, at every sample."""
-    estimator = drive.estimator if drive.estimator in ("odometry", "gyro-odometry") else "gyro-odometry"
+    """The estimate's drift split in two along the run, where the estimate is dead reckoning
+    (odometry, gyro-odometry; an EKF's is corrected by the external pose, and no part of it is the
+    odometry's): the wheels' slip (the same dead reckoning on the sensors' true readings,
+    :func:`~ddmr_mj.core.estimation.exact_dead_reckoning`, against the truth) and the sensors'
+    quantisation and noise (the estimate against that exact dead reckoning). Each is its own largest
+    over the run: they need not add up to the drift. With the ``analytic`` plant's traces of the
+    same run (a MuJoCo row): what of the difference between the two plants' estimate errors the
+    slip leaves unexplained, at every sample."""
+    estimator = drive.estimator
+    if estimator not in ("odometry", "gyro-odometry"):
+        return {}
     pose, angles, rate = (t[::every, i : i + 1] for t in (traces.pose, traces.wheel_angles, traces.gyro_rate))
     reckoned = exact_dead_reckoning(traces.time[::every], pose[0], angles, rate, *radius_and_track, estimator)
     slip = reckoned[:, 0, :2] - pose[:, 0, :2]
-    out = {"slip_drift_per_metre": float(np.nanmax(np.hypot(*slip.T))) / length}
-    if drive.estimator != estimator:
-        return out
     sensors = traces.estimate[::every, i, :2] - reckoned[:, 0, :2]
-    out["sensor_drift_per_metre"] = float(np.nanmax(np.hypot(*sensors.T))) / length
+    out = {
+        "slip_drift_per_metre": float(np.nanmax(np.hypot(*slip.T))) / length,
+        "sensor_drift_per_metre": float(np.nanmax(np.hypot(*sensors.T))) / length,
+    }
     if analytic is not None:
         errors = [t.estimate[::every, i, :2] - t.pose[::every, i, :2] for t in (traces, analytic)]
         out["drift_beyond_slip_per_metre"] = float(np.nanmax(np.hypot(*(errors[0] - errors[1] - slip).T))) / length
