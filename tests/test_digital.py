@@ -86,6 +86,8 @@ def test_a_predicting_controller_acts_for_the_moment_its_output_lands(robot):
     assert np.hypot(*(predicted[0, :2] - pose[0, :2])) == pytest.approx(2 * v / w * np.sin(w * 0.013 / 2), rel=1e-9)
     with pytest.raises(DdmrError, match="predict takes true or false"):
         DigitalDrive(delay=0.01, predict="yes")
+    with pytest.raises(DdmrError, match="this loop has none: give --delay"):
+        DigitalDrive(control_period=0.01, predict=True)
 
 
 def test_a_period_or_a_delay_that_does_not_fit_is_one_line(robot):

@@ -75,7 +75,9 @@ class DigitalDrive:
         if not isinstance(self.predict, bool):
             raise DdmrError(f"predict takes true or false, got {self.predict!r}")
         if self.predict and self.delay == 0:
-            raise DdmrError("predict carries the estimate over the loop's delay, and this loop has none: give a delay")
+            raise DdmrError(
+                "--predict carries the estimate over the loop's delay, and this loop has none: give --delay"
+            )
         if self.motor is not None and not isinstance(self.motor, DCMotor):
             raise DdmrError(f"motor takes a DCMotor, got {self.motor!r}")
         spec = self.sensors

@@ -243,8 +243,8 @@ def exact_dead_reckoning(time: np.ndarray, start: np.ndarray, wheel_angles: np.n
     readings, the wheels' angles (T, B, 2) [rad] and the gyro's rate (T, B) [rad/s], taken as the
     estimators take them (the gyro's over a period: the trapezoid of its ends) with no quantisation,
     bias or noise. Against the true pose, what is left is what the wheels' slip makes of the
-    estimate (and the arc's error: all of it on a plant that cannot slip); against the estimate,
-    what the sensors' quantisation and noise make of it."""
+    estimate (and the integration's error: all of it on a plant that cannot slip); against the
+    estimate, what the sensors' quantisation and noise make of it."""
     if estimator not in ("odometry", "gyro-odometry"):
         raise DdmrError(f"exact dead reckoning is of odometry or gyro-odometry, got {estimator!r}")
     odometry = (WheelOdometry if estimator == "odometry" else GyroOdometry)(wheel_radius, half_track)

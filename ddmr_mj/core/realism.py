@@ -10,7 +10,8 @@
 
 Every item has its own flag, which overrides the level's value (``--control-rate``, ``--delay``,
 ``--estimator``, ``--encoder-ticks``, ``--gyro-noise-scale``, ``--drive``, the external pose's
-rate, noise and latency). ``--predict`` adds what no level has: a predictor for the delay. Pure Python: the profile is read by the caller and handed in.
+rate, noise and latency). ``--predict`` adds what no level has: a predictor for the delay. Pure
+Python: the profile is read by the caller and handed in.
 """
 
 from __future__ import annotations
@@ -138,8 +139,6 @@ def drive_of(config: RealismConfig, profile=None, seed: int = 0) -> DigitalDrive
         if config.supply_voltage is not None:
             motor = dataclasses.replace(motor, supply_voltage=float(config.supply_voltage))
     estimator = config.estimator or _ESTIMATOR_OF[level]
-    if config.predict and not delay > 0:
-        raise DdmrError("--predict carries the estimate over the loop's delay, and this loop has none: give --delay")
     drive = DigitalDrive(
         control_period=None if rate is None else 1.0 / rate, delay=float(delay), sensors=sensors,
         estimator=estimator, motor=motor, seed=seed, predict=config.predict,

@@ -104,9 +104,8 @@ def _drift_accounting(rows: list[dict]) -> list[str]:
     if not body:
         return []
     header = [
-        "law", "start", "analytic: drift [mm/m]", "sensors'", "integration's", "MuJoCo: drift [mm/m]", "sensors'",
-        "slip's",
-        "left unexplained",
+        "law", "start", "analytic: drift [mm/m]", "sensors'", "integration's",
+        "MuJoCo: drift [mm/m]", "sensors'", "slip's", "left unexplained",
     ]  # fmt: skip
     return [
         "Drift on the two plants, taken apart. The same sensors' streams on both (one seed per start), so the sensors' "

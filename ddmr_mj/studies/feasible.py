@@ -215,6 +215,7 @@ def feasible_rows(config: ExperimentConfig, result: FeasibleResult, start_rows: 
         converged = convergence_time(time, traces.error, **tolerances)
         other = result.run(plant="analytic" if run.plant == "mujoco" else "mujoco", law=run.law).traces
         gap = np.max(position_gap(traces.pose, other.pose), axis=0)
+        analytic = other if run.plant == "mujoco" else None  # a MuJoCo row's drift is set beside the analytic's
         wheel_error = traces.wheel_speed_error
         for i, start in enumerate(start_rows):
             error = traces.error[:, i]
@@ -239,13 +240,8 @@ def feasible_rows(config: ExperimentConfig, result: FeasibleResult, start_rows: 
                         {}
                         if result.drive is None
                         else as_built_fields(
-                            traces,
-                            i,
-                            result.drive,
-                            result.limits.motor_torque,
-                            radius_and_track,
-                            analytic=other if run.plant == "mujoco" else None,
-                        )  # fmt: skip
+                            traces, i, result.drive, result.limits.motor_torque, radius_and_track, analytic
+                        )
                     ),
                 }
             )

@@ -281,10 +281,10 @@ def _planned_join_rows(pose, velocity, sigma, factor, count, steps, h, law_gains
     """:meth:`FeasibleGovernor._planned_join`'s coarse simulation: each candidate row (its pose, velocity,
     clock ``sigma`` and speed factor, all updated in place; ``count`` consecutive rows a robot)
     governed for up to ``steps`` steps of ``h`` [s] from the time ``origin`` [s] along shipped
-    reference ``kind``. Returns, per
-    row, the last time [s] it is off the paper's reference, or for a candidate that cannot be chosen
-    any more (off it at a time no earlier than the last of a candidate before it: the choice is the
-    first of the smallest), that time, where its simulation stops."""
+    reference ``kind``. Returns, per row, the last time [s] it is off the paper's reference, or for
+    a candidate that cannot be chosen any more (off it at a time no earlier than the last of a
+    candidate before it: the choice is the first of the smallest), that time, where its simulation
+    stops."""
     speed, turn_rate, x0, y0, theta0 = reference_terms
     last_bad = np.zeros(len(pose))
     previous_command = np.zeros((len(pose), 2))
