@@ -10,6 +10,7 @@ reference on its own clock, and the factor is reported. Nothing here writes a fi
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -20,7 +21,7 @@ from ddmr_mj.core.config import PLANTS, ExperimentConfig
 from ddmr_mj.core.digital import control_period, start_seeds
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
 from ddmr_mj.core.estimation import exact_dead_reckoning
-from ddmr_mj.core.feasible import ReferenceFunction, TractionLimits, stacked_feasible
+from ddmr_mj.core.feasible import BoundedLawSettings, ReferenceFunction, TractionLimits, stacked_feasible
 from ddmr_mj.core.metrics import convergence_time, indices, path_length, position_gap, wrap_angle
 from ddmr_mj.core.plugins import GuardedController, make_controller
 from ddmr_mj.core.realism import AS_BUILT_TOLERANCE
@@ -63,6 +64,24 @@ class FeasibleResult:
             if (run.plant, run.law) == (plant, law):
                 return run
         raise KeyError((plant, law))
+
+
+def bounded_for_loop(bounded: BoundedLawSettings, drive, timestep: float) -> BoundedLawSettings:
+    """The bounded laws' settings for the loop ``drive`` runs (:meth:`BoundedLawSettings.for_loop`);
+    the ideal loop's (none) are the defaults, at the physics step ``timestep`` [s]."""
+    if drive is None:
+        return bounded
+    return bounded.for_loop(timestep, control_period(drive, timestep), drive.delay)
+
+
+def compensated_scrub(scrub) -> float:
+    """The scrub moment M_s [N m] the feasible cascades compensate (:class:`BoundedWheelSpeedGFTSMC`) for
+    the tyres ``scrub`` (a :class:`~ddmr_mj.core.scrub.TyreScrub`; none for point-contact tyres: 0): on a
+    pyramidal cone, where the limit turns with the heading, its smallest, 1/sqrt 2 of it, so that the
+    compensation never exceeds the friction there is."""
+    if scrub is None:
+        return 0.0
+    return scrub.moment / math.sqrt(2) if scrub.pyramidal else scrub.moment
 
 
 def traction_limits(
@@ -108,8 +127,10 @@ def run_feasible(
             plant_name, robot, batch, coriolis=config.analytic_coriolis, contact_terms=(scrub, castors),
             motor=drive.motor if drive else None,
         )  # fmt: skip
-        settings = (config.feasible.governor, config.feasible.bounded)
-        cascade, order = stacked_feasible(laws, robot.params, limits, function, period, len(initial), *settings)
+        settings = (config.feasible.governor, bounded_for_loop(config.feasible.bounded, drive, timestep))
+        cascade, order = stacked_feasible(
+            laws, robot.params, limits, function, period, len(initial), *settings, compensated_scrub(scrub)
+        )
         traces = simulate(
             plant, cascade, reference, np.tile(initial, (len(laws), 1)), gaussian + rho,
             torque_limit=limits.motor_torque, measure_contacts=is_mujoco,

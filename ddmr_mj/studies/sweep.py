@@ -38,7 +38,13 @@ from ddmr_mj.mj.analysis import controlled_robot, extended_terms, grip_torque, s
 from ddmr_mj.mj.as_built import loop_as_built, settings_for_drive
 from ddmr_mj.mj.loading import load_robot, resolve_model
 from ddmr_mj.mj.settings import ModelSettings
-from ddmr_mj.studies.feasible import SLIP_GRACE, feasible_reference, traction_limits
+from ddmr_mj.studies.feasible import (
+    SLIP_GRACE,
+    bounded_for_loop,
+    compensated_scrub,
+    feasible_reference,
+    traction_limits,
+)
 from ddmr_mj.studies.plants import make_plant
 from ddmr_mj.studies.robots import torque_limits
 
@@ -175,7 +181,11 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
                 told = controlled_robot(robot, limit, grip=grip, params=controller)
                 return make_controller(run.law, told, period, config.feasible.settings_of(run.law))
             feasible = config.feasible
-            return FEASIBLE_LAWS[run.law](controller, limits, function, period, feasible.governor, feasible.bounded)
+            bounded = bounded_for_loop(feasible.bounded, drive, timestep)
+            scrub_moment = compensated_scrub(scrub)
+            return FEASIBLE_LAWS[run.law](
+                controller, limits, function, period, feasible.governor, bounded, scrub_moment
+            )
 
     setup = _Setup(plant_robot, reference, make_cascade, limit, factor, grip_coefficient, static_load, disturbance)
     return dataclasses.replace(setup, drive=drive), (scrub, castors)

@@ -41,9 +41,11 @@ class FeasibleCascade:
         governor: :class:`~ddmr_mj.core.feasible.design.GovernorSettings` (default: the design).
         bounded: :class:`~ddmr_mj.core.feasible.design.BoundedLawSettings`, the bounded laws' gains,
             the correction's filter time T_f (default 20 periods) and tracking time (default 20 T_f).
+        scrub_moment: the dry yaw friction M_s [N m] of the robot's tyres, which the inner laws
+            compensate (:class:`~ddmr_mj.core.feasible.laws.BoundedWheelSpeedGFTSMC`); 0: none.
     """
 
-    def __init__(self, params, limits, reference, period, *, inner="gftsmc", governor=None, bounded=None, lateral_exponent=1.0):  # fmt: skip
+    def __init__(self, params, limits, reference, period, *, inner="gftsmc", governor=None, bounded=None, lateral_exponent=1.0, scrub_moment=0.0):  # fmt: skip
         self.params, self.limits, self.period = params, limits, _positive("period", period)
         self.governor = FeasibleGovernor(limits, reference, period, governor)
         bounded = BoundedLawSettings() if bounded is None else bounded
@@ -70,6 +72,7 @@ class FeasibleCascade:
         self._inverse_kinematics = kernels.matrix_entries(params.inverse_kinematics)
         names = (inner,) if isinstance(inner, str) else tuple(inner)
         gains = dict(alpha=bounded.inner_alpha, beta=bounded.inner_beta, p=bounded.inner_p, q=bounded.inner_q)
+        gains["scrub_moment"] = scrub_moment
         self.inner_laws = [BOUNDED_INNER_LAWS[name](params, limits.motor_torque, period, **gains) for name in names]
         self.reset()
 
@@ -105,21 +108,21 @@ class FeasibleCascade:
     def constants(self) -> np.ndarray:
         """Every constant :func:`feasible_row` reads, in one array (a call converts one array much
         faster than a dozen tuples): the reference's terms, the governor's law gains and constants,
-        the outer law's gains, K^-1, T_f, the period, M, the Coriolis coefficient and the torque
-        limit; :func:`_unpacked` reads them back."""
+        the outer law's gains, K^-1, T_f, the period, M, the Coriolis coefficient, the torque
+        limit and the scrub compensation's two terms; :func:`_unpacked` reads them back."""
         governor, law = self.governor, self.inner_laws[0]
-        inertia, coefficient = law.model_terms
+        inertia, coefficient, scrub = law.model_terms
         parts = [governor.reference.terms, governor.law.gains]
         parts += [entry if isinstance(entry, tuple) else (entry,) for entry in governor.row_constants]
         parts += [self.outer.gains, self._inverse_kinematics, (self.filter_time, self.period), inertia]
-        parts += [(coefficient, law.limit)]
+        parts += [(coefficient, law.limit), scrub]
         flat = np.array([float(value) for part in parts for value in part])
         if len(flat) != _CONSTANTS:
             raise AssertionError(f"the feasible cascade packs {len(flat)} constants, _unpacked reads {_CONSTANTS}")
         return flat
 
 
-_CONSTANTS = 54  # the length of FeasibleCascade.constants
+_CONSTANTS = 56  # the length of FeasibleCascade.constants
 
 
 @kernel
@@ -133,7 +136,7 @@ def _unpacked(c):
     )  # fmt: skip
     outer_gains = (c[34], c[35], c[36], c[37], c[38], c[39], c[40], c[41])
     inverse_kinematics, inertia = (c[42], c[43], c[44], c[45]), (c[48], c[49], c[50], c[51])
-    return reference_terms, governor_gains, governor_terms, outer_gains, inverse_kinematics, c[46], c[47], inertia, c[52], c[53]  # fmt: skip
+    return reference_terms, governor_gains, governor_terms, outer_gains, inverse_kinematics, c[46], c[47], inertia, c[52], c[53], (c[54], c[55])  # fmt: skip
 
 
 @kernel
@@ -185,7 +188,7 @@ def feasible_row(i, x, y, theta, right, left, x_d, y_d, theta_d, governor_state,
     g_pose, g_velocity, sigma, factor, previous_command, has_previous, time = governor_state
     (
         reference_terms, governor_gains, governor_terms, outer_gains, inverse_kinematics, filter_time, period,
-        inertia, coefficient, limit,
+        inertia, coefficient, limit, scrub,
     ) = terms  # fmt: skip
     if kind >= 0:
         speed, turn_rate, x0, y0, theta0 = reference_terms
@@ -214,7 +217,7 @@ def feasible_row(i, x, y, theta, right, left, x_d, y_d, theta_d, governor_state,
     acceleration_r, acceleration_l = kernels.apply_2x2(k00, k01, k10, k11, acceleration_v, acceleration_omega)
     x_e, y_e, theta_e = kernels.posture_error(x, y, theta, x_d, y_d, theta_d)
     tau_r, tau_l = bounded_inner_row(
-        right, left, reference_r, reference_l, acceleration_r, acceleration_l, inertia, coefficient, limit,
+        right, left, reference_r, reference_l, acceleration_r, acceleration_l, inertia, coefficient, scrub, limit,
         law, alpha, beta, exponent, eta,
     )  # fmt: skip
     return (
@@ -223,26 +226,32 @@ def feasible_row(i, x, y, theta, right, left, x_d, y_d, theta_d, governor_state,
     )  # fmt: skip
 
 
+def _bounded_cascade(inner: str):
+    """The factory of the feasible cascade with the bounded inner law ``inner``."""
+
+    def make(params, limits, reference, period, governor=None, bounded=None, scrub_moment=0.0):
+        return FeasibleCascade(
+            params, limits, reference, period, inner=inner, governor=governor, bounded=bounded,
+            scrub_moment=scrub_moment,
+        )  # fmt: skip
+
+    return make
+
+
+def _kanayama(params, limits, reference, period, governor=None, bounded=None, scrub_moment=0.0):
+    """The baseline: no governor (its gains come from the yaw time scale of the limits alone) and no
+    scrub compensation (its computed torque is the rigid model's)."""
+    return KanayamaComputedTorque(params, limits, reference, period)
+
+
 # The feasible cascades by name, as the configuration chooses them (ddmr_mj.core.config.FeasibleConfig).
 FEASIBLE_LAWS = Registry(
-    "feasible cascade",
-    {
-        "gftsmc": lambda params, limits, reference, period, governor=None, bounded=None: FeasibleCascade(
-            params, limits, reference, period, inner="gftsmc", governor=governor, bounded=bounded
-        ),
-        "smc": lambda params, limits, reference, period, governor=None, bounded=None: FeasibleCascade(
-            params, limits, reference, period, inner="smc", governor=governor, bounded=bounded
-        ),
-        # the baseline has no governor: its gains come from the yaw time scale of the limits alone
-        "kanayama": lambda params, limits, reference, period, governor=None, bounded=None: KanayamaComputedTorque(
-            params, limits, reference, period
-        ),
-    },
+    "feasible cascade", {"gftsmc": _bounded_cascade("gftsmc"), "smc": _bounded_cascade("smc"), "kanayama": _kanayama}
 )
 
 
 def stacked_feasible(
-    laws, params, limits, reference, period, rows: int, governor=None, bounded=None
+    laws, params, limits, reference, period, rows: int, governor=None, bounded=None, scrub_moment=0.0
 ) -> tuple[StackedCascade, list[str]]:
     """The feasible cascades ``laws`` as one batch of ``rows`` robots each: (the cascade, the law of each
     block of ``rows`` in order). The bounded inner laws come first and share one governor (their
@@ -250,11 +259,20 @@ def stacked_feasible(
     laws' :class:`BoundedLawSettings`), the others follow, one cascade each."""
     shared = [law for law in laws if law in BOUNDED_INNER_LAWS]
     others = [law for law in laws if law not in BOUNDED_INNER_LAWS]
-    cascades = [FEASIBLE_LAWS[law](params, limits, reference, period, governor, bounded) for law in others]
+    cascades = [
+        FEASIBLE_LAWS[law](params, limits, reference, period, governor, bounded, scrub_moment) for law in others
+    ]
     sizes = [rows] * len(others)
     if shared:
         shared_cascade = FeasibleCascade(
-            params, limits, reference, period, inner=tuple(shared), governor=governor, bounded=bounded
+            params,
+            limits,
+            reference,
+            period,
+            inner=tuple(shared),
+            governor=governor,
+            bounded=bounded,
+            scrub_moment=scrub_moment,
         )
         cascades.insert(0, shared_cascade)
         sizes.insert(0, rows * len(shared))

@@ -46,7 +46,8 @@ class GovernorSettings:
         catch_up_share: torque share the time-scaled reference may need at s_max (0.9; the virtual
             robot itself stays within ``share``). With ``share`` it gave s_max = 1 on a reference
             scaled to ``share`` (the figure-eight), so a lag could only be worked off by falling back
-            a whole period.
+            a whole period. Where the wheels have a top speed, also the share of it the approach
+            may take (:func:`_approach_cap`).
         factor_rate: ds/dt bound [1/s]; default 0.5 share tau / (A v_n + B omega_n).
         approach_angle: far from a line the law approaches it at this angle at v_d = v_n [rad]
             (sets the lateral gain k = W g(sin angle)/v_n when larger than the critically damped
@@ -107,6 +108,9 @@ class BoundedLawSettings:
         inner_beta, inner_p, inner_q: its fractional term [(rad/s)^(1-q/p)/s] and exponent q/p.
         filter_time: T_f of the outer correction's filter [s]; None: 20 periods.
         tracking_time: time scale of the outer correction [s]; None: 20 filter times.
+
+    The defaults of filter_time, tracking_time and inner_alpha are made for a controller at the
+    physics step; a loop of its own takes them from :meth:`for_loop`.
     """
 
     outer_alpha: float = setting(1.0, "alpha of the bounded outer law's sliding function g [-]")
@@ -129,6 +133,30 @@ class BoundedLawSettings:
             p, q = getattr(self, f"{side}_p"), getattr(self, f"{side}_q")
             if not (p > q > 0 and p % 2 and q % 2):
                 raise DdmrError(f"bounded {side} p, q must be positive odd integers with p > q, got p={p}, q={q}")
+
+    def for_loop(self, timestep: float, period: float, delay: float) -> BoundedLawSettings:
+        """These settings for a controller that runs every ``period`` [s], ``delay`` [s] late, on a
+        plant whose physics step is ``timestep`` [s]; what is set stays as set.
+
+        The defaults are made for a controller at the physics step, and they scale with its period:
+        run every 20 ms, the correction's filter would take 0.4 s and its tracking time 8 s (its
+        bounds, the torque to spare over that time, 20 times those at 1 ms: a heading loop of
+        gain ~100/s behind a 0.4 s filter, which a loop 40 ms late sets oscillating), and the inner
+        gain would be 2.5/s. For a loop of its own the plant's time scales set them instead:
+        T_f = max(20 timestep, 2 period) (the physics step's, and long enough for the correction's
+        update at the control period to stay monotone), the tracking time 20 T_f as before, and the
+        inner alpha = min(1/(20 timestep), 1/(2 lag)) with lag = period + delay (half a period of
+        hold, half a period of the encoders' count difference, and the delay): alpha lag <= 1/2,
+        a third of the delayed loop's stability limit pi/2. At the physics step without a delay these
+        are the defaults themselves."""
+        filter_time = max(20 * timestep, 2 * period) if self.filter_time is None else self.filter_time
+        alpha = min(1.0 / (20 * timestep), 1.0 / (2 * (period + delay)))
+        return dataclasses.replace(
+            self,
+            filter_time=filter_time,
+            tracking_time=20 * filter_time if self.tracking_time is None else self.tracking_time,
+            inner_alpha=alpha if self.inner_alpha is None else self.inner_alpha,
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -162,7 +190,7 @@ def governor_gains(limits: TractionLimits, reference: ReferenceFunction, setting
     # yaw budget is the scarce one; turning is what the large-error transients need).
     t_scale = 2.0 * math.sqrt((math.pi / 2) / alpha_g) if settings.time_scale is None else settings.time_scale
     v_n = max(reference.max_speed, 1e-6)
-    law = _bounded_law(t_scale, a_g, v_n, settings)
+    law = _bounded_law(t_scale, a_g, v_n, _approach_cap(limits, v_n, settings), settings)
     t = np.linspace(0.0, reference.period if math.isfinite(reference.period) else 10.0, 2001)
     _, velocity, acceleration = reference.samples(t)
     catch_up = settings.catch_up
@@ -192,10 +220,27 @@ def governor_gains(limits: TractionLimits, reference: ReferenceFunction, setting
     )
 
 
-def _bounded_law(t_scale: float, a_g: float, v_n: float, settings: GovernorSettings) -> BoundedKinematicGFTSMC:
-    """The virtual robot's law: turn rate 2/T, speed a_g T/2 (at most v_n), critically damped on a line."""
+def _approach_cap(limits: TractionLimits, v_n: float, settings: GovernorSettings) -> float:
+    """The largest longitudinal correction V [m/s] of the virtual robot's law.
+
+    Far from the reference the speed factor sits at s_min and the virtual robot approaches at up to
+    s_min v_n + V. Where the wheels have a top speed (a DC motor's corner, up to which it gives the
+    full torque limit) that approach may take ``catch_up_share`` of it, as the time-scaled reference
+    may at s_max; V is never below v_n. Without one (an ideal torque source) the design knows no
+    speed to be realisable but the reference's own, v_n.
+    """
+    if not math.isfinite(limits.max_speed):
+        return v_n
+    return max(v_n, settings.catch_up_share * limits.max_speed - settings.min_speed_factor * v_n)
+
+
+def _bounded_law(
+    t_scale: float, a_g: float, v_n: float, cap: float, settings: GovernorSettings
+) -> BoundedKinematicGFTSMC:
+    """The virtual robot's law: turn rate 2/T, speed a_g T/2 (at most ``cap``, :func:`_approach_cap`),
+    critically damped on a line."""
     turn = 2.0 / t_scale
-    speed = min(a_g * t_scale / 2, v_n)
+    speed = min(a_g * t_scale / 2, cap)
     length = speed * t_scale / 2
     lateral = length * turn**2 / (4 * v_n**2)  # critically damped lateral mode on a line at v_n
     if settings.approach_angle is not None:

@@ -14,6 +14,10 @@ from ddmr_mj.core.outer import OuterCommand
 from ddmr_mj.core.params import RobotParams
 from ddmr_mj.core.registry import Registry
 
+# [rad/s] the commanded yaw rate over which the inner laws' scrub compensation ramps in (about a tenth
+# of the slowest turn a shipped run asks for: the paper's circle slowed to the TurtleBot's motor, 0.12 rad/s)
+SCRUB_YAW_RATE = 0.01
+
 
 @kernel
 def bounded_sliding(s: float, alpha: float, beta: float, exponent: float) -> float:
@@ -122,12 +126,16 @@ def _bounded_outer_rows(pose, reference_pose, reference_velocity, gains):
 
 
 @kernel
-def bounded_inner_row(right, left, reference_r, reference_l, acceleration_r, acceleration_l, inertia, coefficient, limit, law, alpha, beta, exponent, eta):  # fmt: skip
+def bounded_inner_row(right, left, reference_r, reference_l, acceleration_r, acceleration_l, inertia, coefficient, scrub, limit, law, alpha, beta, exponent, eta):  # fmt: skip
     """:class:`BoundedWheelSpeedGFTSMC` (``law`` 0) or :class:`BoundedWheelSpeedSMC` (``law`` 1) for one robot."""
     m00, m01, m10, m11 = inertia
     error_r, error_l = reference_r - right, reference_l - left
     inertial_r, inertial_l = kernels.apply_2x2(m00, m01, m10, m11, acceleration_r, acceleration_l)
     coriolis_r, coriolis_l = kernels.coriolis(right, left, coefficient, False)
+    scrub_torque, scrub_speed = scrub
+    if scrub_torque != 0.0:  # the tyres' scrub, against the turn the reference asks for
+        turn = kernels.clip((reference_r - reference_l) / scrub_speed, -1.0, 1.0)
+        inertial_r, inertial_l = inertial_r + scrub_torque * turn, inertial_l - scrub_torque * turn
     ff_r = kernels.clip(inertial_r + coriolis_r, -limit, limit)
     ff_l = kernels.clip(inertial_l + coriolis_l, -limit, limit)
     if law == 0:
@@ -141,14 +149,14 @@ def bounded_inner_row(right, left, reference_r, reference_l, acceleration_r, acc
 
 
 @kernel
-def _bounded_inner_rows(speeds, references, accelerations, inertia, coefficient, limit, laws, gains):
+def _bounded_inner_rows(speeds, references, accelerations, inertia, coefficient, scrub, limit, laws, gains):
     """Each row's bounded inner law ``laws[i]`` (0 GFTSMC, 1 SMC) with its ``gains[i]`` (alpha, beta, exponent, eta)."""
     out = np.empty((len(speeds), 2))
     for i in range(len(speeds)):
         alpha, beta, exponent, eta = gains[i, 0], gains[i, 1], gains[i, 2], gains[i, 3]
         out[i, 0], out[i, 1] = bounded_inner_row(
             speeds[i, 0], speeds[i, 1], references[i, 0], references[i, 1], accelerations[i, 0], accelerations[i, 1],
-            inertia, coefficient, limit, laws[i], alpha, beta, exponent, eta,
+            inertia, coefficient, scrub, limit, laws[i], alpha, beta, exponent, eta,
         )  # fmt: skip
     return out
 
@@ -156,26 +164,41 @@ def _bounded_inner_rows(speeds, references, accelerations, inertia, coefficient,
 class BoundedWheelSpeedGFTSMC:
     """Inner wheel-speed GFTSMC within the torque limit by design.
 
-    tau = tau_ff + lambda M u(e), tau_ff = M dw_ref + C(w), u = alpha e + beta sig(e)^(q/p) [rad/s^2],
+    tau = tau_ff + lambda M u(e), tau_ff = M dw_ref + C(w) + S, u = alpha e + beta sig(e)^(q/p) [rad/s^2],
     lambda in [0, 1] the largest with |tau_i| <= limit (the feedback vector is shortened, its
     direction kept; tau_ff is itself clipped if it ever exceeds the limit). No integral state.
+
+    S is the tyres' scrub (the dry yaw friction M_s of wide tyres, :mod:`ddmr_mj.core.scrub`):
+    +-M_s R / (2 L) on the right and left wheel, in the sense of the turn the wheel-speed reference
+    asks for, ramped in over +-``SCRUB_YAW_RATE`` of it so that it does not switch on a straight
+    line. Without it the feedback alone must hold M_s: on the TurtleBot's 18 mm tyres that is a
+    wheel-speed error of M_s R / (2 L alpha M) = 6 rad/s at alpha = 12.5/s, and the robot does not
+    turn on a circle of 0.12 rad/s. None for point-contact tyres (M_s = 0).
 
     Args:
         params: the robot; limit: motor torque limit [N m]; period: control period [s].
         alpha: [1/s], default 1/(20 period) (50/s at 1 ms: the paper's inner alpha);
         beta: [(rad/s)^(1-q/p)/s]; p, q: odd integers, p > q.
+        scrub_moment: M_s [N m] of the robot's tyres (0: none).
     """
 
     name = "gftsmc"
     law_index = 0  # bounded_inner_row's switch
 
-    def __init__(self, params: RobotParams, limit: float, period: float, *, alpha=None, beta=2.0, p=5, q=3):
+    def __init__(self, params: RobotParams, limit: float, period: float, *, alpha=None, beta=2.0, p=5, q=3, scrub_moment=0.0):  # fmt: skip
         self.params, self.limit = params, _positive("torque limit", limit)
         self.alpha = 1.0 / (20 * period) if alpha is None else _positive("alpha", alpha)
         self.beta, self.exponent = _positive("beta", beta), q / p
         self.eta = self.limit / np.max(np.abs(params.wheel_space_inertia).sum(axis=1))
         self.gains = (float(self.alpha), float(self.beta), float(self.exponent), float(self.eta))
-        self.model_terms = (kernels.matrix_entries(params.wheel_space_inertia), float(params.coriolis_coefficient))
+        if not (math.isfinite(scrub_moment) and scrub_moment >= 0):
+            raise DdmrError(f"scrub moment must be a finite number of N m >= 0, got {scrub_moment!r}")
+        radius, half_track = params.wheel_radius, params.half_track
+        # (the torque on each wheel [N m], the wheel-speed difference [rad/s] of SCRUB_YAW_RATE)
+        scrub = (scrub_moment * radius / (2 * half_track), 2 * half_track * SCRUB_YAW_RATE / radius)
+        self.model_terms = (
+            kernels.matrix_entries(params.wheel_space_inertia), float(params.coriolis_coefficient), scrub
+        )  # fmt: skip
 
     def __call__(self, wheel_speeds, reference_speeds, reference_accelerations):
         return bounded_inner_torque([self], wheel_speeds, reference_speeds, reference_accelerations)

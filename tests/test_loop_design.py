@@ -1,0 +1,141 @@
+"""The feasible cascade made for the loop it runs in: its gains at a slow loop, its scrub
+compensation, and its approach where the wheels have a top speed."""
+
+import math
+
+import numpy as np
+import pytest
+
+import ddmr_mj as dd
+from ddmr_mj.core.config import ExperimentConfig
+from ddmr_mj.core.errors import DdmrError
+from ddmr_mj.core.feasible import (
+    BoundedLawSettings,
+    BoundedWheelSpeedGFTSMC,
+    FeasibleCascade,
+    GovernorSettings,
+    ReferenceFunction,
+    TractionLimits,
+    bounded_inner_torque,
+    governor_gains,
+)
+from ddmr_mj.core.metrics import convergence_time
+from ddmr_mj.core.references import REFERENCES, ReferenceConfig
+from ddmr_mj.core.schema import with_overrides
+from ddmr_mj.studies.circle import run_circle
+
+PARAMS = dd.paper_table1()
+
+
+def _limits(max_wheel_speed=math.inf):
+    return TractionLimits.from_robot(PARAMS, 0.5, 1.0, 1.0, max_wheel_speed=max_wheel_speed)
+
+
+def _reference(speed=2.0):
+    """The paper's circle at ``speed`` [m/s] (2 rad/s), as the governor takes it."""
+    paper = ReferenceConfig(speed=speed)
+    return ReferenceFunction(
+        dd.sample_reference, "circle", speed=paper.speed, turn_rate=paper.turn_rate, start=paper.start,
+        period=REFERENCES["circle"].period, row=REFERENCES["circle"].row,
+    )  # fmt: skip
+
+
+def test_a_loop_at_the_physics_step_on_time_keeps_the_default_gains():
+    """for_loop(timestep, timestep, 0) is the cascade the ideal loop runs, constant for constant."""
+    limits, reference, step = _limits(), _reference(), 1e-3
+    default = FeasibleCascade(PARAMS, limits, reference, step)
+    at_step = FeasibleCascade(PARAMS, limits, reference, step, bounded=BoundedLawSettings().for_loop(step, step, 0.0))
+    np.testing.assert_array_equal(default.constants, at_step.constants)
+    assert default.inner_laws[0].gains == at_step.inner_laws[0].gains
+
+
+def test_a_slow_late_loop_keeps_the_plants_time_scales_and_what_is_set():
+    """At 50 Hz, 20 ms late, on a 1 ms plant: T_f = max(20 ms, 2 periods), tracking 20 T_f, and the
+    inner alpha 1/(2 (period + delay)) instead of the 2.5/s that 1/(20 period) would give."""
+    loop = BoundedLawSettings().for_loop(1e-3, 0.02, 0.02)
+    assert (loop.filter_time, loop.tracking_time, loop.inner_alpha) == pytest.approx((0.04, 0.8, 12.5))
+    fast = BoundedLawSettings().for_loop(1e-3, 2e-3, 0.0)  # the physics step's 20 ms filter holds
+    assert (fast.filter_time, fast.inner_alpha) == pytest.approx((0.02, 50.0))
+    chosen = BoundedLawSettings(filter_time=0.3, inner_alpha=4.0).for_loop(1e-3, 0.02, 0.02)
+    assert (chosen.filter_time, chosen.tracking_time, chosen.inner_alpha) == pytest.approx((0.3, 6.0, 4.0))
+    cascade = FeasibleCascade(PARAMS, _limits(), _reference(), 0.02, bounded=loop)
+    assert cascade.filter_time == pytest.approx(0.04) and cascade.inner_laws[0].alpha == pytest.approx(12.5)
+
+
+def test_the_scrub_compensation_is_the_tyres_couple_in_the_sense_of_the_turn():
+    """+-M_s R/(2L) on the right and left wheel, signed by the reference's turn, ramped over
+    SCRUB_YAW_RATE of it: nothing on a straight reference; the torques stay within the limit."""
+    from ddmr_mj.core.feasible.laws import SCRUB_YAW_RATE
+
+    R, L, moment = PARAMS.wheel_radius, PARAMS.half_track, 0.3
+    plain = BoundedWheelSpeedGFTSMC(PARAMS, 5.0, 1e-3)
+    scrubbed = BoundedWheelSpeedGFTSMC(PARAMS, 5.0, 1e-3, scrub_moment=moment)
+    turn = 2 * L / R  # wheel-speed difference of a yaw rate of 1 rad/s
+    references = np.array([[10.0, 10.0], [10.0 + turn, 10.0 - turn], [10.0 - turn, 10.0 + turn], [3.0, 3.0]])
+    references[3] += np.array([0.5, -0.5]) * turn * SCRUB_YAW_RATE / 2  # half the ramp
+    speeds = references.copy()  # on their references: no feedback, the feed-forward alone
+    zero = np.zeros((4, 2))
+    extra = bounded_inner_torque([scrubbed], speeds, references, zero) - bounded_inner_torque([plain], speeds, references, zero)  # fmt: skip
+    each = moment * R / (2 * L)
+    np.testing.assert_allclose(extra, [[0, 0], [each, -each], [-each, each], [each / 2, -each / 2]], atol=1e-12)
+    strong = BoundedWheelSpeedGFTSMC(PARAMS, 0.1, 1e-3, scrub_moment=50.0)
+    assert np.max(np.abs(bounded_inner_torque([strong], speeds, references, zero))) <= 0.1 + 1e-12
+    with pytest.raises(DdmrError, match="scrub moment must be a finite number of N m >= 0"):
+        BoundedWheelSpeedGFTSMC(PARAMS, 5.0, 1e-3, scrub_moment=-1.0)
+
+
+def test_the_approach_may_use_the_motors_top_speed_and_only_where_there_is_one():
+    """V = min(a_g T/2, cap): the cap is v_n for an ideal torque source (the design as it was), and
+    for wheels with a top speed the share of it left after s_min v_n, never below v_n."""
+    slow, settings = _reference(speed=0.1), GovernorSettings()
+    ideal = governor_gains(_limits(), slow, settings)
+    assert ideal.law.speed_gain == pytest.approx(slow.max_speed)  # a_g T/2 is far above 0.1 m/s here
+    top = 4.0  # [rad/s] at the wheels: 0.4 m/s
+    motor = governor_gains(_limits(top), slow, settings)
+    v_top, v_n = PARAMS.wheel_radius * top, slow.max_speed
+    expected = settings.catch_up_share * v_top - settings.min_speed_factor * v_n
+    assert motor.law.speed_gain == pytest.approx(expected) and expected > v_n
+    crawling = governor_gains(_limits(0.5), slow, settings)  # a top speed below the reference's: v_n
+    assert crawling.law.speed_gain == pytest.approx(v_n)
+    fast = governor_gains(_limits(), _reference(), settings)  # a_g T/2 binds: the cap changes nothing
+    assert fast.law.speed_gain == pytest.approx(governor_gains(_limits(1e3), _reference(), settings).law.speed_gain)
+
+
+TURTLEBOT_LAB = {
+    "robot.model": "turtlebot3_burger",
+    "robot.wheels": "wheel_right_joint,wheel_left_joint",
+    "robot.wheel_shape": "sphere",
+    "reference.speed": "0.1",
+    "reference.turn_rate": "1",
+    "disturbance.scaling": "inertia",
+    "realism.level": "lab",
+    "duration": "0.2",
+    "inner_laws": "gftsmc",
+    "feasible.laws": "gftsmc",
+    "feasible.duration": "6",
+    "starts": "2,1,0.5236",
+    "start_on_reference": "true",
+}
+
+
+def _on_reference_bar(overrides):
+    """The analytic plant's first time after which the on-reference start stays within 2 cm and
+    0.02 rad of the reference (inf: not by the end), for the TurtleBot's lab loop."""
+    result = run_circle(with_overrides(ExperimentConfig(), TURTLEBOT_LAB | overrides))
+    traces = result.feasible.run(plant="analytic", law="gftsmc").traces
+    return convergence_time(traces.time, traces.error, position_tolerance=0.02, heading_tolerance=0.02)[-1]
+
+
+@pytest.mark.slow
+def test_the_turtlebots_lab_loop_holds_the_reference_with_the_gains_made_for_it():
+    """50 Hz, 20 ms late, EKF and DC motor: with the loop's gains the feasible GFTSMC started on its
+    reference stays within 2 cm and 0.02 rad; with the gains of a loop at the physics step scaled
+    to 20 ms (T_f 0.4 s, tracking 8 s, alpha 2.5/s: the old default) it leaves the bar."""
+    assert _on_reference_bar({}) == 0.0
+    period = 0.02
+    scaled = {
+        "feasible.bounded.filter_time": str(20 * period),
+        "feasible.bounded.tracking_time": str(400 * period),
+        "feasible.bounded.inner_alpha": str(1 / (20 * period)),
+    }
+    assert _on_reference_bar(scaled) == math.inf
