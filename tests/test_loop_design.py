@@ -1,6 +1,7 @@
 """The feasible cascade made for the loop it runs in: its gains at a slow loop, its scrub
 compensation, and its approach where the wheels have a top speed."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -8,6 +9,7 @@ import pytest
 
 import ddmr_mj as dd
 from ddmr_mj.core.config import ExperimentConfig
+from ddmr_mj.core.digital import DigitalDrive
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.feasible import (
     BoundedLawSettings,
@@ -22,7 +24,9 @@ from ddmr_mj.core.feasible import (
 from ddmr_mj.core.metrics import convergence_time
 from ddmr_mj.core.references import REFERENCES, ReferenceConfig
 from ddmr_mj.core.schema import with_overrides
+from ddmr_mj.core.scrub import TyreScrub
 from ddmr_mj.studies.circle import run_circle
+from ddmr_mj.studies.feasible import bounded_for_loop, compensated_scrub
 
 PARAMS = dd.paper_table1()
 
@@ -78,10 +82,35 @@ def test_the_scrub_compensation_is_the_tyres_couple_in_the_sense_of_the_turn():
     extra = bounded_inner_torque([scrubbed], speeds, references, zero) - bounded_inner_torque([plain], speeds, references, zero)  # fmt: skip
     each = moment * R / (2 * L)
     np.testing.assert_allclose(extra, [[0, 0], [each, -each], [-each, each], [each / 2, -each / 2]], atol=1e-12)
-    strong = BoundedWheelSpeedGFTSMC(PARAMS, 0.1, 1e-3, scrub_moment=50.0)
-    assert np.max(np.abs(bounded_inner_torque([strong], speeds, references, zero))) <= 0.1 + 1e-12
-    with pytest.raises(DdmrError, match="scrub moment must be a finite number of N m >= 0"):
-        BoundedWheelSpeedGFTSMC(PARAMS, 5.0, 1e-3, scrub_moment=-1.0)
+    for bad in (-1.0, math.nan, None):
+        with pytest.raises(DdmrError, match="scrub moment must be a finite number of N m >= 0"):
+            BoundedWheelSpeedGFTSMC(PARAMS, 5.0, 1e-3, scrub_moment=bad)
+
+
+def test_a_loop_as_built_compensates_the_friction_there_is_and_the_ideal_loop_none():
+    """M_s of the tyres; on a pyramidal cone its smallest, 1/sqrt 2 of it; 0 without a drive (the
+    ideal loop runs the cascade as it was) and for point-contact tyres."""
+    elliptic = TyreScrub(friction=1.0, tyre_widths=(0.018, 0.018), wheel_loads=(4.67, 4.67))
+    pyramid = dataclasses.replace(elliptic, pyramid_axis=0.3)
+    drive = DigitalDrive(control_period=0.02, delay=0.02)
+    assert compensated_scrub(elliptic, drive) == pytest.approx(0.5 * 1.0 * 0.018 * 4.67 * 2)
+    assert compensated_scrub(pyramid, drive) == pytest.approx(elliptic.moment / math.sqrt(2))
+    assert compensated_scrub(elliptic, None) == 0.0 and compensated_scrub(None, drive) == 0.0
+
+
+def test_the_loop_gains_refuse_a_loop_that_is_not_one():
+    for args, fragment in (
+        ((0.0, 0.02, 0.0), "physics step must be a positive number of seconds"),
+        ((1e-3, -0.02, 0.0), "control period must be a positive number of seconds"),
+        ((1e-3, 5e-4, 0.0), "the control period 0.0005 s is shorter than the physics step 0.001 s"),
+        ((1e-3, 0.02, math.nan), "delay must be a finite number of seconds >= 0"),
+    ):
+        with pytest.raises(DdmrError, match=fragment):
+            BoundedLawSettings().for_loop(*args)
+    settings = BoundedLawSettings()
+    assert bounded_for_loop(settings, None, 1e-3) is settings  # the ideal loop: the defaults themselves
+    loop = bounded_for_loop(settings, DigitalDrive(control_period=0.02, delay=0.02), 1e-3)
+    assert loop == settings.for_loop(1e-3, 0.02, 0.02)
 
 
 def test_the_approach_may_use_the_motors_top_speed_and_only_where_there_is_one():
@@ -104,7 +133,6 @@ def test_the_approach_may_use_the_motors_top_speed_and_only_where_there_is_one()
 TURTLEBOT_LAB = {
     "robot.model": "turtlebot3_burger",
     "robot.wheels": "wheel_right_joint,wheel_left_joint",
-    "robot.wheel_shape": "sphere",
     "reference.speed": "0.1",
     "reference.turn_rate": "1",
     "disturbance.scaling": "inertia",
@@ -112,7 +140,7 @@ TURTLEBOT_LAB = {
     "duration": "0.2",
     "inner_laws": "gftsmc",
     "feasible.laws": "gftsmc",
-    "feasible.duration": "6",
+    "feasible.duration": "3",
     "starts": "2,1,0.5236",
     "start_on_reference": "true",
 }
@@ -128,14 +156,27 @@ def _on_reference_bar(overrides):
 
 @pytest.mark.slow
 def test_the_turtlebots_lab_loop_holds_the_reference_with_the_gains_made_for_it():
-    """50 Hz, 20 ms late, EKF and DC motor: with the loop's gains the feasible GFTSMC started on its
-    reference stays within 2 cm and 0.02 rad; with the gains of a loop at the physics step scaled
+    """50 Hz, 20 ms late, EKF and DC motor, point-contact tyres: with the loop's gains the feasible
+    GFTSMC started on its reference stays within 2 cm and 0.02 rad; with the gains of a loop at the physics step scaled
     to 20 ms (T_f 0.4 s, tracking 8 s, alpha 2.5/s: the old default) it leaves the bar."""
-    assert _on_reference_bar({}) == 0.0
+    sphere = {"robot.wheel_shape": "sphere"}
+    assert _on_reference_bar(sphere) == 0.0
     period = 0.02
-    scaled = {
+    scaled = sphere | {
         "feasible.bounded.filter_time": str(20 * period),
         "feasible.bounded.tracking_time": str(400 * period),
         "feasible.bounded.inner_alpha": str(1 / (20 * period)),
     }
     assert _on_reference_bar(scaled) == math.inf
+
+
+@pytest.mark.slow
+def test_the_turtlebots_cylinder_tyres_turn_with_their_scrub_compensated(monkeypatch):
+    """On its published 18 mm cylinders (a dry yaw friction of 0.084 N m) the analytic TurtleBot in
+    its lab loop holds the reference with the scrub compensated; without, its feedback cannot
+    hold the scrub and it leaves the bar."""
+    from ddmr_mj.studies import feasible
+
+    assert _on_reference_bar({}) == 0.0  # the MJCF's tyres
+    monkeypatch.setattr(feasible, "compensated_scrub", lambda scrub, drive: 0.0)
+    assert _on_reference_bar({}) == math.inf

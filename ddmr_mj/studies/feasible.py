@@ -74,12 +74,14 @@ def bounded_for_loop(bounded: BoundedLawSettings, drive, timestep: float) -> Bou
     return bounded.for_loop(timestep, control_period(drive, timestep), drive.delay)
 
 
-def compensated_scrub(scrub) -> float:
-    """The scrub moment M_s [N m] the feasible cascades compensate (:class:`BoundedWheelSpeedGFTSMC`) for
-    the tyres ``scrub`` (a :class:`~ddmr_mj.core.scrub.TyreScrub`; none for point-contact tyres: 0): on a
-    pyramidal cone, where the limit turns with the heading, its smallest, 1/sqrt 2 of it, so that the
-    compensation never exceeds the friction there is."""
-    if scrub is None:
+def compensated_scrub(scrub, drive) -> float:
+    """The scrub moment M_s [N m] a loop as built (``drive``) compensates in the feasible cascades'
+    inner laws (:class:`~ddmr_mj.core.feasible.laws.BoundedWheelSpeedGFTSMC`) for the tyres
+    ``scrub`` (a :class:`~ddmr_mj.core.scrub.TyreScrub`; none for point-contact tyres): on a
+    pyramidal cone, where the limit turns with the heading, its smallest, 1/sqrt 2 of it, so that
+    the compensation never exceeds the friction there is. 0 for the ideal loop (no drive), which
+    runs the cascade as it was, and for point-contact tyres."""
+    if scrub is None or drive is None:
         return 0.0
     return scrub.moment / math.sqrt(2) if scrub.pyramidal else scrub.moment
 
@@ -129,7 +131,7 @@ def run_feasible(
         )  # fmt: skip
         settings = (config.feasible.governor, bounded_for_loop(config.feasible.bounded, drive, timestep))
         cascade, order = stacked_feasible(
-            laws, robot.params, limits, function, period, len(initial), *settings, compensated_scrub(scrub)
+            laws, robot.params, limits, function, period, len(initial), *settings, compensated_scrub(scrub, drive)
         )
         traces = simulate(
             plant, cascade, reference, np.tile(initial, (len(laws), 1)), gaussian + rho,

@@ -182,7 +182,7 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
                 return make_controller(run.law, told, period, config.feasible.settings_of(run.law))
             feasible = config.feasible
             bounded = bounded_for_loop(feasible.bounded, drive, timestep)
-            scrub_moment = compensated_scrub(scrub)
+            scrub_moment = compensated_scrub(scrub, drive)
             return FEASIBLE_LAWS[run.law](
                 controller, limits, function, period, feasible.governor, bounded, scrub_moment
             )

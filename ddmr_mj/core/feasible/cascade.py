@@ -256,7 +256,8 @@ def stacked_feasible(
     """The feasible cascades ``laws`` as one batch of ``rows`` robots each: (the cascade, the law of each
     block of ``rows`` in order). The bounded inner laws come first and share one governor (their
     cascades differ only after it; ``governor``: its :class:`GovernorSettings`; ``bounded``: the bounded
-    laws' :class:`BoundedLawSettings`), the others follow, one cascade each."""
+    laws' :class:`BoundedLawSettings`; ``scrub_moment``: the tyres' scrub [N m] they compensate), the
+    others follow, one cascade each."""
     shared = [law for law in laws if law in BOUNDED_INNER_LAWS]
     others = [law for law in laws if law not in BOUNDED_INNER_LAWS]
     cascades = [

@@ -117,11 +117,15 @@ class BoundedLawSettings:
     outer_beta: float = setting(1.0, "beta of the bounded outer law's sliding function g [-]")
     outer_p: int = setting(5, "p of g (odd, > q)")
     outer_q: int = setting(3, "q of g (odd); the exponent is q/p")
-    inner_alpha: float | None = setting(None, "alpha of the bounded inner GFTSMC [1/s]; none: 1/(20 period)")
+    inner_alpha: float | None = setting(
+        None, "alpha of the bounded inner GFTSMC [1/s]; none: 1/(20 period), or a loop as built's own"
+    )
     inner_beta: float = setting(2.0, "beta of the bounded inner GFTSMC")
     inner_p: int = setting(5, "p of the bounded inner GFTSMC (odd, > q)")
     inner_q: int = setting(3, "q of the bounded inner GFTSMC (odd)")
-    filter_time: float | None = setting(None, "T_f of the outer correction's filter [s]; none: 20 periods")
+    filter_time: float | None = setting(
+        None, "T_f of the outer correction's filter [s]; none: 20 periods, or a loop as built's own"
+    )
     tracking_time: float | None = setting(None, "time scale of the outer correction [s]; none: 20 filter times")
 
     def __post_init__(self):
@@ -149,6 +153,13 @@ class BoundedLawSettings:
         hold, half a period of the encoders' count difference, and the delay): alpha lag <= 1/2,
         a third of the delayed loop's stability limit pi/2. At the physics step without a delay these
         are the defaults themselves."""
+        for name, value in (("physics step", timestep), ("control period", period)):
+            if not (isinstance(value, (int, float)) and 0 < value < math.inf):
+                raise DdmrError(f"the bounded laws' {name} must be a positive number of seconds, got {value!r}")
+        if period < timestep:
+            raise DdmrError(f"the control period {period:g} s is shorter than the physics step {timestep:g} s")
+        if not (isinstance(delay, (int, float)) and 0 <= delay < math.inf):
+            raise DdmrError(f"the bounded laws' delay must be a finite number of seconds >= 0, got {delay!r}")
         filter_time = max(20 * timestep, 2 * period) if self.filter_time is None else self.filter_time
         alpha = min(1.0 / (20 * timestep), 1.0 / (2 * (period + delay)))
         return dataclasses.replace(
@@ -227,7 +238,9 @@ def _approach_cap(limits: TractionLimits, v_n: float, settings: GovernorSettings
     s_min v_n + V. Where the wheels have a top speed (a DC motor's corner, up to which it gives the
     full torque limit) that approach may take ``catch_up_share`` of it, as the time-scaled reference
     may at s_max; V is never below v_n. Without one (an ideal torque source) the design knows no
-    speed to be realisable but the reference's own, v_n.
+    speed to be realisable but the reference's own, v_n. The cap is on the chassis's speed, not
+    on the wheels': a turn at the law's W on top of it may ask the outer wheel for more than its
+    top speed, as it may at v_n.
     """
     if not math.isfinite(limits.max_speed):
         return v_n

@@ -172,8 +172,9 @@ class BoundedWheelSpeedGFTSMC:
     +-M_s R / (2 L) on the right and left wheel, in the sense of the turn the wheel-speed reference
     asks for, ramped in over +-``SCRUB_YAW_RATE`` of it so that it does not switch on a straight
     line. Without it the feedback alone must hold M_s: on the TurtleBot's 18 mm tyres that is a
-    wheel-speed error of M_s R / (2 L alpha M) = 6 rad/s at alpha = 12.5/s, and the robot does not
-    turn on a circle of 0.12 rad/s. None for point-contact tyres (M_s = 0).
+    wheel-speed error of M_s R / (2 L alpha (M_11 - M_12)) = 3.4 rad/s on each wheel (7 between
+    them) at alpha = 12.5/s, and the robot does not turn on a circle of 0.12 rad/s. None for
+    point-contact tyres (M_s = 0).
 
     Args:
         params: the robot; limit: motor torque limit [N m]; period: control period [s].
@@ -191,7 +192,7 @@ class BoundedWheelSpeedGFTSMC:
         self.beta, self.exponent = _positive("beta", beta), q / p
         self.eta = self.limit / np.max(np.abs(params.wheel_space_inertia).sum(axis=1))
         self.gains = (float(self.alpha), float(self.beta), float(self.exponent), float(self.eta))
-        if not (math.isfinite(scrub_moment) and scrub_moment >= 0):
+        if not (isinstance(scrub_moment, (int, float)) and math.isfinite(scrub_moment) and scrub_moment >= 0):
             raise DdmrError(f"scrub moment must be a finite number of N m >= 0, got {scrub_moment!r}")
         radius, half_track = params.wheel_radius, params.half_track
         # (the torque on each wheel [N m], the wheel-speed difference [rad/s] of SCRUB_YAW_RATE)
