@@ -99,6 +99,7 @@ def test_report_writes_tables_figures_and_json(short_result, tmp_path):
     assert json.loads((tmp_path / "report.json").read_text())["config"]["duration"] == SHORT.duration
     # an ideal run's report.json is as before --realism: no realism section, no as-built one
     assert "realism" not in payload["config"] and "as_built" not in payload and "realism" in to_dict(SHORT)
+    assert "loop_gains" not in payload["feasible"]  # nor the gains a loop as built makes for itself
     text = (tmp_path / "report.md").read_text()
     for expected in (
         "Table 2",
@@ -301,6 +302,10 @@ def test_an_as_built_run_takes_each_rows_drift_apart():
             assert slip < 0.05 * sensors, row
     text = "\n".join(as_built_lines(payload))
     assert "Drift on the two plants, taken apart" in text and "left unexplained" in text
+    # the gains made for its 100 Hz, 10 ms loop on the 1 ms plant (BoundedLawSettings.for_loop)
+    gains = payload["feasible"]["loop_gains"]
+    assert gains == pytest.approx({"filter_time_s": 0.02, "tracking_time_s": 0.4, "inner_alpha_per_s": 25.0, "scrub_compensated_Nm": 0.0})  # fmt: skip
+    assert "the inner GFTSMC's alpha 25/s; no scrub to compensate" in text
     exact = with_overrides(config, {"realism.encoder_ticks": "100000000", "realism.gyro_noise_scale": "0"})
     rows = report_payload(run_circle(exact))["feasible"]["rows"]
     analytic = {tuple(row["start"]): row for row in rows if row["plant"] == "analytic"}

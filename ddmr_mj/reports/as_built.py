@@ -42,12 +42,30 @@ def _loop_words(loop: dict) -> str:
     return words
 
 
+def _gains_words(gains: dict) -> str:
+    alpha = gains["inner_alpha_per_s"]
+    scrub = gains["scrub_compensated_Nm"]
+    return (
+        "The feasible cascades' gains are made for this loop (`docs/feasible-cascade.md`, section 4): the "
+        f"correction's filter {number(gains['filter_time_s'])} s, its tracking time {number(gains['tracking_time_s'])} s, "
+        f"the inner GFTSMC's alpha {'its default' if alpha is None else number(alpha) + '/s'}; "
+        + (
+            f"the tyres' scrub compensated, {number(scrub)} N m."
+            if scrub
+            else "no scrub to compensate (point-contact tyres)."
+        )
+    )
+
+
 def as_built_lines(payload: dict) -> list[str]:
     """The section's lines (none for an ideal run)."""
     loop = payload.get("as_built")
     if loop is None:
         return []
     lines = ["## As built: the loop a robot runs", "", _loop_words(loop), ""]
+    gains = (payload.get("feasible") or {}).get("loop_gains")
+    if gains is not None:
+        lines += [_gains_words(gains), ""]
     if loop["sources"]:
         lines += [f"Numbers from `{loop['profile']}`:", ""] + [f"- {line}" for line in loop["sources"]] + [""]
     rows = (payload.get("feasible") or {}).get("rows", [])

@@ -55,6 +55,8 @@ def report_payload(result: CircleResult) -> dict:
             "duration_s": result.config.feasible.duration,
             "rows": feasible_rows(result.config, result.feasible, result.start_rows),
         }
+        if result.drive is not None:  # a loop as built: the gains made for it (an ideal report.json is as it was)
+            feasible["loop_gains"] = result.feasible.loop_gains
     config = to_dict(result.config)
     if result.config.realism == RealismConfig():  # an ideal run's report.json is as it was before --realism
         config.pop("realism")

@@ -58,6 +58,20 @@ class FeasibleResult:
     disturbance: DisturbanceConfig  # as run: the configured one sized for this robot
     disturbance_factor: float  # its factor on the configured N m
     drive: object = None  # the loop as built (ddmr_mj.core.digital.DigitalDrive); none: ideal
+    bounded: BoundedLawSettings | None = None  # the bounded laws' settings as run (a loop as built: its own)
+    scrub_moment: float = 0.0  # [N m] the tyres' scrub the bounded inner laws compensated
+
+    @property
+    def loop_gains(self) -> dict:
+        """The feasible cascades' gains made for the loop (for the report): T_f [s], tracking time
+        [s], inner alpha [1/s] (none: the law's default for the period) and the scrub [N m]."""
+        bounded = self.bounded or BoundedLawSettings()
+        return {
+            "filter_time_s": bounded.filter_time,
+            "tracking_time_s": bounded.tracking_time,
+            "inner_alpha_per_s": bounded.inner_alpha,
+            "scrub_compensated_Nm": self.scrub_moment,
+        }
 
     def run(self, *, plant: str, law: str) -> FeasibleRun:
         for run in self.runs:
@@ -120,6 +134,7 @@ def run_feasible(
     # The extended analytic model: the tyres' scrub where they are cylinders, castor drag where it has friction.
     _, scrub, castors = extended_terms(robot)
     laws = config.feasible.laws
+    bounded, scrub_moment = bounded_for_loop(config.feasible.bounded, drive, timestep), compensated_scrub(scrub, drive)
     runs = []
     for plant_name in plants if laws else ():  # the feasible cascades, stacked
         # Every law on one plant as one batch (each law on its own rows): one plant step a sample for all.
@@ -129,9 +144,8 @@ def run_feasible(
             plant_name, robot, batch, coriolis=config.analytic_coriolis, contact_terms=(scrub, castors),
             motor=drive.motor if drive else None,
         )  # fmt: skip
-        settings = (config.feasible.governor, bounded_for_loop(config.feasible.bounded, drive, timestep))
         cascade, order = stacked_feasible(
-            laws, robot.params, limits, function, period, len(initial), *settings, compensated_scrub(scrub, drive)
+            laws, robot.params, limits, function, period, len(initial), config.feasible.governor, bounded, scrub_moment
         )
         traces = simulate(
             plant, cascade, reference, np.tile(initial, (len(laws), 1)), gaussian + rho,
@@ -147,8 +161,9 @@ def run_feasible(
     runs.sort(key=lambda run: (names.index(run.law), plants.index(run.plant)))  # the report's order: law, then plant
     factor = float(getattr(function, "speed_factor", 1.0))
     return FeasibleResult(
-        limits, factor, reference_demand(limits, full), reference, initial, runs, disturbance, disturbance_factor, drive
-    )
+        limits, factor, reference_demand(limits, full), reference, initial, runs, disturbance, disturbance_factor,
+        drive, bounded, scrub_moment,
+    )  # fmt: skip
 
 
 def _controller_runs(spec, config, robot, limits, reference, starts, disturbance, contact_terms, plants, snapshot_every, progress, drive=None):  # fmt: skip
