@@ -43,12 +43,11 @@ def _loop_words(loop: dict) -> str:
 
 
 def _gains_words(gains: dict) -> str:
-    alpha = gains["inner_alpha_per_s"]
     scrub = gains["scrub_compensated_Nm"]
     return (
         "The feasible cascades' gains are made for this loop (`docs/feasible-cascade.md`, section 4): the "
         f"correction's filter {number(gains['filter_time_s'])} s, its tracking time {number(gains['tracking_time_s'])} s, "
-        f"the inner GFTSMC's alpha {'its default' if alpha is None else number(alpha) + '/s'}; "
+        f"the inner GFTSMC's alpha {number(gains['inner_alpha_per_s'])}/s; "
         + (
             f"the tyres' scrub compensated, {number(scrub)} N m."
             if scrub

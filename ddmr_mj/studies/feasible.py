@@ -63,9 +63,9 @@ class FeasibleResult:
 
     @property
     def loop_gains(self) -> dict:
-        """The feasible cascades' gains made for the loop (for the report): T_f [s], tracking time
-        [s], inner alpha [1/s] (none: the law's default for the period) and the scrub [N m]."""
-        bounded = self.bounded or BoundedLawSettings()
+        """The feasible cascades' gains made for the loop (for the report of a run as built): T_f [s],
+        tracking time [s], inner alpha [1/s] and the scrub compensated [N m]."""
+        bounded = self.bounded
         return {
             "filter_time_s": bounded.filter_time,
             "tracking_time_s": bounded.tracking_time,
