@@ -151,7 +151,7 @@ class BoundedLawSettings:
         update at the control period to stay monotone), the tracking time 20 T_f as before, and the
         inner alpha = min(1/(20 timestep), 1/(2 lag)) with lag = period + delay (half a period of
         hold, half a period of the encoders' count difference, and the delay): alpha lag <= 1/2,
-        a third of the delayed loop's stability limit pi/2. At the physics step without a delay these
+        about a third of the delayed loop's stability limit pi/2. At the physics step without a delay these
         are the defaults themselves."""
         for name, value in (("physics step", timestep), ("control period", period)):
             if not (isinstance(value, (int, float)) and 0 < value < math.inf):
