@@ -155,19 +155,27 @@ def test_both_plants_encoders_and_gyro_read_the_motion(robot):
 
 
 def test_a_voltage_drive_gives_the_commanded_torque_at_the_true_speed(robot):
-    """With the truth sensed and no delay, the volts the loop sends give the limited command exactly
-    (its back-EMF compensated at the speed the motor turns at), within the supply."""
+    """With the truth sensed and no delay, the volts the loop sends give, within the supply: with
+    the back-EMF compensated at the measured speed, the limited command exactly; at the controller's
+    wheel-speed reference (the default), the command plus the motor's damping times the wheel's
+    speed error, within the limit."""
     motor = load_as_built(resolve_model("ddmr")).motor
-    plant = AnalyticPlant(robot.params, timestep=robot.timestep, motor=motor)
     reference = sample_reference("circle", duration=1.0, timestep=robot.timestep)
     cascade = Cascade.from_names(robot.params, outer="paper", inner="gftsmc", period=robot.timestep)
-    traces = simulate(plant, cascade, reference, [(0.2, -0.1, 0.0)], torque_limit=0.5, drive=DigitalDrive(motor=motor))
-    limited = np.clip(traces.torque_command, -0.5, 0.5)
-    least, most = motor.envelope(traces.wheel_speeds)
-    inside = (limited >= least) & (limited <= most)
-    assert inside.mean() > 0.9
-    np.testing.assert_allclose(traces.torque[inside], limited[inside], atol=1e-9)
-    assert np.all(traces.torque <= most + 1e-9) and np.all(traces.torque >= least - 1e-9)
+    for back_emf in ("measured", "reference"):
+        plant = AnalyticPlant(robot.params, timestep=robot.timestep, motor=motor)
+        drive = DigitalDrive(motor=motor, back_emf=back_emf)
+        traces = simulate(plant, cascade, reference, [(0.2, -0.1, 0.0)], torque_limit=0.5, drive=drive)
+        asked = np.clip(traces.torque_command, -0.5, 0.5)
+        if back_emf == "reference":
+            pull = motor.back_emf_damping * (traces.wheel_reference - traces.wheel_speeds)
+            assert np.abs(pull).max() > 1e-3  # the wheels are off their references at times
+            asked = np.clip(asked + pull, -0.5, 0.5)
+        least, most = motor.envelope(traces.wheel_speeds)
+        inside = (asked >= least) & (asked <= most)
+        assert inside.mean() > 0.9
+        np.testing.assert_allclose(traces.torque[inside], asked[inside], atol=1e-9)
+        assert np.all(traces.torque <= most + 1e-9) and np.all(traces.torque >= least - 1e-9)
 
 
 def test_sensing_runs_on_the_estimate_and_records_the_truth(robot):

@@ -157,26 +157,25 @@ def _on_reference_bar(overrides):
 @pytest.mark.slow
 def test_the_turtlebots_lab_loop_holds_the_reference_with_the_gains_made_for_it():
     """50 Hz, 20 ms late, EKF and DC motor, point-contact tyres: with the loop's gains the feasible
-    GFTSMC started on its reference stays within 2 cm and 0.02 rad; with the gains of a loop at the physics step scaled
-    to 20 ms (T_f 0.4 s, tracking 8 s, alpha 2.5/s: the old default) it leaves the bar."""
+    GFTSMC started on its reference stays within 2 cm and 0.02 rad, its motor's back-EMF
+    compensated at the wheel-speed reference or at the measured speed. (Before the correction was
+    capped at the wheels' top speed, the gains of a loop at the physics step scaled to 20 ms, T_f
+    0.4 s, tracking 8 s, alpha 2.5/s, set its heading oscillating at about 2 Hz: docs/as-built.md.)"""
     sphere = {"robot.wheel_shape": "sphere"}
     assert _on_reference_bar(sphere) == 0.0
-    period = 0.02
-    scaled = sphere | {
-        "feasible.bounded.filter_time": str(20 * period),
-        "feasible.bounded.tracking_time": str(400 * period),
-        "feasible.bounded.inner_alpha": str(1 / (20 * period)),
-    }
-    assert _on_reference_bar(scaled) == math.inf
+    assert _on_reference_bar(sphere | {"realism.back_emf": "measured"}) == 0.0
 
 
 @pytest.mark.slow
 def test_the_turtlebots_cylinder_tyres_turn_with_their_scrub_compensated(monkeypatch):
     """On its published 18 mm cylinders (a dry yaw friction of 0.084 N m) the analytic TurtleBot in
-    its lab loop holds the reference with the scrub compensated; without, its feedback cannot
-    hold the scrub and it leaves the bar."""
+    its lab loop holds the reference with the scrub compensated. Without, and with the back-EMF
+    compensated at the measured speed, its feedback cannot hold the scrub and it leaves the bar;
+    compensated at the wheel-speed reference, the motor's damping b_m (0.23 N m s/rad) holds the
+    scrub's 0.017 N m a wheel at a wheel-speed error of 0.08 rad/s, and it holds the bar."""
     from ddmr_mj.studies import feasible
 
     assert _on_reference_bar({}) == 0.0  # the MJCF's tyres
     monkeypatch.setattr(feasible, "compensated_scrub", lambda scrub, drive: 0.0)
-    assert _on_reference_bar({}) == math.inf
+    assert _on_reference_bar({"realism.back_emf": "measured"}) == math.inf
+    assert _on_reference_bar({}) == 0.0

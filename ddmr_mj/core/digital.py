@@ -13,8 +13,9 @@ changes that, the same way on every plant:
 * **sensors and estimate**: the controller sees an estimate (:mod:`ddmr_mj.core.estimation`) of
   its encoders, gyro and external pose (:mod:`ddmr_mj.core.sensing`), never the truth;
 * **motor**: where the wheels take volts (a DC motor, :class:`~ddmr_mj.core.motor.DCMotor`), the
-  torque command, limited, becomes the voltage that gives it at the measured wheel speed
-  (back-EMF compensated, within the supply).
+  torque command, limited, becomes a voltage within the supply, its back-EMF compensated at the
+  controller's wheel-speed reference where it gives one, else at the measured wheel speed
+  (:meth:`DigitalLoop.plant_input`).
 
 The traces record the truth: the pose, the wheel speeds, the torque the wheels get and the posture
 error (12) of the true pose against the reference; the estimate beside them.
@@ -38,6 +39,9 @@ from ddmr_mj.core.params import apply_2x2
 from ddmr_mj.core.sensing import Sensors, SensorSpec, child
 
 TRUTH = "truth"  # the estimator that is none: the controller sees the true state, sampled
+# Where a DC motor's voltage compensates its back-EMF: at the wheel-speed reference the controller
+# gives (at the measured speed where it gives none), or always at the measured speed.
+BACK_EMF = ("reference", "measured")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,6 +58,8 @@ class DigitalDrive:
         seed: the sensors' seed (one run's numbers; the same for both plants).
         predict: the controller acts on its pose predicted to when its output lands (``delay``
             later, along the arc of the measured wheel speeds) and on the reference of that moment.
+        back_emf: where the motor's voltage compensates its back-EMF (:data:`BACK_EMF`,
+            :meth:`DigitalLoop.plant_input`).
     """
 
     control_period: float | None = None
@@ -63,6 +69,7 @@ class DigitalDrive:
     motor: DCMotor | None = None
     seed: int = 0
     predict: bool = False
+    back_emf: str = "reference"
 
     def __post_init__(self):
         period = self.control_period
@@ -78,6 +85,8 @@ class DigitalDrive:
             raise DdmrError(
                 "--predict carries the estimate over the loop's delay, and this loop has none: give --delay"
             )
+        if self.back_emf not in BACK_EMF:
+            raise DdmrError(f"unknown back-EMF compensation {self.back_emf!r}; choose one of {', '.join(BACK_EMF)}")
         if self.motor is not None and not isinstance(self.motor, DCMotor):
             raise DdmrError(f"motor takes a DCMotor, got {self.motor!r}")
         spec = self.sensors
@@ -201,9 +210,25 @@ class DigitalLoop:
         if self.pose_every is not None and k % self.pose_every == 0:
             self._poses.append((k + self.latency_steps, self.sensors.external_pose(time, true_pose)))
 
-    def plant_input(self, torque: np.ndarray, speeds: np.ndarray) -> np.ndarray:
-        """What the plant takes for the limited ``torque`` [N m]: it, or the motor's volts at ``speeds`` [rad/s]."""
-        return torque if self.drive.motor is None else self.drive.motor.voltage_for(torque, speeds)
+    def plant_input(self, torque, speeds, wheel_reference=None, limit: float = math.inf) -> np.ndarray:
+        """What the plant takes for the limited ``torque`` [N m] (B, 2): it, or the motor's volts.
+
+        The volts give ``torque`` at the measured ``speeds`` [rad/s] (back-EMF compensated). With
+        ``back_emf`` "reference" and a controller's ``wheel_reference`` [rad/s] (a row of NaN: none),
+        they compensate the back-EMF at the reference instead, within ``limit`` [N m] at the
+        measured speed: torque + b_m (w_ref - w_meas), clipped. A wheel at its reference then gets
+        the torque asked for, and off it the motor's own damping b_m pulls it back without the
+        loop's delay; compensated at a measurement a period or more old, the damping acts on that
+        measurement's error instead (on the TurtleBot, 0.23 N m s/rad against a 0.116 N m limit).
+        """
+        motor = self.drive.motor
+        if motor is None:
+            return torque
+        if self.drive.back_emf == "reference" and wheel_reference is not None:
+            pull = motor.back_emf_damping * (np.asarray(wheel_reference, dtype=float) - speeds)
+            given = np.isfinite(pull).all(axis=1, keepdims=True)
+            torque = np.where(given, np.clip(torque + np.where(given, pull, 0.0), -limit, limit), torque)
+        return motor.voltage_for(torque, speeds)
 
     def wheel_torque(self, plant_input: np.ndarray, true_speeds: np.ndarray) -> np.ndarray:
         """The torque the wheels get [N m] (a motor's at the true speeds)."""
@@ -251,7 +276,8 @@ def run_digital_loop(plant, cascade, reference, starts, disturbance, torque_limi
             )
             step = control_step(cascade(obs), obs)
             limited = np.clip(step.torque, -torque_limit, torque_limit)
-            pending.append((k + loop.delay_steps, loop.plant_input(limited, obs.wheel_speeds), step, step.torque))
+            volts = loop.plant_input(limited, obs.wheel_speeds, step.wheel_reference, torque_limit)
+            pending.append((k + loop.delay_steps, volts, step, step.torque))
         while pending and pending[0][0] <= k:
             held = pending.popleft()[1:]
         plant_input, step, torque_command = held

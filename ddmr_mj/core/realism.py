@@ -9,8 +9,8 @@
 * ``lab``: ``as-built`` plus a motion-capture pose (:data:`LAB_POSE`) fused by an EKF.
 
 Every item has its own flag, which overrides the level's value (``--control-rate``, ``--delay``,
-``--estimator``, ``--encoder-ticks``, ``--gyro-noise-scale``, ``--drive``, the external pose's
-rate, noise and latency). ``--predict`` adds what no level has: a predictor for the delay. Pure
+``--estimator``, ``--encoder-ticks``, ``--gyro-noise-scale``, ``--drive``, ``--back-emf``, the
+external pose's rate, noise and latency). ``--predict`` adds what no level has: a predictor for the delay. Pure
 Python: the profile is read by the caller and handed in.
 """
 
@@ -19,7 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from ddmr_mj.core.digital import TRUTH, DigitalDrive
+from ddmr_mj.core.digital import BACK_EMF, TRUTH, DigitalDrive
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.estimation import ESTIMATORS
 from ddmr_mj.core.schema import setting
@@ -71,6 +71,11 @@ class RealismConfig:
         flag="--drive",
     )  # fmt: skip
     supply_voltage: float | None = setting(None, "the DC motor's supply [V]; none: the profile's")
+    back_emf: str | None = setting(
+        None, "where the DC motor's voltage compensates its back-EMF: reference (the controller's wheel-speed"
+        " reference, the measured speed where it gives none) or measured; none: reference",
+        flag="--back-emf",
+    )  # fmt: skip
     pose_rate: float | None = setting(None, "the external pose's rate [Hz]; none: 50 (lab), no external pose (else)")
     pose_sigma: float | None = setting(None, "its noise on x and y [m]; none: 0.005 (lab)")
     pose_heading_sigma: float | None = setting(None, "its noise on the heading [rad]; none: 0.02 (lab, ours)")
@@ -88,6 +93,8 @@ class RealismConfig:
             raise DdmrError(f"unknown estimator {self.estimator!r}; choose one of {', '.join((TRUTH, *ESTIMATORS))}")
         if self.drive is not None and self.drive not in DRIVES:
             raise DdmrError(f"unknown drive {self.drive!r}; choose one of {', '.join(DRIVES)}")
+        if self.back_emf is not None and self.back_emf not in BACK_EMF:
+            raise DdmrError(f"unknown back-EMF compensation {self.back_emf!r}; choose one of {', '.join(BACK_EMF)}")
         for name in ("control_rate", "supply_voltage", "pose_rate"):
             value = getattr(self, name)
             if value is not None and not (0 < value < math.inf):
@@ -141,13 +148,15 @@ def drive_of(config: RealismConfig, profile=None, seed: int = 0) -> DigitalDrive
     estimator = config.estimator or _ESTIMATOR_OF[level]
     drive = DigitalDrive(
         control_period=None if rate is None else 1.0 / rate, delay=float(delay), sensors=sensors,
-        estimator=estimator, motor=motor, seed=seed, predict=config.predict,
+        estimator=estimator, motor=motor, seed=seed, predict=config.predict, back_emf=config.back_emf or "reference",
     )  # fmt: skip
     return None if drive.ideal else drive
 
 
 def _refuse_unused(config: RealismConfig, estimator: str) -> None:
     """A flag whose item the loop would not use is a one-line error, never silently dropped."""
+    if config.back_emf is not None and not config.wants_motor:
+        raise DdmrError("--back-emf is where a DC motor's voltage compensates its back-EMF: it takes --drive dcmotor")
     if config.level == "ideal" and config.gyro_noise_scale != 1.0:
         raise DdmrError("--gyro-noise-scale scales the profile's gyro: it takes --realism as-built or lab")
     given_pose = [name for name in LAB_POSE if getattr(config, name) is not None]

@@ -245,8 +245,10 @@ def run_identity(config: SweepConfig) -> dict:
     table["feasible"].pop("controller_settings")  # ... and its settings (plan_runs), not the others' runs
     if config.realism == type(config.realism)():  # an ideal run keeps the id it had before --realism
         table.pop("realism")
-    elif not config.realism.predict:  # ... and a run as built the id it had before --predict
-        table["realism"].pop("predict")
+    else:  # ... and a run as built the id it had before --predict and --back-emf
+        for name in ("predict", "back_emf"):
+            if getattr(config.realism, name) == getattr(type(config.realism)(), name):
+                table["realism"].pop(name)
     return table
 
 

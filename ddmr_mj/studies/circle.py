@@ -131,11 +131,12 @@ def run_circle(
     grip, friction = grip_torque(robot), tyre_friction(robot)
     feasible = None
     if config.feasible.names:
-        speed = drive.motor.operating_corner(limits["motor"])[1] if drive and drive.motor else np.inf
+        motor = drive.motor if drive else None
+        speed = motor.operating_corner(limits["motor"])[1] if motor else np.inf
         feasible = run_feasible(
             config,
             robots["motor"],
-            traction_limits(robot, limits["motor"], grip, friction, speed),
+            traction_limits(robot, limits["motor"], grip, friction, speed, motor.no_load_speed if motor else np.inf),
             lambda samples: experiment_starts(config, samples),
             progress=progress,
             snapshot_every=snapshot_every,

@@ -101,9 +101,12 @@ def compensated_scrub(scrub, drive) -> float:
 
 
 def traction_limits(
-    robot: RobotModel, motor_limit: float, grip: np.ndarray, friction: float, max_wheel_speed: float = np.inf
-) -> TractionLimits:
-    return TractionLimits.from_robot(robot.params, motor_limit, grip, friction, GRAVITY, max_wheel_speed)
+    robot: RobotModel, motor_limit: float, grip: np.ndarray, friction: float, max_wheel_speed: float = np.inf,
+    no_load_wheel_speed: float = np.inf,
+) -> TractionLimits:  # fmt: skip
+    return TractionLimits.from_robot(
+        robot.params, motor_limit, grip, friction, GRAVITY, max_wheel_speed, no_load_wheel_speed
+    )
 
 
 def run_feasible(

@@ -172,7 +172,10 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
     else:  # the feasible cascade, or one of yours on its reference
         motor_limit = torque_limits(config, robot, grip)["motor"]
         plant_robot, limit, top_speed = _limited(model, wheels, robot, settings, motor_limit, drive)
-        limits = traction_limits(robot, limit, grip, friction, top_speed)
+        no_load = drive.motor.no_load_speed if drive is not None and drive.motor is not None else math.inf
+        limits = traction_limits(
+            robot, limit, grip, friction, top_speed, no_load if math.isfinite(top_speed) else math.inf
+        )
         _, function, reference = feasible_reference(reference_config, limits, config.feasible.duration, timestep)
         factor = float(getattr(function, "speed_factor", 1.0))
 

@@ -10,7 +10,7 @@ from ddmr_mj.core import kernels
 from ddmr_mj.core.baselines import KanayamaComputedTorque
 from ddmr_mj.core.contract import ControlStep, Observation
 from ddmr_mj.core.feasible.design import BoundedLawSettings
-from ddmr_mj.core.feasible.governor import _NO_POSE, _NO_VELOCITY, FeasibleGovernor, _governor_row
+from ddmr_mj.core.feasible.governor import _NO_POSE, _NO_VELOCITY, FeasibleGovernor
 from ddmr_mj.core.feasible.laws import (
     BOUNDED_INNER_LAWS,
     BoundedKinematicGFTSMC,
@@ -19,10 +19,10 @@ from ddmr_mj.core.feasible.laws import (
     bounded_outer_row,
 )
 from ddmr_mj.core.feasible.limits import _positive
+from ddmr_mj.core.feasible.virtual_robot import governor_period
 from ddmr_mj.core.kernels import kernel
 from ddmr_mj.core.outer import OuterCommand
 from ddmr_mj.core.params import apply_2x2
-from ddmr_mj.core.references import reference_row
 from ddmr_mj.core.registry import Registry
 from ddmr_mj.core.stacked import StackedCascade
 
@@ -55,8 +55,11 @@ class FeasibleCascade:
         t_track = 20 * self.filter_time if bounded.tracking_time is None else bounded.tracking_time
         # Correction bounds: what the torque left over by the governor can do in one tracking time.
         spare = (1 - self.governor.settings.share) * limits.motor_torque
-        dv = 0.5 * spare / limits.torque_per_acceleration * t_track
-        dw = 0.5 * spare / limits.torque_per_yaw_acceleration * t_track
+        # Where the wheels have a top speed, never more than the wheels can give (the turn rate and
+        # speed of a wheel at its top speed): a heading correction of 10 rad/s on a robot that
+        # turns at 2 set the heading loop oscillating, its wheels at their top speed.
+        dv = min(0.5 * spare / limits.torque_per_acceleration * t_track, limits.max_speed)
+        dw = min(0.5 * spare / limits.torque_per_yaw_acceleration * t_track, limits.max_turn_rate)
         length = dv * t_track
         self.outer = BoundedKinematicGFTSMC(
             speed_gain=dv,
@@ -73,6 +76,7 @@ class FeasibleCascade:
         names = (inner,) if isinstance(inner, str) else tuple(inner)
         gains = dict(alpha=bounded.inner_alpha, beta=bounded.inner_beta, p=bounded.inner_p, q=bounded.inner_q)
         gains["scrub_moment"] = scrub_moment
+        gains["envelope"] = (limits.max_wheel_speed, limits.no_load_wheel_speed)
         self.inner_laws = [BOUNDED_INNER_LAWS[name](params, limits.motor_torque, period, **gains) for name in names]
         self.reset()
 
@@ -111,18 +115,18 @@ class FeasibleCascade:
         the outer law's gains, K^-1, T_f, the period, M, the Coriolis coefficient, the torque
         limit and the scrub compensation's two terms; :func:`_unpacked` reads them back."""
         governor, law = self.governor, self.inner_laws[0]
-        inertia, coefficient, scrub = law.model_terms
+        inertia, coefficient, scrub, envelope = law.model_terms
         parts = [governor.reference.terms, governor.law.gains]
         parts += [entry if isinstance(entry, tuple) else (entry,) for entry in governor.row_constants]
         parts += [self.outer.gains, self._inverse_kinematics, (self.filter_time, self.period), inertia]
-        parts += [(coefficient, law.limit), scrub]
+        parts += [(coefficient, law.limit), scrub, envelope]
         flat = np.array([float(value) for part in parts for value in part])
         if len(flat) != _CONSTANTS:
             raise AssertionError(f"the feasible cascade packs {len(flat)} constants, _unpacked reads {_CONSTANTS}")
         return flat
 
 
-_CONSTANTS = 56  # the length of FeasibleCascade.constants
+_CONSTANTS = 63  # the length of FeasibleCascade.constants
 
 
 @kernel
@@ -132,11 +136,11 @@ def _unpacked(c):
     governor_gains = (c[5], c[6], c[7], c[8], c[9], c[10], c[11], c[12])
     governor_terms = (
         c[13], c[14], c[15], c[16], c[17], (c[18], c[19], c[20], c[21]), (c[22], c[23], c[24], c[25]),
-        c[26], c[27], c[28], c[29], c[30], c[31], c[32], c[33],
+        c[26], c[27], c[28], c[29], c[30], c[31], c[32], c[33], (c[34], c[35]), (c[36], c[37]), c[38],
     )  # fmt: skip
-    outer_gains = (c[34], c[35], c[36], c[37], c[38], c[39], c[40], c[41])
-    inverse_kinematics, inertia = (c[42], c[43], c[44], c[45]), (c[48], c[49], c[50], c[51])
-    return reference_terms, governor_gains, governor_terms, outer_gains, inverse_kinematics, c[46], c[47], inertia, c[52], c[53], (c[54], c[55])  # fmt: skip
+    outer_gains = (c[39], c[40], c[41], c[42], c[43], c[44], c[45], c[46])
+    inverse_kinematics, inertia = (c[47], c[48], c[49], c[50]), (c[53], c[54], c[55], c[56])
+    return reference_terms, governor_gains, governor_terms, outer_gains, inverse_kinematics, c[51], c[52], inertia, c[57], c[58], (c[59], c[60]), (c[61], c[62])  # fmt: skip
 
 
 @kernel
@@ -188,18 +192,14 @@ def feasible_row(i, x, y, theta, right, left, x_d, y_d, theta_d, governor_state,
     g_pose, g_velocity, sigma, factor, previous_command, has_previous, time = governor_state
     (
         reference_terms, governor_gains, governor_terms, outer_gains, inverse_kinematics, filter_time, period,
-        inertia, coefficient, limit, scrub,
+        inertia, coefficient, limit, scrub, envelope,
     ) = terms  # fmt: skip
-    if kind >= 0:
-        speed, turn_rate, x0, y0, theta0 = reference_terms
-        g_x_d, g_y_d, g_theta_d, g_v_d, g_omega_d = reference_row(kind, sigma[i], speed, turn_rate, x0, y0, theta0)
-    else:
-        g_x_d, g_y_d, g_theta_d = governor_pose[i, 0], governor_pose[i, 1], governor_pose[i, 2]
-        g_v_d, g_omega_d = governor_velocity[i, 0], governor_velocity[i, 1]
-    g_x, g_y, g_theta, g_v, g_omega, g_dv, g_domega = _governor_row(
-        i, g_pose, g_velocity, sigma, factor, previous_command, has_previous, time, period,
-        g_x_d, g_y_d, g_theta_d, g_v_d, g_omega_d, governor_gains, governor_terms,
-    )  # fmt: skip
+    sample = (0.0, 0.0, 0.0, 0.0, 0.0)
+    if kind < 0:
+        sample = (governor_pose[i, 0], governor_pose[i, 1], governor_pose[i, 2], governor_velocity[i, 0], governor_velocity[i, 1])  # fmt: skip
+    g_x, g_y, g_theta, g_v, g_omega, g_dv, g_domega = governor_period(
+        i, governor_state, period, kind, reference_terms, sample, governor_gains, governor_terms
+    )
     # the bounded outer law's correction about the governor's motion, filtered (correction updated in
     # place): its derivative is known exactly and bounded by 2 max|correction| / T_f
     v, omega, _, _, _, surface_1, surface_2 = bounded_outer_row(
@@ -217,8 +217,8 @@ def feasible_row(i, x, y, theta, right, left, x_d, y_d, theta_d, governor_state,
     acceleration_r, acceleration_l = kernels.apply_2x2(k00, k01, k10, k11, acceleration_v, acceleration_omega)
     x_e, y_e, theta_e = kernels.posture_error(x, y, theta, x_d, y_d, theta_d)
     tau_r, tau_l = bounded_inner_row(
-        right, left, reference_r, reference_l, acceleration_r, acceleration_l, inertia, coefficient, scrub, limit,
-        law, alpha, beta, exponent, eta,
+        right, left, reference_r, reference_l, acceleration_r, acceleration_l, inertia, coefficient, scrub, envelope,
+        limit, law, alpha, beta, exponent, eta,
     )  # fmt: skip
     return (
         tau_r, tau_l, x_e, y_e, kernels.wrap_angle(theta_e), velocity_v, velocity_omega, surface_1, surface_2,

@@ -21,6 +21,11 @@ if TYPE_CHECKING:
     from ddmr_mj.core.feasible.reference import ReferenceFunction
 
 _HEADING_EXPONENT = 3 / 5  # e = q/p of the bounded law's heading term
+# The governor's far field, in turning radii of the reference: the virtual robot pursues the point of
+# its time-scaled reference beyond FAR of it and follows the posture law within NEAR, blended in
+# between (``_far_field``). Handing over this close was the fastest of those tried on the TurtleBot
+# from the paper's starts (0.1-3 radii: 16.0-20 s for the virtual robot to hold 2 cm, 0.02 rad).
+_FAR_FIELD = (0.25, 1.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,7 +52,7 @@ class GovernorSettings:
             robot itself stays within ``share``). With ``share`` it gave s_max = 1 on a reference
             scaled to ``share`` (the figure-eight), so a lag could only be worked off by falling back
             a whole period. Where the wheels have a top speed, also the share of it the approach
-            may take (:func:`_approach_cap`).
+            may take (:func:`_approach_cap`) and the virtual robot's wheels may need.
         factor_rate: ds/dt bound [1/s]; default 0.5 share tau / (A v_n + B omega_n).
         approach_angle: far from a line the law approaches it at this angle at v_d = v_n [rad]
             (sets the lateral gain k = W g(sin angle)/v_n when larger than the critically damped
@@ -179,6 +184,9 @@ class GovernorGains:
         time_scale: T [s]; velocity_time: T_v [s]; factor_time: T_s [s]; phase_scale: phi_0 [s].
         min_speed_factor, max_speed_factor: s_min, s_max [-]; factor_rate: ds/dt bound [1/s].
         slow_error: E_0 [m]; plan_period: the join search's coarse step [s].
+        far_field: (near, far) [m] of the pursuit far from the reference (:func:`_far_field`).
+        wheel_budget: (speed [m/s], turn rate [rad/s]) of a wheel at ``catch_up_share`` of its top
+            speed: the virtual robot keeps |v|/speed + |omega|/turn rate <= 1 (inf: no top speed).
     """
 
     law: BoundedKinematicGFTSMC
@@ -191,6 +199,8 @@ class GovernorGains:
     factor_rate: float
     slow_error: float
     plan_period: float
+    far_field: tuple[float, float]
+    wheel_budget: tuple[float, float]
 
 
 def governor_gains(limits: TractionLimits, reference: ReferenceFunction, settings: GovernorSettings) -> GovernorGains:
@@ -228,7 +238,23 @@ def governor_gains(limits: TractionLimits, reference: ReferenceFunction, setting
         slow_error=law.length if settings.slow_error is None else settings.slow_error,
         # planning step: coarse, but at most T/100 (the small robots' T is 0.28-0.5 s)
         plan_period=min(0.01, t_scale / 100) if settings.plan_period is None else settings.plan_period,
+        far_field=_far_field(limits, reference),
+        # the wheels' top speed, as chassis speed and turn rate at catch_up_share of it (inf: none)
+        wheel_budget=(settings.catch_up_share * limits.max_speed, settings.catch_up_share * limits.max_turn_rate),
     )
+
+
+def _far_field(limits: TractionLimits, reference: ReferenceFunction) -> tuple[float, float]:
+    """(near [m], far [m]) of the governor's far field: :data:`_FAR_FIELD` times the reference's
+    turning radius v_n/omega_n.
+
+    Off (near = far = inf) for a reference that does not turn (a line: the posture law's approach
+    angle is made for it) and without a top speed (an ideal torque source has no speed to pursue
+    at; the ideal loop's governor is the posture law everywhere, as it was)."""
+    if not reference.max_turn_rate > 0 or not math.isfinite(limits.max_speed):
+        return math.inf, math.inf
+    radius = max(reference.max_speed, 1e-6) / reference.max_turn_rate
+    return _FAR_FIELD[0] * radius, _FAR_FIELD[1] * radius
 
 
 def _approach_cap(limits: TractionLimits, v_n: float, settings: GovernorSettings) -> float:

@@ -11,8 +11,8 @@ import numpy as np
 
 from ddmr_mj.core import kernels
 from ddmr_mj.core.feasible.design import GovernorSettings, governor_gains
-from ddmr_mj.core.feasible.laws import bounded_outer_row
-from ddmr_mj.core.feasible.limits import _positive, acceleration_scale_row, max_yaw_rate
+from ddmr_mj.core.feasible.limits import _positive
+from ddmr_mj.core.feasible.virtual_robot import governor_period, governor_row
 from ddmr_mj.core.kernels import kernel
 from ddmr_mj.core.metrics import wrap_angle
 from ddmr_mj.core.outer import posture_error
@@ -49,6 +49,18 @@ class FeasibleGovernor:
     smooth trajectory over one step). So its pose, velocity and acceleration are realisable by
     construction, and the cascade only has to track it from zero error.
 
+    *Wheels with a top speed* (a DC motor's corner; none for an ideal torque source, where none of
+    this acts). The command keeps |v|/v_top + |omega|/omega_top <= catch_up_share (turning
+    first), so that no wheel is asked beyond that share of its top speed. And far from a turning
+    reference the virtual robot pursues the time-scaled reference's point: beyond one turning
+    radius v_n/omega_n of it the law steers along the line of sight to the point, as a target at
+    rest, with speed bound catch_up_share v_top, and the clock runs at the reference's own pace
+    (s -> 1: no slow-down, no phase correction, so that the lag the join search chose is kept);
+    within a quarter radius it is the posture law above; blended linearly in between
+    (:func:`~ddmr_mj.core.feasible.virtual_robot.far_field_sample`). Without it, far from a small
+    circle the posture error is taken in the frame of a point that turns with the clock, and the
+    virtual robot ended 0.6 m from a 0.1 m circle after 20 s (the TurtleBot, 2.2 m away).
+
     Args:
         limits: :class:`TractionLimits`; reference: :class:`ReferenceFunction`; period: control period [s].
         settings: :class:`~ddmr_mj.core.feasible.design.GovernorSettings` (default: the design);
@@ -67,6 +79,12 @@ class FeasibleGovernor:
         self.settings = GovernorSettings() if settings is None else settings
         self.gains = governor_gains(limits, reference, self.settings)
         self.law = self.gains.law
+        # The virtual robot is integrated at most at the join search's step: a loop slower than that
+        # (50 Hz on the TurtleBot) steps it that many times a period, so that its motion is the one
+        # the search predicted and its heading loop is not a discrete one at the control period
+        # (at 20 ms it turned back and forth at 7 Hz, 0.08-1.28 rad/s about 0.70 on the reference).
+        # A reference without a compiled sampler is sampled once a period, so it takes one step.
+        self.substeps = max(1, math.ceil(self.period / self.gains.plan_period - 1e-9)) if reference.row >= 0 else 1
         self.reset()
 
     def reset(self) -> None:
@@ -202,13 +220,14 @@ class FeasibleGovernor:
         self.time += self.period
 
     def row_state(self) -> tuple:
-        """The state :func:`_governor_row` reads and updates, as of now: (pose, velocity, clock sigma,
-        speed factor, previous command, whether there is one, time)."""
+        """The state :func:`~ddmr_mj.core.feasible.virtual_robot.governor_row` reads and updates, as of
+        now: (pose, velocity, clock sigma, speed factor, previous command, whether there is one, time)."""
         return self.pose, self.velocity, self.sigma, self.factor, self._previous_command, self._has_previous, self.time
 
     @functools.cached_property
     def row_constants(self) -> tuple:
-        """The governor's constants in the order :func:`_governor_row` reads them (set in __init__, never changed)."""
+        """The governor's constants in the order
+        :func:`~ddmr_mj.core.feasible.virtual_robot.governor_row` reads them (set in __init__, never changed)."""
         limits, ref, settings, gains = self.limits, self.reference, self.settings, self.gains
         return (
             float(settings.lateral_share),
@@ -226,29 +245,10 @@ class FeasibleGovernor:
             float(gains.max_speed_factor),
             float(gains.factor_rate),
             float(gains.factor_time),
+            tuple(float(value) for value in gains.far_field),
+            tuple(float(value) for value in gains.wheel_budget),
+            float(self.substeps),
         )
-
-
-@kernel
-def _phase_target(lag, size, period, s_min, s_max, factor_rate, factor_time, slow_error):
-    """The governor's target speed factor s* for phase lag ``lag`` = t - sigma [s] and error size E."""
-    target = 0.0
-    if math.isfinite(period):
-        # The nearest multiple of the period reachable by falling back (s < 1) or catching up
-        # (s > 1), whichever is sooner; re-evaluated every step, with a tolerance so that a
-        # small overshoot is corrected rather than answered by another lap.
-        tolerance = 0.05 * period
-        back = np.ceil((lag - tolerance) / period) * period
-        forward = back - period
-        t_back = kernels.maximum(back - lag, 0.0) / (1 - s_min)
-        t_forward = (lag - forward) / max(s_max - 1, 1e-9)
-        target = back if t_back <= t_forward else forward
-    # Braking curve of the lag: its rate 1 - s may change by at most dsdot_max, so the rate that
-    # still stops at the target is sqrt(2 dsdot_max |D|); half of it (margin), linear near 0.
-    distance = target - lag
-    rate = kernels.sign(distance) * kernels.minimum(math.sqrt(factor_rate * abs(distance)), abs(distance) / factor_time)
-    phase = kernels.clip(1.0 - rate, s_min, s_max)
-    return s_min + (phase - s_min) * math.exp(-size / slow_error)
 
 
 _ON_REFERENCE = 2e-3  # [m] and [rad]: a planned approach is on the paper's reference within these
@@ -257,20 +257,20 @@ _NO_POSE, _NO_VELOCITY = np.empty((0, 3)), np.empty((0, 2))  # the samples a com
 
 @kernel
 def _governor_rows(pose, velocity, sigma, factor, previous_command, has_previous, time, h, kind, reference_terms, reference_pose, reference_velocity, law_gains, terms):  # fmt: skip
-    """One step of every virtual robot (:meth:`FeasibleGovernor.step`): updates ``pose``, ``velocity``,
-    ``sigma``, ``factor`` and ``previous_command`` in place and returns (pose, velocity, acceleration)
-    before the step, (B, 7). The reference at each robot's clock: shipped reference ``kind``
-    (:func:`~ddmr_mj.core.references.reference_row` with ``reference_terms``), or for ``kind`` -1
-    the samples ``reference_pose`` (B, 3) and ``reference_velocity`` (B, 2)."""
-    speed, turn_rate, x0, y0, theta0 = reference_terms
+    """One period ``h`` [s] of every virtual robot (:meth:`FeasibleGovernor.step`): updates ``pose``,
+    ``velocity``, ``sigma``, ``factor`` and ``previous_command`` in place and returns (pose,
+    velocity, acceleration) before the period, (B, 7) (:func:`governor_period`). The reference at
+    each robot's clock: shipped reference ``kind`` (:func:`~ddmr_mj.core.references.reference_row`
+    with ``reference_terms``), or for ``kind`` -1 the samples ``reference_pose`` (B, 3) and
+    ``reference_velocity`` (B, 2)."""
     out = np.empty((len(pose), 7))
     for i in range(len(pose)):
-        if kind >= 0:
-            x_d, y_d, theta_d, v_d, omega_d = reference_row(kind, sigma[i], speed, turn_rate, x0, y0, theta0)
-        else:
+        x_d, y_d, theta_d, v_d, omega_d = 0.0, 0.0, 0.0, 0.0, 0.0
+        if kind < 0:
             x_d, y_d, theta_d = reference_pose[i, 0], reference_pose[i, 1], reference_pose[i, 2]
             v_d, omega_d = reference_velocity[i, 0], reference_velocity[i, 1]
-        row = _governor_row(i, pose, velocity, sigma, factor, previous_command, has_previous, time, h, x_d, y_d, theta_d, v_d, omega_d, law_gains, terms)  # fmt: skip
+        state = (pose, velocity, sigma, factor, previous_command, has_previous, time)
+        row = governor_period(i, state, h, kind, reference_terms, (x_d, y_d, theta_d, v_d, omega_d), law_gains, terms)  # fmt: skip
         for j in range(7):
             out[i, j] = row[j]
     return out
@@ -295,7 +295,7 @@ def _planned_join_rows(pose, velocity, sigma, factor, count, steps, h, law_gains
         for k in range(steps):
             t = origin + k * h
             x_d, y_d, theta_d, v_d, omega_d = reference_row(kind, sigma[i], speed, turn_rate, x0, y0, theta0)
-            x, y, theta, _, _, _, _ = _governor_row(i, pose, velocity, sigma, factor, previous_command, k > 0, time, h, x_d, y_d, theta_d, v_d, omega_d, law_gains, terms)  # fmt: skip
+            x, y, theta, _, _, _, _ = governor_row(i, pose, velocity, sigma, factor, previous_command, k > 0, time, h, x_d, y_d, theta_d, v_d, omega_d, law_gains, terms)  # fmt: skip
             paper_x, paper_y, paper_theta, _, _ = reference_row(kind, t, speed, turn_rate, x0, y0, theta0)
             x_e, y_e, theta_e = kernels.posture_error(x, y, theta, paper_x, paper_y, paper_theta)
             if math.hypot(x_e, y_e) > _ON_REFERENCE or abs(kernels.wrap_angle(theta_e)) > _ON_REFERENCE:
@@ -304,45 +304,3 @@ def _planned_join_rows(pose, velocity, sigma, factor, count, steps, h, law_gains
                     break
             time += h
     return last_bad
-
-
-@kernel
-def _governor_row(i, pose, velocity, sigma, factor, previous_command, has_previous, time, h, x_d, y_d, theta_d, v_d, omega_d, law_gains, terms):  # fmt: skip
-    """One step of virtual robot ``i`` (row ``i`` of the arrays, updated in place) about the reference
-    sample (x_d, y_d, theta_d, v_d, omega_d) at its clock; returns its (pose, velocity, acceleration)
-    before the step."""
-    (
-        lateral_share, lateral_acceleration, max_turn_rate, velocity_time, torque_budget, kinematics, inertia,
-        coefficient, slow_lateral, slow_error, period, s_min, s_max, factor_rate, factor_time,
-    ) = terms  # fmt: skip
-    s = factor[i]
-    v, omega, x_e, y_e, theta_e, _, _ = bounded_outer_row(
-        pose[i, 0], pose[i, 1], pose[i, 2], x_d, y_d, theta_d, s * v_d, s * omega_d, law_gains
-    )
-    # the lateral budget: |v_g omega_c| <= lateral_share a_lat
-    limit = lateral_share * max_yaw_rate(velocity[i, 0], lateral_acceleration, max_turn_rate)
-    omega = kernels.clip(omega, -limit, limit)
-    rate_v, rate_omega = 0.0, 0.0
-    if has_previous:
-        rate_v, rate_omega = (v - previous_command[i, 0]) / h, (omega - previous_command[i, 1]) / h
-    previous_command[i, 0], previous_command[i, 1] = v, omega
-    dv = rate_v + (v - velocity[i, 0]) / velocity_time
-    domega = rate_omega + (omega - velocity[i, 1]) / velocity_time
-    scale = acceleration_scale_row(velocity[i, 0], velocity[i, 1], dv, domega, torque_budget, kinematics, inertia, coefficient)  # fmt: skip
-    dv, domega = dv * scale, domega * scale
-    before = (pose[i, 0], pose[i, 1], pose[i, 2], velocity[i, 0], velocity[i, 1], dv, domega)
-    # speed factor and governor clock
-    size = math.hypot(x_e, slow_lateral * y_e) + slow_error * (1 - math.cos(theta_e))
-    target = _phase_target(time - sigma[i], size, period, s_min, s_max, factor_rate, factor_time, slow_error)
-    ds = kernels.clip((target - s) / factor_time, -factor_rate, factor_rate)
-    factor[i] = s + h * ds
-    sigma[i] = sigma[i] + h * (s + 0.5 * h * ds)
-    # virtual robot: held acceleration, midpoint pose
-    new_v, new_omega = velocity[i, 0] + h * dv, velocity[i, 1] + h * domega
-    mid_v, mid_omega = 0.5 * (velocity[i, 0] + new_v), 0.5 * (velocity[i, 1] + new_omega)
-    theta_mid = pose[i, 2] + 0.5 * h * mid_omega
-    pose[i, 0] = pose[i, 0] + h * (mid_v * math.cos(theta_mid))
-    pose[i, 1] = pose[i, 1] + h * (mid_v * math.sin(theta_mid))
-    pose[i, 2] = pose[i, 2] + h * mid_omega
-    velocity[i, 0], velocity[i, 1] = new_v, new_omega
-    return before

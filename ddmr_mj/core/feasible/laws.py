@@ -126,7 +126,7 @@ def _bounded_outer_rows(pose, reference_pose, reference_velocity, gains):
 
 
 @kernel
-def bounded_inner_row(right, left, reference_r, reference_l, acceleration_r, acceleration_l, inertia, coefficient, scrub, limit, law, alpha, beta, exponent, eta):  # fmt: skip
+def bounded_inner_row(right, left, reference_r, reference_l, acceleration_r, acceleration_l, inertia, coefficient, scrub, envelope, limit, law, alpha, beta, exponent, eta):  # fmt: skip
     """:class:`BoundedWheelSpeedGFTSMC` (``law`` 0) or :class:`BoundedWheelSpeedSMC` (``law`` 1) for one robot."""
     m00, m01, m10, m11 = inertia
     error_r, error_l = reference_r - right, reference_l - left
@@ -145,18 +145,47 @@ def bounded_inner_row(right, left, reference_r, reference_l, acceleration_r, acc
         u_r, u_l = eta * kernels.sign(error_r), eta * kernels.sign(error_l)
     fb_r, fb_l = kernels.apply_2x2(m00, m01, m10, m11, u_r, u_l)
     lam = largest_step(ff_r, ff_l, fb_r, fb_l, limit)
-    return kernels.clip(ff_r + lam * fb_r, -limit, limit), kernels.clip(ff_l + lam * fb_l, -limit, limit)
+    tau_r, tau_l = kernels.clip(ff_r + lam * fb_r, -limit, limit), kernels.clip(ff_l + lam * fb_l, -limit, limit)
+    corner, no_load = envelope
+    if corner < math.inf:  # the motor's envelope at the measured speed and at the reference
+        tau_r = _within_envelope(tau_r, right, reference_r, limit, corner, no_load)
+        tau_l = _within_envelope(tau_l, left, reference_l, limit, corner, no_load)
+    return tau_r, tau_l
 
 
 @kernel
-def _bounded_inner_rows(speeds, references, accelerations, inertia, coefficient, scrub, limit, laws, gains):
+def _within_envelope(torque, speed, reference, limit, corner, no_load):
+    """``torque`` [N m] within what the motor gives both at the measured ``speed`` and at the
+    ``reference`` [rad/s] (taken no faster than the no-load speed, which no wheel passes by its
+    motor): the true speed, which the measurement lags, lies between them."""
+    toward = kernels.clip(reference, -no_load, no_load)
+    least = max(_least(speed, limit, corner, no_load), _least(toward, limit, corner, no_load))
+    most = min(_most(speed, limit, corner, no_load), _most(toward, limit, corner, no_load))
+    return kernels.clip(torque, least, max(least, most))
+
+
+@kernel
+def _most(speed, limit, corner, no_load):
+    """The most wheel torque [N m] a DC motor gives at wheel ``speed`` [rad/s] as planned: ``limit`` up
+    to the ``corner`` speed, then falling along the motor's line to 0 at its ``no_load`` speed."""
+    return kernels.clip(limit * (no_load - speed) / (no_load - corner), -limit, limit)
+
+
+@kernel
+def _least(speed, limit, corner, no_load):
+    """The least (most negative) wheel torque [N m] of :func:`_most`, the same line mirrored."""
+    return kernels.clip(-limit * (no_load + speed) / (no_load - corner), -limit, limit)
+
+
+@kernel
+def _bounded_inner_rows(speeds, references, accelerations, inertia, coefficient, scrub, envelope, limit, laws, gains):
     """Each row's bounded inner law ``laws[i]`` (0 GFTSMC, 1 SMC) with its ``gains[i]`` (alpha, beta, exponent, eta)."""
     out = np.empty((len(speeds), 2))
     for i in range(len(speeds)):
         alpha, beta, exponent, eta = gains[i, 0], gains[i, 1], gains[i, 2], gains[i, 3]
         out[i, 0], out[i, 1] = bounded_inner_row(
             speeds[i, 0], speeds[i, 1], references[i, 0], references[i, 1], accelerations[i, 0], accelerations[i, 1],
-            inertia, coefficient, scrub, limit, laws[i], alpha, beta, exponent, eta,
+            inertia, coefficient, scrub, envelope, limit, laws[i], alpha, beta, exponent, eta,
         )  # fmt: skip
     return out
 
@@ -186,7 +215,7 @@ class BoundedWheelSpeedGFTSMC:
     name = "gftsmc"
     law_index = 0  # bounded_inner_row's switch
 
-    def __init__(self, params: RobotParams, limit: float, period: float, *, alpha=None, beta=2.0, p=5, q=3, scrub_moment=0.0):  # fmt: skip
+    def __init__(self, params: RobotParams, limit: float, period: float, *, alpha=None, beta=2.0, p=5, q=3, scrub_moment=0.0, envelope=(math.inf, math.inf)):  # fmt: skip
         self.params, self.limit = params, _positive("torque limit", limit)
         self.alpha = 1.0 / (20 * period) if alpha is None else _positive("alpha", alpha)
         self.beta, self.exponent = _positive("beta", beta), q / p
@@ -198,7 +227,8 @@ class BoundedWheelSpeedGFTSMC:
         # (the torque on each wheel [N m], the wheel-speed difference [rad/s] of SCRUB_YAW_RATE)
         scrub = (scrub_moment * radius / (2 * half_track), 2 * half_track * SCRUB_YAW_RATE / radius)
         self.model_terms = (
-            kernels.matrix_entries(params.wheel_space_inertia), float(params.coriolis_coefficient), scrub
+            kernels.matrix_entries(params.wheel_space_inertia), float(params.coriolis_coefficient), scrub,
+            (float(envelope[0]), float(envelope[1])),
         )  # fmt: skip
 
     def __call__(self, wheel_speeds, reference_speeds, reference_accelerations):

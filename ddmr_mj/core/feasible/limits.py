@@ -40,7 +40,10 @@ class TractionLimits:
             A|dv/dt| + B|domega/dt| + |C| <= motor (the combined budget, :meth:`acceleration_scale`).
         max_wheel_speed: [rad/s]; the models' motors are ideal torque sources (no back-EMF), so
             it is inf unless given; max |v| = R max_wheel_speed and max |omega| = R/L max_wheel_speed
-            then, and |v omega| <= lateral_acceleration in any case (:meth:`max_yaw_rate`).
+            then, and |v omega| <= lateral_acceleration in any case (:meth:`max_yaw_rate`). With a DC
+            motor: its operating corner, up to which it gives ``motor_torque``.
+        no_load_wheel_speed: [rad/s] a DC motor's no-load speed at the wheel, where its torque
+            (falling linearly from ``motor_torque`` at the corner) is 0; inf for a torque source.
     """
 
     params: RobotParams
@@ -55,6 +58,7 @@ class TractionLimits:
     max_acceleration: float
     max_yaw_acceleration: float
     max_wheel_speed: float = math.inf
+    no_load_wheel_speed: float = math.inf
 
     @classmethod
     def from_robot(
@@ -65,6 +69,7 @@ class TractionLimits:
         friction: float,
         gravity: float = 9.81,
         max_wheel_speed: float = math.inf,
+        no_load_wheel_speed: float = math.inf,
     ) -> TractionLimits:
         """Limits of any differential drive from its parameters, motor limit [N m], grip mu N R [N m]
         (scalar or one per wheel), friction mu [-] and gravity [m/s^2]."""
@@ -99,6 +104,7 @@ class TractionLimits:
             motor / a_coef,
             motor / b_coef,
             float(max_wheel_speed),
+            float(no_load_wheel_speed),
         )
 
     @property
