@@ -118,11 +118,23 @@ def test_the_virtual_robot_reaches_a_small_circle_far_away_within_its_wheels_top
 
 
 def test_the_far_field_is_off_for_a_line_and_for_an_ideal_torque_source():
-    limits, function, _, settings = _turtlebot_governor_terms()
+    """(r/4, r) of the circle's turning radius r = v_n/omega_n with a top speed; none on a line or
+    for an ideal torque source, which has no wheel budget and steps its virtual robot once a period."""
+    import ddmr_mj as dd
+    from ddmr_mj.core.feasible import ReferenceFunction
+    from ddmr_mj.core.references import REFERENCES
+
+    limits, function, period, settings = _turtlebot_governor_terms()
     assert design._far_field(limits, function) == pytest.approx((0.025, 0.1), rel=1e-6)  # v_n/omega_n = 0.1 m
+    line = ReferenceFunction(
+        dd.sample_reference, "line", speed=0.07, turn_rate=0.7, start=(2.0, 1.0, 0.5),
+        period=REFERENCES["line"].period, row=REFERENCES["line"].row,
+    )  # fmt: skip
+    assert design._far_field(limits, line) == (math.inf, math.inf)
     ideal = dataclasses.replace(limits, max_wheel_speed=math.inf)
     assert design._far_field(ideal, function) == (math.inf, math.inf)
     assert design.governor_gains(ideal, function, settings).wheel_budget == (math.inf, math.inf)
+    assert FeasibleGovernor(ideal, function, period, settings).substeps == 1
 
 
 def _motor():
@@ -184,8 +196,13 @@ def test_the_correction_about_the_governor_is_capped_at_what_the_wheels_give():
     function = _turtlebot_governor_terms()[1]
     free = FeasibleCascade(params, ideal, function, 0.02).outer
     capped = FeasibleCascade(params, motor, function, 0.02).outer
+    spare, t_track = 0.3 * 0.5, 400 * 0.02  # (1 - share) of the limit over 20 T_f, T_f = 20 periods
+    expected = (0.5 * spare / ideal.torque_per_acceleration * t_track, 0.5 * spare / ideal.torque_per_yaw_acceleration * t_track)  # fmt: skip
+    assert (free.speed_gain, free.turn_gain) == pytest.approx(expected)  # the ideal torque source's, as they were
     assert free.speed_gain > motor.max_speed and free.turn_gain > motor.max_turn_rate  # so the cap binds
     assert (capped.speed_gain, capped.turn_gain) == pytest.approx((motor.max_speed, motor.max_turn_rate))
+    with pytest.raises(DdmrError, match="the no-load wheel speed 2 rad/s must be above the top speed 3 rad/s"):
+        TractionLimits.from_robot(params, 0.5, 1.0, 1.0, max_wheel_speed=3.0, no_load_wheel_speed=2.0)
 
 
 def _analytic_run(monkeypatch, **overrides):

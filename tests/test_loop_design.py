@@ -155,7 +155,7 @@ def _on_reference_bar(overrides):
 
 
 @pytest.mark.slow
-def test_the_turtlebots_lab_loop_holds_the_reference_with_the_gains_made_for_it():
+def test_the_turtlebots_lab_loop_holds_the_reference_under_either_back_emf_compensation():
     """50 Hz, 20 ms late, EKF and DC motor, point-contact tyres: with the loop's gains the feasible
     GFTSMC started on its reference stays within 2 cm and 0.02 rad, its motor's back-EMF
     compensated at the wheel-speed reference or at the measured speed. (Before the correction was

@@ -64,15 +64,19 @@ def test_the_plan_names_every_run_once_and_pairs_the_laws():
 
 def test_a_sweep_keeps_its_run_ids_when_a_setting_it_does_not_use_is_added():
     """Resuming a sweep finds its finished runs by id: an ideal sweep keeps the ids it had before
-    --realism, a lab sweep those it had before --predict (both as 8033987 gave them); --predict
-    itself is a different run."""
+    --realism (as 8033987 gave them). A lab sweep does not keep those it had before --back-emf
+    (8033987's first: cef0c92f92955d3d), since its default, the back-EMF compensated at the
+    wheel-speed reference, changed its numbers; the default and --back-emf reference are one run,
+    --back-emf measured and --predict each another."""
     from ddmr_mj.core.realism import RealismConfig
 
-    ideal, lab = SweepConfig(seeds=1), SweepConfig(seeds=1, realism=RealismConfig(level="lab"))
-    assert plan_runs(ideal)[0].run_id == "208703581484f426"
-    assert plan_runs(lab)[0].run_id == "cef0c92f92955d3d"
-    predicting = dataclasses.replace(lab, realism=RealismConfig(level="lab", predict=True))
-    assert {run.run_id for run in plan_runs(predicting)}.isdisjoint(run.run_id for run in plan_runs(lab))
+    def ids(**realism):
+        return {run.run_id for run in plan_runs(SweepConfig(seeds=1, realism=RealismConfig(**realism)))}
+
+    assert plan_runs(SweepConfig(seeds=1))[0].run_id == "208703581484f426"
+    lab = ids(level="lab")
+    assert "cef0c92f92955d3d" not in lab and lab == ids(level="lab", back_emf="reference")
+    assert lab.isdisjoint(ids(level="lab", back_emf="measured")) and lab.isdisjoint(ids(level="lab", predict=True))
 
 
 @pytest.mark.slow

@@ -179,6 +179,7 @@ def describe_drive(drive: DigitalDrive, profile=None) -> dict:
         "motor": None
         if drive.motor is None
         else {**dataclasses.asdict(drive.motor), "describe": drive.motor.describe()},
+        "back_emf": None if drive.motor is None else drive.back_emf,
         "seed": drive.seed,
         "profile": None if profile is None else str(profile.path),
         "sources": None if profile is None else profile.describe(),

@@ -245,10 +245,12 @@ def run_identity(config: SweepConfig) -> dict:
     table["feasible"].pop("controller_settings")  # ... and its settings (plan_runs), not the others' runs
     if config.realism == type(config.realism)():  # an ideal run keeps the id it had before --realism
         table.pop("realism")
-    else:  # ... and a run as built the id it had before --predict and --back-emf
-        for name in ("predict", "back_emf"):
-            if getattr(config.realism, name) == getattr(type(config.realism)(), name):
-                table["realism"].pop(name)
+    else:
+        if not config.realism.predict:  # ... a run as built the id it had before --predict ...
+            table["realism"].pop("predict")
+        # ... but not before --back-emf: the default became the compensation at the reference, and
+        # the numbers with it; the default and "reference" are one run
+        table["realism"]["back_emf"] = config.realism.back_emf or "reference"
     return table
 
 

@@ -36,9 +36,12 @@ def _loop_words(loop: dict) -> str:
             )
         words += "."
     if loop["motor"] is not None:
-        words += (
-            f" Each wheel: {loop['motor']['describe']}; the torque command becomes its voltage at the measured speed."
-        )
+        at = {
+            "reference": "compensated at the controller's wheel-speed reference (at the measured speed where it"
+            " gives none)",
+            "measured": "compensated at the measured speed",
+        }[loop.get("back_emf") or "measured"]
+        words += f" Each wheel: {loop['motor']['describe']}; the torque command becomes its voltage, its back-EMF {at}."
     return words
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 
@@ -57,7 +58,8 @@ class FeasibleCascade:
         spare = (1 - self.governor.settings.share) * limits.motor_torque
         # Where the wheels have a top speed, never more than the wheels can give (the turn rate and
         # speed of a wheel at its top speed): a heading correction of 10 rad/s on a robot that
-        # turns at 2 set the heading loop oscillating, its wheels at their top speed.
+        # turns at 2 set the heading loop oscillating, its wheels at their top speed. The law's
+        # length and lateral gain follow the (capped) speed bound, as they always did.
         dv = min(0.5 * spare / limits.torque_per_acceleration * t_track, limits.max_speed)
         dw = min(0.5 * spare / limits.torque_per_yaw_acceleration * t_track, limits.max_turn_rate)
         length = dv * t_track
@@ -76,7 +78,8 @@ class FeasibleCascade:
         names = (inner,) if isinstance(inner, str) else tuple(inner)
         gains = dict(alpha=bounded.inner_alpha, beta=bounded.inner_beta, p=bounded.inner_p, q=bounded.inner_q)
         gains["scrub_moment"] = scrub_moment
-        gains["envelope"] = (limits.max_wheel_speed, limits.no_load_wheel_speed)
+        corner, no_load = limits.max_wheel_speed, limits.no_load_wheel_speed
+        gains["envelope"] = (corner, no_load) if math.isfinite(no_load) else (math.inf, math.inf)
         self.inner_laws = [BOUNDED_INNER_LAWS[name](params, limits.motor_torque, period, **gains) for name in names]
         self.reset()
 
@@ -113,7 +116,8 @@ class FeasibleCascade:
         """Every constant :func:`feasible_row` reads, in one array (a call converts one array much
         faster than a dozen tuples): the reference's terms, the governor's law gains and constants,
         the outer law's gains, K^-1, T_f, the period, M, the Coriolis coefficient, the torque
-        limit and the scrub compensation's two terms; :func:`_unpacked` reads them back."""
+        limit, the scrub compensation's two terms and the motor's envelope (corner and no-load
+        wheel speeds [rad/s], inf without one); :func:`_unpacked` reads them back."""
         governor, law = self.governor, self.inner_laws[0]
         inertia, coefficient, scrub, envelope = law.model_terms
         parts = [governor.reference.terms, governor.law.gains]

@@ -23,8 +23,9 @@ if TYPE_CHECKING:
 _HEADING_EXPONENT = 3 / 5  # e = q/p of the bounded law's heading term
 # The governor's far field, in turning radii of the reference: the virtual robot pursues the point of
 # its time-scaled reference beyond FAR of it and follows the posture law within NEAR, blended in
-# between (``_far_field``). Handing over this close was the fastest of those tried on the TurtleBot
-# from the paper's starts (0.1-3 radii: 16.0-20 s for the virtual robot to hold 2 cm, 0.02 rad).
+# between (``_far_field``). Chosen on the TurtleBot's virtual robot from the paper's starts at 50 Hz,
+# by the first time after which it holds 2 cm and 0.02 rad (one step a period; docs/feasible-cascade.md):
+# (NEAR, FAR) from (0.1, 0.5) to (0.5, 1.5): 15.9-18.0 s; (1, 2), (1, 3), (2, 4): not both starts in 20 s.
 _FAR_FIELD = (0.25, 1.0)
 
 
@@ -45,8 +46,9 @@ class GovernorSettings:
         plan_candidates, plan_period, plan_horizon: join search: at least this many candidates, at
             most T/3 apart over one period (at most 48); a line: ``plan_candidates`` over
             [-T/2, d/v_n + v_n/a_g + T] ahead of the nearest point (d its distance), or ``plan_window``
-            (lo, hi) [s]; coarse step [s], default min(10 ms, T/100); horizon [s]. No candidates:
-            join at the nearest point.
+            (lo, hi) [s]; coarse step [s], default min(10 ms, T/100), which with a top speed also
+            bounds the governor's own step (its substeps); horizon [s]. No candidates: join at the
+            nearest point.
         lateral_exponent: a of the law's lateral term [-] (default e/(2-e), e = 3/5).
         catch_up_share: torque share the time-scaled reference may need at s_max (0.9; the virtual
             robot itself stays within ``share``). With ``share`` it gave s_max = 1 on a reference
@@ -69,7 +71,10 @@ class GovernorSettings:
     slow_error: float | None = setting(None, "E_0 of the slow-down exp(-E/E_0) [m]; none: the law's length")
     time_scale: float | None = setting(None, "T [s]; none: the bang-bang time to turn by pi/2 on the yaw budget")
     plan_candidates: int = setting(12, "join candidates (at least; 0: join at the nearest point)")
-    plan_period: float | None = setting(None, "coarse step of the join search [s]; none: min(10 ms, T/100)")
+    plan_period: float | None = setting(
+        None,
+        "coarse step of the join search [s], and with a top speed the governor's own at most; none: min(10 ms, T/100)",
+    )
     plan_horizon: float = setting(20.0, "horizon of the join search [s]")
     plan_window: tuple[float, float] | None = setting(None, "LO,HI [s]: a line's join window; none: derived")
     lateral_exponent: float | None = setting(None, "a of the lateral term [-]; none: e/(2-e), e = 3/5")

@@ -79,12 +79,14 @@ class FeasibleGovernor:
         self.settings = GovernorSettings() if settings is None else settings
         self.gains = governor_gains(limits, reference, self.settings)
         self.law = self.gains.law
-        # The virtual robot is integrated at most at the join search's step: a loop slower than that
-        # (50 Hz on the TurtleBot) steps it that many times a period, so that its motion is the one
-        # the search predicted and its heading loop is not a discrete one at the control period
+        # Where the wheels have a top speed (a loop as built), the virtual robot is integrated at most
+        # at the join search's step: a loop slower than that (50 Hz on the TurtleBot) steps it that
+        # many times a period, so that its heading loop is not a discrete one at the control period
         # (at 20 ms it turned back and forth at 7 Hz, 0.08-1.28 rad/s about 0.70 on the reference).
-        # A reference without a compiled sampler is sampled once a period, so it takes one step.
-        self.substeps = max(1, math.ceil(self.period / self.gains.plan_period - 1e-9)) if reference.row >= 0 else 1
+        # Without a top speed (the ideal loop) it takes one step a period, as it did; a reference
+        # without a compiled sampler is sampled once a period, so it takes one step too.
+        finer = math.isfinite(limits.max_speed) and reference.row >= 0
+        self.substeps = max(1, math.ceil(self.period / self.gains.plan_period - 1e-9)) if finer else 1
         self.reset()
 
     def reset(self) -> None:

@@ -210,6 +210,9 @@ class BoundedWheelSpeedGFTSMC:
         alpha: [1/s], default 1/(20 period) (50/s at 1 ms: the paper's inner alpha);
         beta: [(rad/s)^(1-q/p)/s]; p, q: odd integers, p > q.
         scrub_moment: M_s [N m] of the robot's tyres (0: none).
+        envelope: (corner, no-load) wheel speeds [rad/s] of a DC motor: above the corner the torque
+            stays within the motor's line from ``limit`` there to 0 at no-load, at the measured
+            speed and at the reference (:func:`_within_envelope`); (inf, inf): a torque source.
     """
 
     name = "gftsmc"

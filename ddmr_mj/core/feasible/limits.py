@@ -74,6 +74,11 @@ class TractionLimits:
         """Limits of any differential drive from its parameters, motor limit [N m], grip mu N R [N m]
         (scalar or one per wheel), friction mu [-] and gravity [m/s^2]."""
         motor = _positive("motor limit", motor_limit)
+        if math.isfinite(no_load_wheel_speed) and not no_load_wheel_speed > max_wheel_speed:
+            raise DdmrError(
+                f"the no-load wheel speed {no_load_wheel_speed:g} rad/s must be above the top speed"
+                f" {max_wheel_speed:g} rad/s it falls from"
+            )
         grips = np.atleast_1d(np.asarray(grip_torque, dtype=float))
         if grips.size == 0 or not np.all(grips > 0):
             raise DdmrError(f"grip torque must be positive, got {grip_torque!r}")
