@@ -118,21 +118,25 @@ def test_the_virtual_robot_reaches_a_small_circle_far_away_within_its_wheels_top
 
 
 def test_the_far_field_is_off_for_a_line_and_for_an_ideal_torque_source():
-    """(r/4, r) of the circle's turning radius r = v_n/omega_n with a top speed; none on a line or
-    for an ideal torque source, which has no wheel budget and steps its virtual robot once a period."""
+    """(r/4, r) of the circle's turning radius r = v_n/omega_n with a top speed, never within the
+    posture law's length l and 4 l; none on a line or for an ideal torque source, which has no
+    wheel budget and steps its virtual robot once a period."""
     import ddmr_mj as dd
     from ddmr_mj.core.feasible import ReferenceFunction
     from ddmr_mj.core.references import REFERENCES
 
     limits, function, period, settings = _turtlebot_governor_terms()
-    assert design._far_field(limits, function) == pytest.approx((0.025, 0.1), rel=1e-6)  # v_n/omega_n = 0.1 m
+    length = design.governor_gains(limits, function, settings).law.length  # 0.020 m: below r/4 and r/4
+    assert length < 0.025 and design._far_field(limits, function, length) == pytest.approx((0.025, 0.1), rel=1e-6)
+    # a law whose length is the circle's (the paper's robot: 1.15 m on 1 m): not within it and 4 of it
+    assert design._far_field(limits, function, 0.2) == pytest.approx((0.2, 0.8))
     line = ReferenceFunction(
         dd.sample_reference, "line", speed=0.07, turn_rate=0.7, start=(2.0, 1.0, 0.5),
         period=REFERENCES["line"].period, row=REFERENCES["line"].row,
     )  # fmt: skip
-    assert design._far_field(limits, line) == (math.inf, math.inf)
+    assert design._far_field(limits, line, length) == (math.inf, math.inf)
     ideal = dataclasses.replace(limits, max_wheel_speed=math.inf)
-    assert design._far_field(ideal, function) == (math.inf, math.inf)
+    assert design._far_field(ideal, function, length) == (math.inf, math.inf)
     assert design.governor_gains(ideal, function, settings).wheel_budget == (math.inf, math.inf)
     assert FeasibleGovernor(ideal, function, period, settings).substeps == 1
 

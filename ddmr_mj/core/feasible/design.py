@@ -243,15 +243,18 @@ def governor_gains(limits: TractionLimits, reference: ReferenceFunction, setting
         slow_error=law.length if settings.slow_error is None else settings.slow_error,
         # planning step: coarse, but at most T/100 (the small robots' T is 0.28-0.5 s)
         plan_period=min(0.01, t_scale / 100) if settings.plan_period is None else settings.plan_period,
-        far_field=_far_field(limits, reference),
+        far_field=_far_field(limits, reference, law.length),
         # the wheels' top speed, as chassis speed and turn rate at catch_up_share of it (inf: none)
         wheel_budget=(settings.catch_up_share * limits.max_speed, settings.catch_up_share * limits.max_turn_rate),
     )
 
 
-def _far_field(limits: TractionLimits, reference: ReferenceFunction) -> tuple[float, float]:
+def _far_field(limits: TractionLimits, reference: ReferenceFunction, length: float) -> tuple[float, float]:
     """(near [m], far [m]) of the governor's far field: :data:`_FAR_FIELD` times the reference's
-    turning radius v_n/omega_n.
+    turning radius v_n/omega_n, but no nearer than the posture law's length ``length`` [m] and 4 of
+    it: within a few lengths the law is not saturated and steers onto a circle of its own size
+    (the paper's robot: l = 1.15 m on a 1 m circle; pursuing a point 1 m away, its start with a
+    2.1 rad heading error ended 1.1 m off where the posture law converges in 11.6 s).
 
     Off (near = far = inf) for a reference that does not turn (a line: the posture law's approach
     angle is made for it) and without a top speed (an ideal torque source has no speed to pursue
@@ -259,7 +262,7 @@ def _far_field(limits: TractionLimits, reference: ReferenceFunction) -> tuple[fl
     if not reference.max_turn_rate > 0 or not math.isfinite(limits.max_speed):
         return math.inf, math.inf
     radius = max(reference.max_speed, 1e-6) / reference.max_turn_rate
-    return _FAR_FIELD[0] * radius, _FAR_FIELD[1] * radius
+    return max(_FAR_FIELD[0] * radius, length), max(_FAR_FIELD[1] * radius, 4 * length)
 
 
 def _approach_cap(limits: TractionLimits, v_n: float, settings: GovernorSettings) -> float:

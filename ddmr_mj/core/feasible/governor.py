@@ -53,10 +53,10 @@ class FeasibleGovernor:
     this acts). The command keeps |v|/v_top + |omega|/omega_top <= catch_up_share (turning
     first), so that no wheel is asked beyond that share of its top speed. And far from a turning
     reference the virtual robot pursues the time-scaled reference's point: beyond one turning
-    radius v_n/omega_n of it the law steers along the line of sight to the point, as a target at
-    rest, with speed bound catch_up_share v_top, and the clock runs at the reference's own pace
-    (s -> 1: no slow-down, no phase correction, so that the lag the join search chose is kept);
-    within a quarter radius it is the posture law above; blended linearly in between
+    radius v_n/omega_n of it (and 4 l) the law steers along the line of sight to the point, as a
+    target at rest, with speed bound catch_up_share v_top, and the clock runs at the reference's own
+    pace (s -> 1: no slow-down, no phase correction, so that the lag the join search chose is kept);
+    within a quarter radius (and l) it is the posture law above; blended linearly in between
     (:func:`~ddmr_mj.core.feasible.virtual_robot.far_field_sample`). Without it, far from a small
     circle the posture error is taken in the frame of a point that turns with the clock, and the
     virtual robot ended 0.6 m from a 0.1 m circle after 20 s (the TurtleBot, 2.2 m away).
