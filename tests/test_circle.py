@@ -304,8 +304,17 @@ def test_an_as_built_run_takes_each_rows_drift_apart():
     assert "Drift on the two plants, taken apart" in text and "left unexplained" in text
     # the gains made for its 100 Hz, 10 ms loop on the 1 ms plant (BoundedLawSettings.for_loop)
     gains = payload["feasible"]["loop_gains"]
+    governor = {
+        name: gains.pop(name) for name in ("governor_far_field_m", "governor_wheel_budget", "governor_substeps")
+    }
     assert gains == pytest.approx({"filter_time_s": 0.02, "tracking_time_s": 0.4, "inner_alpha_per_s": 25.0, "scrub_compensated_Nm": 0.0})  # fmt: skip
     assert "the inner GFTSMC's alpha 25/s; no scrub to compensate" in text
+    # its motor's top speed: the governor's wheel budget (0.9 of it), far field and substeps (section 2)
+    near, far = governor["governor_far_field_m"]
+    assert (
+        0 < near < far and governor["governor_substeps"] >= 1 and all(v > 0 for v in governor["governor_wheel_budget"])
+    )
+    assert f"handing over within {near:.4g} m" in text
     exact = with_overrides(config, {"realism.encoder_ticks": "100000000", "realism.gyro_noise_scale": "0"})
     rows = report_payload(run_circle(exact))["feasible"]["rows"]
     analytic = {tuple(row["start"]): row for row in rows if row["plant"] == "analytic"}

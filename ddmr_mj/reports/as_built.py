@@ -47,7 +47,7 @@ def _loop_words(loop: dict) -> str:
 
 def _gains_words(gains: dict) -> str:
     scrub = gains["scrub_compensated_Nm"]
-    return (
+    words = (
         "The feasible cascades' gains are made for this loop (`docs/feasible-cascade.md`, section 4): the "
         f"correction's filter {number(gains['filter_time_s'])} s, its tracking time {number(gains['tracking_time_s'])} s, "
         f"the inner GFTSMC's alpha {number(gains['inner_alpha_per_s'])}/s; "
@@ -57,6 +57,19 @@ def _gains_words(gains: dict) -> str:
             else "no scrub to compensate (point-contact tyres)."
         )
     )
+    budget = gains.get("governor_wheel_budget")
+    if budget:  # the wheels have a top speed (section 2)
+        far = gains["governor_far_field_m"]
+        words += (
+            f" Its governor keeps its wheels within {number(budget[0])} m/s and {number(budget[1])} rad/s, steps "
+            f"{gains['governor_substeps']} times a period, and "
+            + (
+                f"pursues the reference beyond {number(far[1])} m of it, handing over within {number(far[0])} m."
+                if far
+                else "has no far field (the reference does not turn)."
+            )
+        )
+    return words
 
 
 def as_built_lines(payload: dict) -> list[str]:

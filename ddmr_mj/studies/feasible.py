@@ -21,7 +21,13 @@ from ddmr_mj.core.config import PLANTS, ExperimentConfig
 from ddmr_mj.core.digital import control_period, start_seeds
 from ddmr_mj.core.disturbance import DisturbanceConfig, disturbance_samples, for_robot
 from ddmr_mj.core.estimation import exact_dead_reckoning
-from ddmr_mj.core.feasible import BoundedLawSettings, ReferenceFunction, TractionLimits, stacked_feasible
+from ddmr_mj.core.feasible import (
+    BoundedLawSettings,
+    FeasibleGovernor,
+    ReferenceFunction,
+    TractionLimits,
+    stacked_feasible,
+)
 from ddmr_mj.core.metrics import convergence_time, indices, path_length, position_gap, wrap_angle
 from ddmr_mj.core.plugins import GuardedController, make_controller
 from ddmr_mj.core.realism import AS_BUILT_TOLERANCE
@@ -60,18 +66,27 @@ class FeasibleResult:
     drive: object = None  # the loop as built (ddmr_mj.core.digital.DigitalDrive); none: ideal
     bounded: BoundedLawSettings | None = None  # the bounded laws' settings as run (a loop as built: its own)
     scrub_moment: float = 0.0  # [N m] the tyres' scrub the bounded inner laws compensated
+    governor: FeasibleGovernor | None = None  # the feasible cascades' governor as designed for this run
 
     @property
     def loop_gains(self) -> dict:
         """The feasible cascades' gains made for the loop (for the report of a run as built): T_f [s],
-        tracking time [s], inner alpha [1/s] and the scrub compensated [N m]."""
-        bounded = self.bounded
-        return {
+        tracking time [s], inner alpha [1/s], the scrub compensated [N m], and the governor's far
+        field (near, far) [m], wheel budget (speed [m/s], turn rate [rad/s]) and substeps a period
+        (none where the wheels have no top speed)."""
+        bounded, governor = self.bounded, self.governor
+        gains = {
             "filter_time_s": bounded.filter_time,
             "tracking_time_s": bounded.tracking_time,
             "inner_alpha_per_s": bounded.inner_alpha,
             "scrub_compensated_Nm": self.scrub_moment,
         }
+        if governor is not None and math.isfinite(governor.gains.wheel_budget[0]):
+            far = governor.gains.far_field
+            gains["governor_far_field_m"] = list(far) if math.isfinite(far[0]) else None
+            gains["governor_wheel_budget"] = list(governor.gains.wheel_budget)
+            gains["governor_substeps"] = governor.substeps
+        return gains
 
     def run(self, *, plant: str, law: str) -> FeasibleRun:
         for run in self.runs:
@@ -163,9 +178,10 @@ def run_feasible(
     names = config.feasible.names
     runs.sort(key=lambda run: (names.index(run.law), plants.index(run.plant)))  # the report's order: law, then plant
     factor = float(getattr(function, "speed_factor", 1.0))
+    governor = FeasibleGovernor(limits, function, period, config.feasible.governor)  # as each cascade makes it
     return FeasibleResult(
         limits, factor, reference_demand(limits, full), reference, initial, runs, disturbance, disturbance_factor,
-        drive, bounded, scrub_moment,
+        drive, bounded, scrub_moment, governor,
     )  # fmt: skip
 
 
