@@ -100,6 +100,7 @@ def test_report_writes_tables_figures_and_json(short_result, tmp_path):
     # an ideal run's report.json is as before --realism: no realism section, no as-built one
     assert "realism" not in payload["config"] and "as_built" not in payload and "realism" in to_dict(SHORT)
     assert "loop_gains" not in payload["feasible"]  # nor the gains a loop as built makes for itself
+    assert "no_load_wheel_speed" not in payload["feasible"]["limits"]  # nor a motor's no-load speed
     text = (tmp_path / "report.md").read_text()
     for expected in (
         "Table 2",
@@ -303,6 +304,7 @@ def test_an_as_built_run_takes_each_rows_drift_apart():
     text = "\n".join(as_built_lines(payload))
     assert "Drift on the two plants, taken apart" in text and "left unexplained" in text
     # the gains made for its 100 Hz, 10 ms loop on the 1 ms plant (BoundedLawSettings.for_loop)
+    assert payload["feasible"]["limits"]["no_load_wheel_speed"] > payload["feasible"]["limits"]["max_wheel_speed"]
     gains = payload["feasible"]["loop_gains"]
     governor = {
         name: gains.pop(name) for name in ("governor_far_field_m", "governor_wheel_budget", "governor_substeps")

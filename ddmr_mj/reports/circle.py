@@ -9,6 +9,7 @@ the payload and the traces; :mod:`~ddmr_mj.reports.circle_figures` the figures a
 from __future__ import annotations
 
 import dataclasses
+import math
 import pathlib
 
 from ddmr_mj.core.realism import RealismConfig, describe_drive
@@ -48,6 +49,8 @@ def report_payload(result: CircleResult) -> dict:
     if result.feasible is not None:
         limits = dataclasses.asdict(result.feasible.limits)
         limits.pop("params")
+        if math.isinf(limits["no_load_wheel_speed"]):  # a torque source: report.json as it was before the field
+            limits.pop("no_load_wheel_speed")
         feasible = {
             "limits": limits,
             "speed_factor": result.feasible.speed_factor,
