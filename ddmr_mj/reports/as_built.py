@@ -60,9 +60,12 @@ def _gains_words(gains: dict) -> str:
     budget = gains.get("governor_wheel_budget")
     if budget:  # the wheels have a top speed (section 2)
         far = gains["governor_far_field_m"]
+        steps = gains["governor_substeps"]
         words += (
-            f" Its governor keeps its wheels within {number(budget[0])} m/s and {number(budget[1])} rad/s, steps "
-            f"{gains['governor_substeps']} times a period, and "
+            f" Its governor keeps its virtual robot's wheels within their budget ({number(budget[0])} m/s "
+            f"straight, {number(budget[1])} rad/s turning in place), steps it "
+            + ("once" if steps == 1 else f"{steps} times")
+            + " a period, and "
             + (
                 f"pursues the reference beyond {number(far[1])} m of it, handing over within {number(far[0])} m."
                 if far
