@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from lab_robots import TURTLEBOT_LAB
 
 from ddmr_mj.core.config import ExperimentConfig
 from ddmr_mj.core.digital import DigitalDrive, DigitalLoop
@@ -43,17 +44,8 @@ def test_the_far_field_pursues_the_point_along_the_line_of_sight_and_hands_over_
 
 
 def _turtlebot_lab(**overrides):
-    """The TurtleBot's lab loop on its circle of 0.1 m (0.1 m/s, 1 rad/s), disturbance by inertia."""
-    return {
-        "robot.model": "turtlebot3_burger",
-        "robot.wheels": "wheel_right_joint,wheel_left_joint",
-        "reference.speed": "0.1",
-        "reference.turn_rate": "1",
-        "disturbance.scaling": "inertia",
-        "realism.level": "lab",
-        "feasible.laws": "gftsmc",
-        "inner_laws": "gftsmc",
-    } | overrides
+    """The TurtleBot's lab loop on its circle of 0.1 m (:data:`lab_robots.TURTLEBOT_LAB`) and ``overrides``."""
+    return TURTLEBOT_LAB | overrides
 
 
 class _Captured(Exception):

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from lab_robots import TURTLEBOT_LAB
 
 import ddmr_mj as dd
 from ddmr_mj.core.config import ExperimentConfig
@@ -130,16 +131,9 @@ def test_the_approach_may_use_the_motors_top_speed_and_only_where_there_is_one()
     assert fast.law.speed_gain == pytest.approx(governor_gains(_limits(1e3), _reference(), settings).law.speed_gain)
 
 
-TURTLEBOT_LAB = {
-    "robot.model": "turtlebot3_burger",
-    "robot.wheels": "wheel_right_joint,wheel_left_joint",
-    "reference.speed": "0.1",
-    "reference.turn_rate": "1",
-    "disturbance.scaling": "inertia",
-    "realism.level": "lab",
+# 3 s of its start on the reference alone (and a start the paper's short runs need)
+TURTLEBOT_ON_REFERENCE = TURTLEBOT_LAB | {
     "duration": "0.2",
-    "inner_laws": "gftsmc",
-    "feasible.laws": "gftsmc",
     "feasible.duration": "3",
     "starts": "2,1,0.5236",
     "start_on_reference": "true",
@@ -149,7 +143,7 @@ TURTLEBOT_LAB = {
 def _on_reference_bar(overrides):
     """The analytic plant's first time after which the on-reference start stays within 2 cm and
     0.02 rad of the reference (inf: not by the end), for the TurtleBot's lab loop."""
-    result = run_circle(with_overrides(ExperimentConfig(), TURTLEBOT_LAB | overrides))
+    result = run_circle(with_overrides(ExperimentConfig(), TURTLEBOT_ON_REFERENCE | overrides))
     traces = result.feasible.run(plant="analytic", law="gftsmc").traces
     return convergence_time(traces.time, traces.error, position_tolerance=0.02, heading_tolerance=0.02)[-1]
 
