@@ -90,6 +90,8 @@ CATALOGUE = [
     ("claims", "--realism lab", "the claims are the paper's, about its ideal loop"),
     ("circle", "--gyro-noise-scale 2", "--gyro-noise-scale scales the profile's gyro"),
     ("circle", "--back-emf measured", "--back-emf is where a DC motor's voltage compensates its back-EMF"),
+    ("circle", "--tyre-contact file", "--tyre-contact picks the profile's tyres or the file's"),
+    ("validate", "--tyre-contact profile", "--tyre-contact picks the profile's tyres or the file's"),
     ("circle", "--realism as-built --estimator truth --encoder-ticks 64", "the sensors' flags would go unused"),
     ("circle", "--realism as-built --realism.pose-rate 50", "only the ekf fuses an external pose"),
     ("circle", "--realism lab --realism.pose-sigma 0", "the EKF fuses an external pose by its noise"),
@@ -285,6 +287,7 @@ TEXT_VALUES = {  # the field's last name -> (a bad value, the fragment of its li
     "estimator": ("kalman", "unknown estimator 'kalman'"),
     "drive": ("servo", "unknown drive 'servo'"),
     "back_emf": ("tacho", "unknown back-EMF compensation 'tacho'"),
+    "tyre_contact": ("soft", "unknown tyre contact 'soft'"),
     "rates": ("100,x", "{path}[1] must be a number"),  # the as-built study's items
     "delays": ("0,x", "{path}[1] must be a number"),
     "encoder_ticks": ("1024,x", "{path}[1] must be a whole number"),

@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import math
 import pathlib
 
 import numpy as np
@@ -307,7 +308,8 @@ def test_an_as_built_run_takes_each_rows_drift_apart():
     assert payload["feasible"]["limits"]["no_load_wheel_speed"] > payload["feasible"]["limits"]["max_wheel_speed"]
     gains = payload["feasible"]["loop_gains"]
     governor = {
-        name: gains.pop(name) for name in ("governor_far_field_m", "governor_wheel_budget", "governor_substeps")
+        name: gains.pop(name)
+        for name in ("governor_far_field_m", "governor_wheel_budget", "governor_substeps", "envelope_margin_rad_s")
     }
     assert gains == pytest.approx({"filter_time_s": 0.02, "tracking_time_s": 0.4, "inner_alpha_per_s": 25.0, "scrub_compensated_Nm": 0.0})  # fmt: skip
     assert "the inner GFTSMC's alpha 25/s; no scrub to compensate" in text
@@ -317,6 +319,10 @@ def test_an_as_built_run_takes_each_rows_drift_apart():
         0 < near < far and governor["governor_substeps"] >= 1 and all(v > 0 for v in governor["governor_wheel_budget"])
     )
     assert f"handing over within {near:.4g} m" in text
+    # one count of the paper's robot's 1024 a revolution per 10 ms period: its envelope's margin
+    assert governor["envelope_margin_rad_s"] == pytest.approx(2 * math.pi / 1024 / 0.01)
+    assert payload["feasible"]["limits"]["wheel_speed_margin"] == governor["envelope_margin_rad_s"]
+    assert f"envelope {governor['envelope_margin_rad_s']:.4g} rad/s beyond the measured speed" in text
     exact = with_overrides(config, {"realism.encoder_ticks": "100000000", "realism.gyro_noise_scale": "0"})
     rows = report_payload(run_circle(exact))["feasible"]["rows"]
     analytic = {tuple(row["start"]): row for row in rows if row["plant"] == "analytic"}

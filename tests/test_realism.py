@@ -18,11 +18,12 @@ ROBOTS = ("ddmr", "pioneer3dx", "turtlebot3_burger")
 def test_every_shipped_robot_has_a_profile_with_a_source_for_each_number(name):
     profile = load_as_built(resolve_model(name))
     raw = json.loads((models_dir() / name / "as_built.json").read_text())
-    for section in ("motor", "control", "encoders", "imu"):
+    tyres = ("tyres",) if "tyres" in raw else ()  # optional: the file's contact without
+    for section in ("motor", "control", "encoders", "imu", *tyres):
         numbers = [key for key in raw[section] if key != "sources"]
         assert numbers and set(numbers) <= set(raw[section]["sources"]), section
     assert profile.control_rate > 0 and profile.encoder_ticks > 0
-    assert len(profile.describe()) == len(raw["motor"]["sources"]) + 6
+    assert len(profile.describe()) == len(raw["motor"]["sources"]) + 6 + 2 * len(tyres)
 
 
 def test_the_turtlebot_profile_is_its_datasheets():

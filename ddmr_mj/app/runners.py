@@ -23,7 +23,7 @@ from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.realism import RealismConfig
 from ddmr_mj.core.references import reference_label
 from ddmr_mj.mj.analysis import grip_torque, tyre_friction
-from ddmr_mj.mj.as_built import load_as_built
+from ddmr_mj.mj.as_built import load_as_built, tyres_as_built
 from ddmr_mj.mj.loading import load_robot, resolve_model
 from ddmr_mj.reports import circle, grid, references, smc_step, validation
 from ddmr_mj.reports.format import pose
@@ -278,6 +278,8 @@ def run_validation_experiment(config: ValidationConfig, *, out) -> tuple[pathlib
     if config.realism != "ideal":  # lab is as-built here: an open loop has no estimator
         as_built = load_as_built(resolve_model(config.robot.model))
         settings = dataclasses.replace(settings, dc_motor=as_built.motor)
+        if config.tyre_contact == "profile":  # the motor's check runs on the file's contact by default
+            settings = tyres_as_built(settings, as_built.tyre_contact)
     robot = load_robot(config.robot.model, wheels=config.robot.wheels, settings=settings)
     check_robot_steps(validation_steps(robot, config.duration), "the validation")
     grip_torque(robot)  # it must stand at its timestep
@@ -292,7 +294,9 @@ def run_validation_experiment(config: ValidationConfig, *, out) -> tuple[pathlib
             if config.study
             else None
         )
-        payload = validation.write_report(run.work, result, structure, study, budget, as_built, config.realism)
+        payload = validation.write_report(
+            run.work, result, structure, study, budget, as_built, config.realism, config.tyre_contact == "profile"
+        )
     return run.final, payload
 
 

@@ -15,13 +15,14 @@ import dataclasses
 import math
 
 from ddmr_mj.core.analytic import CORIOLIS_MODELS
+from ddmr_mj.core.contact_config import ContactConfig
 from ddmr_mj.core.controllers import INNER_LAWS, OUTER_LAWS, InnerLawConfig, OuterLawConfig
 from ddmr_mj.core.disturbance import DisturbanceConfig
 from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.feasible import FEASIBLE_LAWS, BoundedLawSettings, GovernorSettings
 from ddmr_mj.core.plant import MAX_VALUE
 from ddmr_mj.core.plugins import controller_settings_field, load_factory, settings_by_controller
-from ddmr_mj.core.realism import REALISMS, RealismConfig
+from ddmr_mj.core.realism import REALISMS, RealismConfig, check_tyre_contact
 from ddmr_mj.core.references import REFERENCES, ReferenceConfig
 from ddmr_mj.core.schema import setting
 
@@ -206,8 +207,16 @@ class ValidationConfig:
     study: bool = setting(True, "run the study of contact and solver settings")
     budget: bool = setting(True, "the gap budget: each cause of the gap switched off on its own (3 more MuJoCo runs)")
     realism: str = setting(
-        "ideal", "ideal, or as-built and lab: the DC motor of the robot's as_built.json on both plants"
+        "ideal",
+        "ideal, or as-built and lab: the DC motor of the robot's as_built.json on both plants"
+        " (and its tyres' contact, where it gives one)",
     )
+    tyre_contact: str | None = setting(
+        None, "as built, the floor contact of tyres and castor: file (the robot file's) or profile (the"
+        " as_built.json's tyres, where it gives them); none: file (this is the motor model's check; the planar"
+        " analytic plant has no contact compliance)",
+        flag="--tyre-contact",
+    )  # fmt: skip
 
     def __post_init__(self):
         if not self.duration > 0:
@@ -216,6 +225,7 @@ class ValidationConfig:
             raise DdmrError(f"torque scale must be positive, got {self.torque_scale}")
         if self.realism not in REALISMS:
             raise DdmrError(f"unknown realism {self.realism!r}; choose one of {', '.join(REALISMS)}")
+        check_tyre_contact(self.tyre_contact, self.realism)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -275,34 +285,6 @@ class GridConfig:
         if self.bearings < 1 or not self.heading_errors:
             raise DdmrError("the grid needs at least one bearing and one heading error")
         CORIOLIS_MODELS.check(self.analytic_coriolis)
-
-
-@dataclasses.dataclass(frozen=True)
-class ContactConfig:
-    """The MuJoCo robot's contact and solver settings a sweep may vary (none: the MJCF's own)."""
-
-    wheel_friction: float | None = setting(None, "tyre-floor sliding friction [-]")
-    castor_friction: float | None = setting(None, "castor sliding friction [-] (positive: condim 3)")
-    solref: tuple[float, float] | None = setting(None, "TIMECONST,DAMPRATIO of wheel and castor contacts")
-    solimp: tuple[float, float, float] | None = setting(None, "DMIN,DMAX,WIDTH of wheel and castor contacts")
-    noslip_iterations: int | None = setting(None, "MuJoCo's no-slip iterations")
-    integrator: str | None = setting(None, "euler, implicit, implicitfast or rk4")
-
-    def __post_init__(self):
-        for name in ("wheel_friction", "castor_friction"):
-            value = getattr(self, name)
-            if value is not None and not (value >= 0 and math.isfinite(value)):
-                raise DdmrError(f"contact {name.replace('_', ' ')} must be a non-negative number, got {value}")
-        if self.wheel_friction == 0:
-            raise DdmrError("contact wheel friction must be positive")
-        if self.solref is not None and (len(self.solref) != 2 or not all(math.isfinite(v) for v in self.solref)):
-            raise DdmrError(f"contact solref takes two finite numbers, got {self.solref}")
-        if self.solimp is not None and (len(self.solimp) != 3 or not all(0 <= v for v in self.solimp)):
-            raise DdmrError(f"contact solimp takes three non-negative numbers DMIN,DMAX,WIDTH, got {self.solimp}")
-        if self.noslip_iterations is not None and self.noslip_iterations < 0:
-            raise DdmrError(f"contact noslip iterations must be non-negative, got {self.noslip_iterations}")
-        if self.integrator is not None and self.integrator not in ("euler", "implicit", "implicitfast", "rk4"):
-            raise DdmrError(f"unknown integrator {self.integrator!r}; choose from euler, implicit, implicitfast, rk4")
 
 
 SWEEP_CASCADES = ("paper", "feasible")

@@ -60,6 +60,8 @@ class DigitalDrive:
             later, along the arc of the measured wheel speeds) and on the reference of that moment.
         back_emf: where the motor's voltage compensates its back-EMF (:data:`BACK_EMF`,
             :meth:`DigitalLoop.plant_input`).
+        tyre_contact: the floor contact (solref, solimp) of tyres and castor as built, which the
+            MuJoCo robot takes (:func:`~ddmr_mj.mj.as_built.settings_for_drive`); none: the file's.
     """
 
     control_period: float | None = None
@@ -70,6 +72,7 @@ class DigitalDrive:
     seed: int = 0
     predict: bool = False
     back_emf: str = "reference"
+    tyre_contact: tuple | None = None
 
     def __post_init__(self):
         period = self.control_period
@@ -100,11 +103,23 @@ class DigitalDrive:
     @property
     def ideal(self) -> bool:
         """Whether the loop is the ideal one (every step, on time, on the truth, torque in)."""
-        return self.control_period is None and self.delay == 0 and self.estimator == TRUTH and self.motor is None
+        return (
+            self.control_period is None and self.delay == 0 and self.estimator == TRUTH and self.motor is None
+            and self.tyre_contact is None
+        )  # fmt: skip
 
     @property
     def senses(self) -> bool:
         return self.estimator != TRUTH
+
+    @property
+    def wheel_speed_resolution(self) -> float:
+        """One encoder count per control period [rad/s]: how far a wheel speed taken as the count
+        difference over the period may be from the true mean speed; 0 where the loop reads the
+        truth, counts exactly or runs every physics step."""
+        if not self.senses or self.control_period is None:
+            return 0.0
+        return self.sensors.tick / self.control_period
 
 
 def control_period(drive: DigitalDrive | None, timestep: float) -> float:

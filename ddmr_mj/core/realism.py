@@ -9,8 +9,8 @@
 * ``lab``: ``as-built`` plus a motion-capture pose (:data:`LAB_POSE`) fused by an EKF.
 
 Every item has its own flag, which overrides the level's value (``--control-rate``, ``--delay``,
-``--estimator``, ``--encoder-ticks``, ``--gyro-noise-scale``, ``--drive``, ``--back-emf``, the
-external pose's rate, noise and latency). ``--predict`` adds what no level has: a predictor for the delay. Pure
+``--estimator``, ``--encoder-ticks``, ``--gyro-noise-scale``, ``--drive``, ``--back-emf``,
+``--tyre-contact``, the external pose's rate, noise and latency). ``--predict`` adds what no level has: a predictor for the delay. Pure
 Python: the profile is read by the caller and handed in.
 """
 
@@ -27,6 +27,8 @@ from ddmr_mj.core.sensing import SensorSpec
 
 REALISMS = ("ideal", "as-built", "lab")
 DRIVES = ("torque", "dcmotor")
+# The tyres' floor contact as built: the profile's (where it gives one), or the robot file's.
+TYRE_CONTACTS = ("profile", "file")
 # The lab's motion capture: 50 Hz, 5 mm on x and y, 20 ms late (the issue's); its heading noise is
 # ours: 0.02 rad, two markers 35 cm apart each seen to 5 mm.
 LAB_POSE = {"pose_rate": 50.0, "pose_sigma": 0.005, "pose_heading_sigma": 0.02, "pose_latency": 0.02}
@@ -76,6 +78,11 @@ class RealismConfig:
         " reference, the measured speed where it gives none) or measured; none: reference",
         flag="--back-emf",
     )  # fmt: skip
+    tyre_contact: str | None = setting(
+        None, "the floor contact of tyres and castor: profile (the as_built.json's tyres, where it gives them)"
+        " or file (the robot file's); none: profile (as-built, lab)",
+        flag="--tyre-contact",
+    )  # fmt: skip
     pose_rate: float | None = setting(None, "the external pose's rate [Hz]; none: 50 (lab), no external pose (else)")
     pose_sigma: float | None = setting(None, "its noise on x and y [m]; none: 0.005 (lab)")
     pose_heading_sigma: float | None = setting(None, "its noise on the heading [rad]; none: 0.02 (lab, ours)")
@@ -95,6 +102,7 @@ class RealismConfig:
             raise DdmrError(f"unknown drive {self.drive!r}; choose one of {', '.join(DRIVES)}")
         if self.back_emf is not None and self.back_emf not in BACK_EMF:
             raise DdmrError(f"unknown back-EMF compensation {self.back_emf!r}; choose one of {', '.join(BACK_EMF)}")
+        check_tyre_contact(self.tyre_contact, self.level)
         for name in ("control_rate", "supply_voltage", "pose_rate"):
             value = getattr(self, name)
             if value is not None and not (0 < value < math.inf):
@@ -118,6 +126,15 @@ class RealismConfig:
     @property
     def wants_motor(self) -> bool:
         return (self.drive or ("torque" if self.level == "ideal" else "dcmotor")) == "dcmotor"
+
+
+def check_tyre_contact(choice: str | None, level: str) -> None:
+    """One-line errors of ``--tyre-contact``: a choice not in :data:`TYRE_CONTACTS`, or one given
+    at ``level`` ideal, which takes nothing of the profile but its motor."""
+    if choice is not None and choice not in TYRE_CONTACTS:
+        raise DdmrError(f"unknown tyre contact {choice!r}; choose one of {', '.join(TYRE_CONTACTS)}")
+    if choice is not None and level == "ideal":
+        raise DdmrError("--tyre-contact picks the profile's tyres or the file's: it takes --realism as-built or lab")
 
 
 def drive_of(config: RealismConfig, profile=None, seed: int = 0) -> DigitalDrive | None:
@@ -146,9 +163,11 @@ def drive_of(config: RealismConfig, profile=None, seed: int = 0) -> DigitalDrive
         if config.supply_voltage is not None:
             motor = dataclasses.replace(motor, supply_voltage=float(config.supply_voltage))
     estimator = config.estimator or _ESTIMATOR_OF[level]
+    tyres = built.tyre_contact if built and (config.tyre_contact or "profile") == "profile" else None
     drive = DigitalDrive(
         control_period=None if rate is None else 1.0 / rate, delay=float(delay), sensors=sensors,
         estimator=estimator, motor=motor, seed=seed, predict=config.predict, back_emf=config.back_emf or "reference",
+        tyre_contact=tyres,
     )  # fmt: skip
     return None if drive.ideal else drive
 
@@ -180,6 +199,9 @@ def describe_drive(drive: DigitalDrive, profile=None) -> dict:
         if drive.motor is None
         else {**dataclasses.asdict(drive.motor), "describe": drive.motor.describe()},
         "back_emf": None if drive.motor is None else drive.back_emf,
+        "tyre_contact": None
+        if drive.tyre_contact is None
+        else {"solref": list(drive.tyre_contact[0]), "solimp": list(drive.tyre_contact[1])},
         "seed": drive.seed,
         "profile": None if profile is None else str(profile.path),
         "sources": None if profile is None else profile.describe(),

@@ -251,6 +251,9 @@ def run_identity(config: SweepConfig) -> dict:
         # ... but not before --back-emf: the default became the compensation at the reference, and
         # the numbers with it; the default and "reference" are one run
         table["realism"]["back_emf"] = config.realism.back_emf or "reference"
+        # ... nor before --tyre-contact and the envelope's margin: the TurtleBot's numbers changed
+        # with its tyres as built, every DC motor's with the margin
+        table["realism"]["tyre_contact"] = config.realism.tyre_contact or "profile"
     return table
 
 

@@ -8,7 +8,10 @@ The profile holds what the robot file does not: the drive and the loop. Its sect
   the analytic plant;
 * ``control``: the loop's rate [Hz] and its delay [s];
 * ``encoders``: counts per wheel revolution;
-* ``imu``: the gyro's noise density, turn-on bias and bias walk.
+* ``imu``: the gyro's noise density, turn-on bias and bias walk;
+* ``tyres`` (optional): the floor contact of tyres and castor as built, MuJoCo's ``solref`` and
+  ``solimp``, where the robot file's contact is not the real tyre's (the TurtleBot's rigid
+  cylinders glide off the floor as they scrub, ``docs/as-built.md``); none: the file's.
 
 Every number carries a ``sources`` entry in its section: a datasheet, or, where nothing is
 published, the assumption made.
@@ -53,8 +56,9 @@ class AsBuilt:
         control_rate: the loop's rate [Hz]; delay: its delay [s].
         encoder_ticks: counts per wheel revolution.
         gyro: (noise density [rad/s/sqrt(Hz)], turn-on bias [rad/s], bias walk [rad/s/sqrt(s)]).
-        loop_sources: where each number of the control, encoder and imu sections comes from, by
-            ``section.field``.
+        loop_sources: where each number of the control, encoder, imu and tyres sections comes
+            from, by ``section.field``.
+        tyre_contact: (solref, solimp) of tyres and castor as built; none: the robot file's.
     """
 
     path: pathlib.Path
@@ -66,6 +70,7 @@ class AsBuilt:
     encoder_ticks: int
     gyro: tuple[float, float, float]
     loop_sources: dict
+    tyre_contact: tuple[tuple[float, ...], tuple[float, ...]] | None = None
 
     def describe(self) -> list[str]:
         """One line per number with its source, for the reports."""
@@ -104,6 +109,7 @@ def load_as_built(model_path: str | pathlib.Path) -> AsBuilt:
         numbers, sources_of = _section(path, data, section, fields)
         loop_values.update(numbers)
         loop_sources.update({f"{section}.{field}": text for field, text in sources_of.items()})
+    tyre_contact = _tyres(path, data, loop_sources)
     ticks = loop_values["ticks_per_revolution"]
     if ticks != int(ticks):
         raise DdmrError(f"{path}: encoders field 'ticks_per_revolution' must be a whole number, got {ticks:g}")
@@ -119,7 +125,32 @@ def load_as_built(model_path: str | pathlib.Path) -> AsBuilt:
         path=path, robot=str(data.get("robot", "")), motor=dc_motor, sources=dict(data["motor"]["sources"]),
         control_rate=loop_values["rate_Hz"], delay=loop_values["delay_s"], encoder_ticks=int(ticks),
         gyro=tuple(loop_values[field] for field in _IMU_FIELDS), loop_sources=loop_sources,
+        tyre_contact=tyre_contact,
     )  # fmt: skip
+
+
+def _tyres(path: pathlib.Path, data: dict, loop_sources: dict):
+    """(solref, solimp) of the profile's optional ``tyres`` section, none without one; their
+    sources go into ``loop_sources``. One-line errors; MuJoCo's compiler checks the ranges."""
+    part = data.get("tyres")
+    if part is None:
+        return None
+    sources = part.get("sources") if isinstance(part, dict) else None
+    if not isinstance(sources, dict):
+        raise DdmrError(f"{path}: its tyres have no 'sources' (each number says where it comes from)")
+    contact = []
+    for field, size in (("solref", 2), ("solimp", 3)):
+        value = part.get(field)
+        if not isinstance(sources.get(field), str) or not sources[field].strip():
+            raise DdmrError(f"{path}: tyres field {field!r} has no source")
+        numbers = value if isinstance(value, list) and len(value) == size else []
+        if not numbers or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in numbers
+        ):
+            raise DdmrError(f"{path}: tyres field {field!r} must be {size} finite numbers, got {value!r}")
+        contact.append(tuple(float(v) for v in numbers))
+        loop_sources[f"tyres.{field}"] = sources[field]
+    return contact[0], contact[1]
 
 
 def _section(path: pathlib.Path, data: dict, section: str, fields: tuple[str, ...], *, ranged: bool = True,
@@ -159,8 +190,17 @@ def loop_as_built(realism: RealismConfig, model_path: str | pathlib.Path, seed: 
 
 def settings_for_drive(settings: ModelSettings, drive: DigitalDrive | None) -> ModelSettings:
     """``settings`` with what ``drive`` needs of the MuJoCo robot: its encoders and gyro where it
-    senses, its DC motor where it has one (in place of the file's torque motor and its limit)."""
+    senses, its DC motor where it has one (in place of the file's torque motor and its limit), its
+    tyres' contact as built where the profile gives one."""
     if drive is None:
         return settings
     motor = {"dc_motor": drive.motor, "torque_limit": None} if drive.motor is not None else {}
-    return dataclasses.replace(settings, imu_sensors=drive.senses, **motor)
+    return tyres_as_built(dataclasses.replace(settings, imu_sensors=drive.senses, **motor), drive.tyre_contact)
+
+
+def tyres_as_built(settings: ModelSettings, tyre_contact) -> ModelSettings:
+    """``settings`` with the floor contact (solref, solimp) ``tyre_contact`` of tyres and castor; none: as they are."""
+    if tyre_contact is None:
+        return settings
+    solref, solimp = tyre_contact
+    return dataclasses.replace(settings, solref=solref, solimp=solimp)

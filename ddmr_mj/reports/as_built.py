@@ -42,6 +42,12 @@ def _loop_words(loop: dict) -> str:
             "measured": "compensated at the measured speed",
         }[loop.get("back_emf") or "measured"]
         words += f" Each wheel: {loop['motor']['describe']}; the torque command becomes its voltage, its back-EMF {at}."
+    tyres = loop.get("tyre_contact")
+    if tyres is not None:
+        words += (
+            f" Its tyres and castor touch the floor as the profile builds them (solref {tyres['solref']}, solimp"
+            f" {tyres['solimp']}: a rubber tyre's compliance, `docs/as-built.md`)."
+        )
     return words
 
 
@@ -72,6 +78,12 @@ def _gains_words(gains: dict) -> str:
                 else "has no far field (the reference does not turn)."
             )
         )
+        margin = gains.get("envelope_margin_rad_s")
+        if margin:
+            words += (
+                f" The inner laws keep within the motor's envelope {number(margin)} rad/s beyond the measured"
+                " speed and the reference (one encoder count a period)."
+            )
     return words
 
 

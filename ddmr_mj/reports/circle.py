@@ -49,8 +49,9 @@ def report_payload(result: CircleResult) -> dict:
     if result.feasible is not None:
         limits = dataclasses.asdict(result.feasible.limits)
         limits.pop("params")
-        if math.isinf(limits["no_load_wheel_speed"]):  # a torque source: report.json as it was before the field
+        if math.isinf(limits["no_load_wheel_speed"]):  # a torque source: report.json as it was before the fields
             limits.pop("no_load_wheel_speed")
+            limits.pop("wheel_speed_margin")
         feasible = {
             "limits": limits,
             "speed_factor": result.feasible.speed_factor,

@@ -14,7 +14,7 @@ from ddmr_mj.studies.validation import Validation
 
 def write_report(
     folder: pathlib.Path, result: Validation, structure: dict, study: list[dict] | None, budget=None, as_built=None,
-    realism: str = "as-built",
+    realism: str = "as-built", tyres_as_built: bool = False,
 ) -> dict:  # fmt: skip
     """validation.json, validation.md and the figures, into ``folder``; ``budget``: the gap budget
     (:func:`ddmr_mj.studies.gap_budget.gap_budget`), where it was measured; ``as_built``: the
@@ -60,7 +60,7 @@ def write_report(
         "figures": figures,
     }
     if as_built is not None:
-        payload.update(_as_built_payload(as_built, realism))
+        payload.update(_as_built_payload(as_built, realism, tyres_as_built))
     write_json(folder / "validation.json", payload)
     text = _markdown(payload)
     (folder / "validation.md").write_text(text)
@@ -91,8 +91,9 @@ def _figures(folder: pathlib.Path, result: Validation, budget: dict | None) -> d
     return figures
 
 
-def _as_built_payload(as_built, realism: str) -> dict:
-    """What an as-built run adds to validation.json: its realism and its motor with the sources."""
+def _as_built_payload(as_built, realism: str, tyres_as_built: bool) -> dict:
+    """What an as-built run adds to validation.json: its realism, its motor with the sources, and
+    the profile's tyres (none without) with whether they were applied (``--tyre-contact``)."""
     motor = as_built.motor
     numbers = ("resistance", "motor_constant", "gear", "supply_voltage", "torque_saturation")
     return {
@@ -104,7 +105,27 @@ def _as_built_payload(as_built, realism: str) -> dict:
             "sources": as_built.sources,
         },
         "profile_scale": "volts",
+        "tyres": None
+        if as_built.tyre_contact is None
+        else {
+            "solref": list(as_built.tyre_contact[0]),
+            "solimp": list(as_built.tyre_contact[1]),
+            "applied": tyres_as_built,
+        },
     }
+
+
+def _tyres_lines(tyres: dict | None) -> list[str]:
+    """The as-built profile's tyres, and whether this check ran on them."""
+    if tyres is None:
+        return []
+    applied = (
+        "applied (`--tyre-contact profile`): the analytic plant has no contact compliance, so the gap holds"
+        " the soft contact's sink and creep as well (`docs/as-built.md`)."
+    )
+    left_out = "not applied: this is the motor's check, on the robot file's contact (`--tyre-contact profile` applies it)."  # fmt: skip
+    head = f"Tyres: the profile's contact (solref {tyres['solref']}, solimp {tyres['solimp']}), "
+    return [head + (applied if tyres["applied"] else left_out), ""]
 
 
 def _markdown(payload: dict) -> str:
@@ -129,6 +150,7 @@ def _markdown(payload: dict) -> str:
             *[f"- {field}: {source}" for field, source in motor["sources"].items()],
             "",
         ]
+        lines += _tyres_lines(payload.get("tyres"))
     lines += [
         f"Analytic model: `{payload['headline_model']}`"
         + (

@@ -136,7 +136,15 @@ def run_circle(
         feasible = run_feasible(
             config,
             robots["motor"],
-            traction_limits(robot, limits["motor"], grip, friction, speed, motor.no_load_speed if motor else np.inf),
+            traction_limits(
+                robot,
+                limits["motor"],
+                grip,
+                friction,
+                speed,
+                motor.no_load_speed if motor else np.inf,
+                drive.wheel_speed_resolution if motor else 0.0,
+            ),  # fmt: skip
             lambda samples: experiment_starts(config, samples),
             progress=progress,
             snapshot_every=snapshot_every,

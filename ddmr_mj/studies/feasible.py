@@ -72,8 +72,9 @@ class FeasibleResult:
     def loop_gains(self) -> dict:
         """The feasible cascades' gains made for the loop (for the report of a run as built): T_f [s],
         tracking time [s], inner alpha [1/s], the scrub compensated [N m], and the governor's far
-        field (near, far) [m], wheel budget (speed [m/s], turn rate [rad/s]) and substeps a period
-        (none where the wheels have no top speed)."""
+        field (near, far) [m], wheel budget (speed [m/s], turn rate [rad/s]) and substeps a period,
+        and the inner laws' margin on the motor's envelope [rad/s] (none of these four where the
+        wheels have no top speed)."""
         bounded, governor = self.bounded, self.governor
         gains = {
             "filter_time_s": bounded.filter_time,
@@ -86,6 +87,7 @@ class FeasibleResult:
             gains["governor_far_field_m"] = list(far) if math.isfinite(far[0]) else None
             gains["governor_wheel_budget"] = list(governor.gains.wheel_budget)
             gains["governor_substeps"] = governor.substeps
+            gains["envelope_margin_rad_s"] = self.limits.wheel_speed_margin
         return gains
 
     def run(self, *, plant: str, law: str) -> FeasibleRun:
@@ -117,10 +119,10 @@ def compensated_scrub(scrub, drive) -> float:
 
 def traction_limits(
     robot: RobotModel, motor_limit: float, grip: np.ndarray, friction: float, max_wheel_speed: float = np.inf,
-    no_load_wheel_speed: float = np.inf,
+    no_load_wheel_speed: float = np.inf, wheel_speed_margin: float = 0.0,
 ) -> TractionLimits:  # fmt: skip
     return TractionLimits.from_robot(
-        robot.params, motor_limit, grip, friction, GRAVITY, max_wheel_speed, no_load_wheel_speed
+        robot.params, motor_limit, grip, friction, GRAVITY, max_wheel_speed, no_load_wheel_speed, wheel_speed_margin
     )
 
 

@@ -79,7 +79,8 @@ class FeasibleCascade:
         gains = dict(alpha=bounded.inner_alpha, beta=bounded.inner_beta, p=bounded.inner_p, q=bounded.inner_q)
         gains["scrub_moment"] = scrub_moment
         corner, no_load = limits.max_wheel_speed, limits.no_load_wheel_speed
-        gains["envelope"] = (corner, no_load) if math.isfinite(no_load) else (math.inf, math.inf)
+        bounded = math.isfinite(no_load)
+        gains["envelope"] = (corner, no_load, limits.wheel_speed_margin) if bounded else (math.inf, math.inf, 0.0)
         self.inner_laws = [BOUNDED_INNER_LAWS[name](params, limits.motor_torque, period, **gains) for name in names]
         self.reset()
 
@@ -117,7 +118,7 @@ class FeasibleCascade:
         faster than a dozen tuples): the reference's terms, the governor's law gains and constants,
         the outer law's gains, K^-1, T_f, the period, M, the Coriolis coefficient, the torque
         limit, the scrub compensation's two terms and the motor's envelope (corner and no-load
-        wheel speeds [rad/s], inf without one); :func:`_unpacked` reads them back."""
+        wheel speeds [rad/s], inf without one, and the measurement's margin [rad/s]); :func:`_unpacked` reads them back."""
         governor, law = self.governor, self.inner_laws[0]
         inertia, coefficient, scrub, envelope = law.model_terms
         parts = [governor.reference.terms, governor.law.gains]
@@ -130,7 +131,7 @@ class FeasibleCascade:
         return flat
 
 
-_CONSTANTS = 63  # the length of FeasibleCascade.constants
+_CONSTANTS = 64  # the length of FeasibleCascade.constants
 
 
 @kernel
@@ -144,7 +145,7 @@ def _unpacked(c):
     )  # fmt: skip
     outer_gains = (c[39], c[40], c[41], c[42], c[43], c[44], c[45], c[46])
     inverse_kinematics, inertia = (c[47], c[48], c[49], c[50]), (c[53], c[54], c[55], c[56])
-    return reference_terms, governor_gains, governor_terms, outer_gains, inverse_kinematics, c[51], c[52], inertia, c[57], c[58], (c[59], c[60]), (c[61], c[62])  # fmt: skip
+    return reference_terms, governor_gains, governor_terms, outer_gains, inverse_kinematics, c[51], c[52], inertia, c[57], c[58], (c[59], c[60]), (c[61], c[62], c[63])  # fmt: skip
 
 
 @kernel

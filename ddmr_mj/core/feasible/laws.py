@@ -146,21 +146,22 @@ def bounded_inner_row(right, left, reference_r, reference_l, acceleration_r, acc
     fb_r, fb_l = kernels.apply_2x2(m00, m01, m10, m11, u_r, u_l)
     lam = largest_step(ff_r, ff_l, fb_r, fb_l, limit)
     tau_r, tau_l = kernels.clip(ff_r + lam * fb_r, -limit, limit), kernels.clip(ff_l + lam * fb_l, -limit, limit)
-    corner, no_load = envelope
+    corner, no_load, margin = envelope
     if corner < math.inf:  # the motor's envelope at the measured speed and at the reference
-        tau_r = _within_envelope(tau_r, right, reference_r, limit, corner, no_load)
-        tau_l = _within_envelope(tau_l, left, reference_l, limit, corner, no_load)
+        tau_r = _within_envelope(tau_r, right, reference_r, limit, corner, no_load, margin)
+        tau_l = _within_envelope(tau_l, left, reference_l, limit, corner, no_load, margin)
     return tau_r, tau_l
 
 
 @kernel
-def _within_envelope(torque, speed, reference, limit, corner, no_load):
+def _within_envelope(torque, speed, reference, limit, corner, no_load, margin):
     """``torque`` [N m] within what the motor gives both at the measured ``speed`` and at the
     ``reference`` [rad/s] (taken no faster than the no-load speed, which no wheel passes by its
-    motor): the true speed, which the measurement lags, lies between them."""
+    motor), each up to ``margin`` [rad/s] faster and slower: the true speed, which the measurement
+    lags, lies between them, and the measurement is within its resolution (``margin``) of it."""
     toward = kernels.clip(reference, -no_load, no_load)
-    least = max(_least(speed, limit, corner, no_load), _least(toward, limit, corner, no_load))
-    most = min(_most(speed, limit, corner, no_load), _most(toward, limit, corner, no_load))
+    least = max(_least(speed - margin, limit, corner, no_load), _least(toward - margin, limit, corner, no_load))
+    most = min(_most(speed + margin, limit, corner, no_load), _most(toward + margin, limit, corner, no_load))
     return kernels.clip(torque, least, max(least, most))
 
 
@@ -210,9 +211,11 @@ class BoundedWheelSpeedGFTSMC:
         alpha: [1/s], default 1/(20 period) (50/s at 1 ms: the paper's inner alpha);
         beta: [(rad/s)^(1-q/p)/s]; p, q: odd integers, p > q.
         scrub_moment: M_s [N m] of the robot's tyres (0: none).
-        envelope: (corner, no-load) wheel speeds [rad/s] of a DC motor: above the corner the torque
-            stays within the motor's line from ``limit`` there to 0 at no-load, at the measured
-            speed and at the reference (:func:`_within_envelope`); (inf, inf): a torque source.
+        envelope: (corner, no-load) wheel speeds [rad/s] of a DC motor and the measurement's margin
+            [rad/s] (:attr:`~ddmr_mj.core.feasible.limits.TractionLimits.wheel_speed_margin`; 0 if
+            left out): above the corner the torque stays within the motor's line from ``limit``
+            there to 0 at no-load, at the measured speed and at the reference, each moved by the
+            margin (:func:`_within_envelope`); (inf, inf): a torque source.
     """
 
     name = "gftsmc"
@@ -231,7 +234,7 @@ class BoundedWheelSpeedGFTSMC:
         scrub = (scrub_moment * radius / (2 * half_track), 2 * half_track * SCRUB_YAW_RATE / radius)
         self.model_terms = (
             kernels.matrix_entries(params.wheel_space_inertia), float(params.coriolis_coefficient), scrub,
-            (float(envelope[0]), float(envelope[1])),
+            (float(envelope[0]), float(envelope[1]), float(envelope[2]) if len(envelope) > 2 else 0.0),
         )  # fmt: skip
 
     def __call__(self, wheel_speeds, reference_speeds, reference_accelerations):

@@ -44,6 +44,11 @@ class TractionLimits:
             motor: its operating corner, up to which it gives ``motor_torque``.
         no_load_wheel_speed: [rad/s] a DC motor's no-load speed at the wheel, where its torque
             (falling linearly from ``motor_torque`` at the corner) is 0; inf for a torque source.
+        wheel_speed_margin: [rad/s] how far the true wheel speed may lie above or below the
+            controller's measurement of it: one encoder count per control period, the resolution
+            of a speed taken as the count difference over the period (0 where it reads the truth).
+            The bounded inner laws keep their torque within the motor's envelope that much
+            faster and slower (:class:`~ddmr_mj.core.feasible.cascade.FeasibleCascade`).
     """
 
     params: RobotParams
@@ -59,6 +64,7 @@ class TractionLimits:
     max_yaw_acceleration: float
     max_wheel_speed: float = math.inf
     no_load_wheel_speed: float = math.inf
+    wheel_speed_margin: float = 0.0
 
     @classmethod
     def from_robot(
@@ -70,6 +76,7 @@ class TractionLimits:
         gravity: float = 9.81,
         max_wheel_speed: float = math.inf,
         no_load_wheel_speed: float = math.inf,
+        wheel_speed_margin: float = 0.0,
     ) -> TractionLimits:
         """Limits of any differential drive from its parameters, motor limit [N m], grip mu N R [N m]
         (scalar or one per wheel), friction mu [-] and gravity [m/s^2]."""
@@ -78,6 +85,13 @@ class TractionLimits:
             raise DdmrError(
                 f"the no-load wheel speed {no_load_wheel_speed:g} rad/s must be above the top speed"
                 f" {max_wheel_speed:g} rad/s it falls from"
+            )
+        if isinstance(wheel_speed_margin, bool) or not (
+            isinstance(wheel_speed_margin, (int, float)) and 0 <= wheel_speed_margin < max_wheel_speed
+        ):
+            raise DdmrError(
+                f"the wheel-speed margin must be a number of rad/s >= 0 and below the top speed {max_wheel_speed:g}"
+                f" rad/s, got {wheel_speed_margin!r}"
             )
         grips = np.atleast_1d(np.asarray(grip_torque, dtype=float))
         if grips.size == 0 or not np.all(grips > 0):
@@ -110,6 +124,7 @@ class TractionLimits:
             motor / b_coef,
             float(max_wheel_speed),
             float(no_load_wheel_speed),
+            float(wheel_speed_margin),
         )
 
     @property
