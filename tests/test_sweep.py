@@ -67,7 +67,9 @@ def test_a_sweep_keeps_its_run_ids_when_a_setting_it_does_not_use_is_added():
     --realism (as 8033987 gave them). A lab sweep does not keep those it had before --back-emf
     (8033987's first: cef0c92f92955d3d), since its default, the back-EMF compensated at the
     wheel-speed reference, changed its numbers; the default and --back-emf reference are one run,
-    --back-emf measured and --predict each another."""
+    --back-emf measured and --predict each another. Nor those it had before --tyre-contact
+    (df20ee4's first: 7fabdb9a7e405fbd): the tyres as built and the envelope's margin changed
+    them; the default and --tyre-contact profile are one run, --tyre-contact file another."""
     from ddmr_mj.core.realism import RealismConfig
 
     def ids(**realism):
@@ -77,6 +79,8 @@ def test_a_sweep_keeps_its_run_ids_when_a_setting_it_does_not_use_is_added():
     lab = ids(level="lab")
     assert "cef0c92f92955d3d" not in lab and lab == ids(level="lab", back_emf="reference")
     assert lab.isdisjoint(ids(level="lab", back_emf="measured")) and lab.isdisjoint(ids(level="lab", predict=True))
+    assert "7fabdb9a7e405fbd" not in lab and lab == ids(level="lab", tyre_contact="profile")
+    assert lab.isdisjoint(ids(level="lab", tyre_contact="file"))
 
 
 @pytest.mark.slow

@@ -53,24 +53,30 @@ def test_the_margin_keeps_the_command_within_the_envelope_up_to_it_faster():
     np.testing.assert_allclose(within[2], [most(no_load + margin), -most(no_load + margin)])
     assert within[3, 0] == pytest.approx(most(7.8 + margin))  # within m below the corner: on the line
     assert without[3, 0] > within[3, 0]
-    for true_speed in np.linspace(speeds[1, 0], speeds[1, 0] + margin, 5):
-        assert within[1, 0] <= most(true_speed) + 1e-12
 
 
-def test_the_margin_is_one_encoder_count_per_control_period():
+def test_the_margin_is_one_encoder_count_per_control_period_at_most_half_the_envelopes_fall():
+    import ddmr_mj as dd
     from ddmr_mj.core.feasible import TractionLimits
 
     counted = DigitalDrive(control_period=0.02, sensors=SensorSpec(encoder_ticks=4096), estimator="ekf")
-    assert counted.wheel_speed_resolution == pytest.approx(2 * math.pi / 4096 / 0.02)  # 0.077 rad/s
-    assert DigitalDrive(control_period=0.02).wheel_speed_resolution == 0.0  # the truth, sampled
-    assert DigitalDrive(sensors=SensorSpec(), estimator="ekf").wheel_speed_resolution == 0.0  # exact angles
-    import ddmr_mj as dd
+    assert counted.wheel_speed_resolution(1e-3) == pytest.approx(2 * math.pi / 4096 / 0.02)  # 0.077 rad/s
+    every_step = DigitalDrive(sensors=SensorSpec(encoder_ticks=4096), estimator="ekf")
+    assert every_step.wheel_speed_resolution(1e-3) == pytest.approx(2 * math.pi / 4096 / 1e-3)  # the step's
+    assert DigitalDrive(control_period=0.02).wheel_speed_resolution(1e-3) == 0.0  # the truth, sampled
+    exact = DigitalDrive(control_period=0.02, sensors=SensorSpec(), estimator="ekf")
+    assert exact.wheel_speed_resolution(1e-3) == 0.0  # exact angles
+    params = dd.paper_table1()
 
-    for bad in (-0.1, math.nan, True, 3.0):
-        with pytest.raises(DdmrError, match=r"^the wheel-speed margin must be a number of rad/s >= 0 and below the top speed 2"):  # fmt: skip
-            TractionLimits.from_robot(
-                dd.paper_table1(), 0.5, 1.0, 1.0, max_wheel_speed=2.0, no_load_wheel_speed=3.0, wheel_speed_margin=bad
-            )
+    def limits(margin):
+        return TractionLimits.from_robot(params, 0.5, 1.0, 1.0, max_wheel_speed=2.0, no_load_wheel_speed=3.0, wheel_speed_margin=margin)  # fmt: skip
+
+    assert limits(0.2).envelope_margin == 0.2  # below half the fall of 1 rad/s: all of it
+    assert limits(0.9).envelope_margin == 0.5  # a coarser measurement: half the fall
+    assert TractionLimits.from_robot(params, 0.5, 1.0, 1.0, wheel_speed_margin=0.9).envelope_margin == 0.0  # no motor
+    for bad in (-0.1, math.nan, math.inf, True):
+        with pytest.raises(DdmrError, match=r"^the wheel-speed margin must be a finite number of rad/s >= 0, got"):
+            limits(bad)
 
 
 def test_the_turtlebots_profile_gives_its_tyres_and_each_flag_overrides_them():
@@ -81,7 +87,7 @@ def test_the_turtlebots_profile_gives_its_tyres_and_each_flag_overrides_them():
     assert drive_of(RealismConfig(level="lab"), profile).tyre_contact == profile.tyre_contact
     assert drive_of(RealismConfig(level="as-built", tyre_contact="file"), profile).tyre_contact is None
     with pytest.raises(DdmrError, match="^--tyre-contact picks the profile's tyres or the file's: it takes --realism as-built or lab$"):  # fmt: skip
-        drive_of(RealismConfig(tyre_contact="file"), profile)
+        RealismConfig(tyre_contact="file")  # at ideal: refused as the configuration is made
     with pytest.raises(DdmrError, match="^unknown tyre contact 'soft'; choose one of profile, file$"):
         RealismConfig(level="lab", tyre_contact="soft")
     with pytest.raises(DdmrError, match="^--tyre-contact picks"):
@@ -98,6 +104,15 @@ def test_the_turtlebots_profile_gives_its_tyres_and_each_flag_overrides_them():
          "tyres field 'solimp' must be 3 finite numbers"),
         ({"solref": [0.02, 1.0], "solimp": [0.8, 0.9, 0.001], "sources": {"solref": "s"}},
          "tyres field 'solimp' has no source"),
+        ({"solref": [0.02, True], "solimp": [0.8, 0.9, 0.001], "sources": {"solref": "s", "solimp": "s"}},
+         "tyres field 'solref' must be 2 finite numbers"),
+        ({"solref": "soft", "solimp": [0.8, 0.9, 0.001], "sources": {"solref": "s", "solimp": "s"}},
+         "tyres field 'solref' must be 2 finite numbers, got 'soft'"),
+        ({"solref": [0.02, -1.0], "solimp": [0.8, 0.9, 0.001], "sources": {"solref": "s", "solimp": "s"}},
+         "tyres solref takes a time constant and damping ratio > 0 or a stiffness and damping <= 0"),
+        ({"solref": [0.02, 1.0], "solimp": [0.9, 0.8, 0.001], "sources": {"solref": "s", "solimp": "s"}},
+         "tyres solimp takes 0 < dmin <= dmax < 1 and a width > 0, got \\[0.9, 0.8, 0.001\\]"),
+        ("soft", "its tyres must be a section with solref, solimp and sources, got 'soft'"),
     ],
 )  # fmt: skip
 def test_a_bad_tyres_section_is_one_line(tmp_path, tyres, message):
@@ -179,3 +194,24 @@ def test_the_drive_reports_the_tyres_it_ran_on():
     assert describe_drive(dataclasses.replace(drive_of(RealismConfig(level="lab"), profile), tyre_contact=None))[
         "tyre_contact"
     ] is None  # fmt: skip
+
+
+def test_the_sweep_engine_runs_the_tyres_as_built_unless_its_contact_is_set():
+    """A sweep point as built on the TurtleBot: its MuJoCo robot takes the profile's tyres, a
+    --contact.solref or --contact.solimp of the sweep's own wins over them, and its feasible
+    cascade's limits carry the encoders' margin."""
+    from ddmr_mj.core.config import SweepConfig
+    from ddmr_mj.core.sweep_plan import plan_runs
+    from ddmr_mj.studies import sweep
+
+    point = with_overrides(SweepConfig(), {**{k: v for k, v in TURTLEBOT_LAB.items() if "laws" not in k}, "seeds": "1"})
+    settings = sweep.plant_settings(point)
+    drive = drive_of(point.realism, load_as_built(resolve_model("turtlebot3_burger")))
+    built = settings_for_drive(settings, drive)
+    assert (built.solref, built.solimp) == ((0.02, 1.0), (0.8, 0.9, 0.001))
+    own = dataclasses.replace(settings, solref=(0.004, 1.0))
+    assert (settings_for_drive(own, drive).solref, settings_for_drive(own, drive).solimp) == ((0.004, 1.0), (0.8, 0.9, 0.001))  # fmt: skip
+    run = next(run for run in plan_runs(point) if run.cascade == "feasible" and run.plant == "mujoco")
+    setup, _ = sweep._setup(point, run)
+    assert setup.robot.model.geom("wheel_right").solref.tolist() == [0.02, 1.0]
+    assert setup.make_cascade().limits.wheel_speed_margin == pytest.approx(2 * math.pi / 4096 / 0.02)

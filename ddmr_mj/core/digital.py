@@ -112,14 +112,13 @@ class DigitalDrive:
     def senses(self) -> bool:
         return self.estimator != TRUTH
 
-    @property
-    def wheel_speed_resolution(self) -> float:
-        """One encoder count per control period [rad/s]: how far a wheel speed taken as the count
-        difference over the period may be from the true mean speed; 0 where the loop reads the
-        truth, counts exactly or runs every physics step."""
-        if not self.senses or self.control_period is None:
+    def wheel_speed_resolution(self, timestep: float) -> float:
+        """One encoder count per control period [rad/s] (per physics step ``timestep`` [s] where
+        the loop runs every step): how far a wheel speed taken as the count difference over the
+        period may be from the true mean speed; 0 where the loop reads the truth or counts exactly."""
+        if not self.senses:
             return 0.0
-        return self.sensors.tick / self.control_period
+        return self.sensors.tick / (timestep if self.control_period is None else self.control_period)
 
 
 def control_period(drive: DigitalDrive | None, timestep: float) -> float:

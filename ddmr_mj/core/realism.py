@@ -10,8 +10,8 @@
 
 Every item has its own flag, which overrides the level's value (``--control-rate``, ``--delay``,
 ``--estimator``, ``--encoder-ticks``, ``--gyro-noise-scale``, ``--drive``, ``--back-emf``,
-``--tyre-contact``, the external pose's rate, noise and latency). ``--predict`` adds what no level has: a predictor for the delay. Pure
-Python: the profile is read by the caller and handed in.
+``--tyre-contact``, the external pose's rate, noise and latency). ``--predict`` adds what no level
+has: a predictor for the delay. Pure Python: the profile is read by the caller and handed in.
 """
 
 from __future__ import annotations

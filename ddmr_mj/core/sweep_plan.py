@@ -252,7 +252,9 @@ def run_identity(config: SweepConfig) -> dict:
         # the numbers with it; the default and "reference" are one run
         table["realism"]["back_emf"] = config.realism.back_emf or "reference"
         # ... nor before --tyre-contact and the envelope's margin: the TurtleBot's numbers changed
-        # with its tyres as built, every DC motor's with the margin
+        # with its tyres as built, a DC motor's wherever its wheels near no-load with the margin, so
+        # every run as built has a new id (on a robot without tyres, profile and file are one run
+        # under two ids; like the motor's, the profile's numbers themselves are not in the id)
         table["realism"]["tyre_contact"] = config.realism.tyre_contact or "profile"
     return table
 

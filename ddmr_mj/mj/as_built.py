@@ -131,11 +131,15 @@ def load_as_built(model_path: str | pathlib.Path) -> AsBuilt:
 
 def _tyres(path: pathlib.Path, data: dict, loop_sources: dict):
     """(solref, solimp) of the profile's optional ``tyres`` section, none without one; their
-    sources go into ``loop_sources``. One-line errors; MuJoCo's compiler checks the ranges."""
+    sources go into ``loop_sources``. One-line errors: solref a time constant and damping ratio
+    (both > 0) or MuJoCo's direct stiffness and damping (both <= 0), solimp 0 < dmin <= dmax < 1 and
+    a width > 0 (MuJoCo's compiler takes any numbers)."""
     part = data.get("tyres")
     if part is None:
         return None
-    sources = part.get("sources") if isinstance(part, dict) else None
+    if not isinstance(part, dict):
+        raise DdmrError(f"{path}: its tyres must be a section with solref, solimp and sources, got {part!r}")
+    sources = part.get("sources")
     if not isinstance(sources, dict):
         raise DdmrError(f"{path}: its tyres have no 'sources' (each number says where it comes from)")
     contact = []
@@ -150,6 +154,11 @@ def _tyres(path: pathlib.Path, data: dict, loop_sources: dict):
             raise DdmrError(f"{path}: tyres field {field!r} must be {size} finite numbers, got {value!r}")
         contact.append(tuple(float(v) for v in numbers))
         loop_sources[f"tyres.{field}"] = sources[field]
+    (first, second), (dmin, dmax, width) = contact
+    if not ((first > 0 and second > 0) or (first <= 0 and second <= 0)):
+        raise DdmrError(f"{path}: tyres solref takes a time constant and damping ratio > 0 or a stiffness and damping <= 0, got {list(contact[0])}")  # fmt: skip
+    if not (0 < dmin <= dmax < 1 and width > 0):
+        raise DdmrError(f"{path}: tyres solimp takes 0 < dmin <= dmax < 1 and a width > 0, got {list(contact[1])}")
     return contact[0], contact[1]
 
 
@@ -198,9 +207,15 @@ def settings_for_drive(settings: ModelSettings, drive: DigitalDrive | None) -> M
     return tyres_as_built(dataclasses.replace(settings, imu_sensors=drive.senses, **motor), drive.tyre_contact)
 
 
-def tyres_as_built(settings: ModelSettings, tyre_contact) -> ModelSettings:
-    """``settings`` with the floor contact (solref, solimp) ``tyre_contact`` of tyres and castor; none: as they are."""
+def tyres_as_built(settings: ModelSettings, tyre_contact: tuple[tuple[float, ...], tuple[float, ...]] | None) -> ModelSettings:  # fmt: skip
+    """``settings`` with the floor contact (solref, solimp) ``tyre_contact`` of tyres and castor
+    (none: as they are); a contact ``settings`` sets itself (a sweep's ``--contact.solref`` and
+    ``--contact.solimp``) wins over the profile's."""
     if tyre_contact is None:
         return settings
     solref, solimp = tyre_contact
-    return dataclasses.replace(settings, solref=solref, solimp=solimp)
+    return dataclasses.replace(
+        settings,
+        solref=solref if settings.solref is None else settings.solref,
+        solimp=solimp if settings.solimp is None else settings.solimp,
+    )

@@ -46,7 +46,7 @@ def _loop_words(loop: dict) -> str:
     if tyres is not None:
         words += (
             f" Its tyres and castor touch the floor as the profile builds them (solref {tyres['solref']}, solimp"
-            f" {tyres['solimp']}: a rubber tyre's compliance, `docs/as-built.md`)."
+            f" {tyres['solimp']}, `docs/as-built.md`)."
         )
     return words
 

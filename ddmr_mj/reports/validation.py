@@ -14,7 +14,7 @@ from ddmr_mj.studies.validation import Validation
 
 def write_report(
     folder: pathlib.Path, result: Validation, structure: dict, study: list[dict] | None, budget=None, as_built=None,
-    realism: str = "as-built", tyres_as_built: bool = False,
+    realism: str = "as-built", tyres_applied: bool = False,
 ) -> dict:  # fmt: skip
     """validation.json, validation.md and the figures, into ``folder``; ``budget``: the gap budget
     (:func:`ddmr_mj.studies.gap_budget.gap_budget`), where it was measured; ``as_built``: the
@@ -60,7 +60,7 @@ def write_report(
         "figures": figures,
     }
     if as_built is not None:
-        payload.update(_as_built_payload(as_built, realism, tyres_as_built))
+        payload.update(_as_built_payload(as_built, realism, tyres_applied))
     write_json(folder / "validation.json", payload)
     text = _markdown(payload)
     (folder / "validation.md").write_text(text)
@@ -91,7 +91,7 @@ def _figures(folder: pathlib.Path, result: Validation, budget: dict | None) -> d
     return figures
 
 
-def _as_built_payload(as_built, realism: str, tyres_as_built: bool) -> dict:
+def _as_built_payload(as_built, realism: str, tyres_applied: bool) -> dict:
     """What an as-built run adds to validation.json: its realism, its motor with the sources, and
     the profile's tyres (none without) with whether they were applied (``--tyre-contact``)."""
     motor = as_built.motor
@@ -110,7 +110,7 @@ def _as_built_payload(as_built, realism: str, tyres_as_built: bool) -> dict:
         else {
             "solref": list(as_built.tyre_contact[0]),
             "solimp": list(as_built.tyre_contact[1]),
-            "applied": tyres_as_built,
+            "applied": tyres_applied,
         },
     }
 

@@ -143,7 +143,7 @@ def run_circle(
                 friction,
                 speed,
                 motor.no_load_speed if motor else np.inf,
-                drive.wheel_speed_resolution if motor else 0.0,
+                drive.wheel_speed_resolution(robot.timestep) if motor else 0.0,
             ),  # fmt: skip
             lambda samples: experiment_starts(config, samples),
             progress=progress,

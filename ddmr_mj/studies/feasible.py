@@ -87,7 +87,7 @@ class FeasibleResult:
             gains["governor_far_field_m"] = list(far) if math.isfinite(far[0]) else None
             gains["governor_wheel_budget"] = list(governor.gains.wheel_budget)
             gains["governor_substeps"] = governor.substeps
-            gains["envelope_margin_rad_s"] = self.limits.wheel_speed_margin
+            gains["envelope_margin_rad_s"] = self.limits.envelope_margin
         return gains
 
     def run(self, *, plant: str, law: str) -> FeasibleRun:

@@ -173,10 +173,10 @@ def _setup(config: SweepConfig, run: RunSpec) -> tuple[_Setup, tuple]:
         motor_limit = torque_limits(config, robot, grip)["motor"]
         plant_robot, limit, top_speed = _limited(model, wheels, robot, settings, motor_limit, drive)
         no_load = drive.motor.no_load_speed if drive is not None and drive.motor is not None else math.inf
-        bounded = math.isfinite(top_speed)  # a DC motor's envelope, with the measurement's margin
+        motor_line = math.isfinite(top_speed)  # a DC motor's envelope, with the measurement's margin
         limits = traction_limits(
-            robot, limit, grip, friction, top_speed, no_load if bounded else math.inf,
-            drive.wheel_speed_resolution if bounded else 0.0,
+            robot, limit, grip, friction, top_speed, no_load if motor_line else math.inf,
+            drive.wheel_speed_resolution(timestep) if motor_line else 0.0,
         )  # fmt: skip
         _, function, reference = feasible_reference(reference_config, limits, config.feasible.duration, timestep)
         factor = float(getattr(function, "speed_factor", 1.0))

@@ -79,8 +79,8 @@ class FeasibleCascade:
         gains = dict(alpha=bounded.inner_alpha, beta=bounded.inner_beta, p=bounded.inner_p, q=bounded.inner_q)
         gains["scrub_moment"] = scrub_moment
         corner, no_load = limits.max_wheel_speed, limits.no_load_wheel_speed
-        bounded = math.isfinite(no_load)
-        gains["envelope"] = (corner, no_load, limits.wheel_speed_margin) if bounded else (math.inf, math.inf, 0.0)
+        motor_line = math.isfinite(no_load)  # a DC motor's envelope, falling from the corner to no-load
+        gains["envelope"] = (corner, no_load, limits.envelope_margin) if motor_line else (math.inf, math.inf, 0.0)
         self.inner_laws = [BOUNDED_INNER_LAWS[name](params, limits.motor_torque, period, **gains) for name in names]
         self.reset()
 
@@ -118,7 +118,8 @@ class FeasibleCascade:
         faster than a dozen tuples): the reference's terms, the governor's law gains and constants,
         the outer law's gains, K^-1, T_f, the period, M, the Coriolis coefficient, the torque
         limit, the scrub compensation's two terms and the motor's envelope (corner and no-load
-        wheel speeds [rad/s], inf without one, and the measurement's margin [rad/s]); :func:`_unpacked` reads them back."""
+        wheel speeds [rad/s], inf without one, and the measurement's margin [rad/s]);
+        :func:`_unpacked` reads them back."""
         governor, law = self.governor, self.inner_laws[0]
         inertia, coefficient, scrub, envelope = law.model_terms
         parts = [governor.reference.terms, governor.law.gains]

@@ -155,10 +155,12 @@ def bounded_inner_row(right, left, reference_r, reference_l, acceleration_r, acc
 
 @kernel
 def _within_envelope(torque, speed, reference, limit, corner, no_load, margin):
-    """``torque`` [N m] within what the motor gives both at the measured ``speed`` and at the
-    ``reference`` [rad/s] (taken no faster than the no-load speed, which no wheel passes by its
-    motor), each up to ``margin`` [rad/s] faster and slower: the true speed, which the measurement
-    lags, lies between them, and the measurement is within its resolution (``margin``) of it."""
+    """``torque`` [N m] within what the motor gives at the measured ``speed`` and at the ``reference``
+    [rad/s] (taken no faster than the no-load speed, which no wheel passes by its motor), each up to
+    ``margin`` [rad/s] faster (slower, for the least torque): the true speed, which the measurement
+    lags, lies between them, within the measurement's resolution (``margin``) of the one and,
+    overshooting, of the other. A reference within the margin of no-load therefore brakes: a wheel
+    is not driven where a speed within the margin of it leaves the motor nothing to give."""
     toward = kernels.clip(reference, -no_load, no_load)
     least = max(_least(speed - margin, limit, corner, no_load), _least(toward - margin, limit, corner, no_load))
     most = min(_most(speed + margin, limit, corner, no_load), _most(toward + margin, limit, corner, no_load))
@@ -212,7 +214,7 @@ class BoundedWheelSpeedGFTSMC:
         beta: [(rad/s)^(1-q/p)/s]; p, q: odd integers, p > q.
         scrub_moment: M_s [N m] of the robot's tyres (0: none).
         envelope: (corner, no-load) wheel speeds [rad/s] of a DC motor and the measurement's margin
-            [rad/s] (:attr:`~ddmr_mj.core.feasible.limits.TractionLimits.wheel_speed_margin`; 0 if
+            [rad/s] (:attr:`~ddmr_mj.core.feasible.limits.TractionLimits.envelope_margin`; 0 if
             left out): above the corner the torque stays within the motor's line from ``limit``
             there to 0 at no-load, at the measured speed and at the reference, each moved by the
             margin (:func:`_within_envelope`); (inf, inf): a torque source.

@@ -48,7 +48,7 @@ class TractionLimits:
             controller's measurement of it: one encoder count per control period, the resolution
             of a speed taken as the count difference over the period (0 where it reads the truth).
             The bounded inner laws keep their torque within the motor's envelope that much
-            faster and slower (:class:`~ddmr_mj.core.feasible.cascade.FeasibleCascade`).
+            faster and slower, at most :attr:`envelope_margin`.
     """
 
     params: RobotParams
@@ -87,12 +87,9 @@ class TractionLimits:
                 f" {max_wheel_speed:g} rad/s it falls from"
             )
         if isinstance(wheel_speed_margin, bool) or not (
-            isinstance(wheel_speed_margin, (int, float)) and 0 <= wheel_speed_margin < max_wheel_speed
+            isinstance(wheel_speed_margin, (int, float)) and 0 <= wheel_speed_margin < math.inf
         ):
-            raise DdmrError(
-                f"the wheel-speed margin must be a number of rad/s >= 0 and below the top speed {max_wheel_speed:g}"
-                f" rad/s, got {wheel_speed_margin!r}"
-            )
+            raise DdmrError(f"the wheel-speed margin must be a finite number of rad/s >= 0, got {wheel_speed_margin!r}")
         grips = np.atleast_1d(np.asarray(grip_torque, dtype=float))
         if grips.size == 0 or not np.all(grips > 0):
             raise DdmrError(f"grip torque must be positive, got {grip_torque!r}")
@@ -126,6 +123,18 @@ class TractionLimits:
             float(no_load_wheel_speed),
             float(wheel_speed_margin),
         )
+
+    @property
+    def envelope_margin(self) -> float:
+        """The margin [rad/s] the bounded inner laws take on the measured speed: the measurement's
+        resolution (:attr:`wheel_speed_margin`), at most half the envelope's fall from the corner
+        to no-load, so that at the planned top speed the law keeps at least half its limit. A
+        coarser measurement (the TurtleBot at 256 counts and 50 Hz: 1.23 rad/s against a fall of
+        0.50) would leave its wheels short of the speeds the governor plans; there the margin no
+        longer covers the whole resolution (0 for a torque source)."""
+        if math.isinf(self.no_load_wheel_speed):
+            return 0.0
+        return min(self.wheel_speed_margin, 0.5 * (self.no_load_wheel_speed - self.max_wheel_speed))
 
     @property
     def max_speed(self) -> float:
