@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from lab_robots import TURTLEBOT_LAB
+from lab_robots import TURTLEBOT_LAB, turtlebot_lab_run
 
 from ddmr_mj.core.config import ExperimentConfig
 from ddmr_mj.core.digital import DigitalDrive, DigitalLoop
@@ -15,11 +15,11 @@ from ddmr_mj.core.errors import DdmrError
 from ddmr_mj.core.feasible import design
 from ddmr_mj.core.feasible.governor import FeasibleGovernor
 from ddmr_mj.core.feasible.virtual_robot import far_field_sample
-from ddmr_mj.core.metrics import convergence_time, wrap_angle
+from ddmr_mj.core.metrics import wrap_angle
 from ddmr_mj.core.motor import DCMotor
 from ddmr_mj.core.outer import posture_error
 from ddmr_mj.core.schema import with_overrides
-from ddmr_mj.studies import circle, feasible
+from ddmr_mj.studies import feasible
 from ddmr_mj.studies.circle import run_circle
 
 GAINS = (0.15, 7.0, 90.0, 0.02, 1.0, 1.0, 0.6, 0.43)  # a bounded law's (V, W, k, l, alpha, beta, e, a)
@@ -201,36 +201,13 @@ def test_the_correction_about_the_governor_is_capped_at_what_the_wheels_give():
         TractionLimits.from_robot(params, 0.5, 1.0, 1.0, max_wheel_speed=3.0, no_load_wheel_speed=2.0)
 
 
-def _analytic_run(monkeypatch, **overrides):
-    """The feasible GFTSMC on the analytic TurtleBot from the paper's starts, in its lab loop on its
-    own 18 mm cylinder tyres: (the first times after which it stays within 2 cm and 0.02 rad of
-    its reference, the steps at which its command was outside what the motor gives)."""
-    monkeypatch.setattr(circle, "run_feasible", functools.partial(feasible.run_feasible, plants=("analytic",)))
-    got = {}
-
-    def stop(result, *_):
-        got["result"] = result
-        raise _Captured
-
-    config = with_overrides(ExperimentConfig(), _turtlebot_lab(start_on_reference="false", **overrides))
-    with pytest.raises(_Captured):
-        run_circle(config, after_feasible=stop)
-    result = got["result"]
-    traces = result.run(plant="analytic", law="gftsmc").traces
-    least, most = result.drive.motor.envelope(traces.wheel_speeds)
-    asked = np.clip(traces.torque_command, -result.limits.motor_torque, result.limits.motor_torque)
-    outside = np.any((asked > most + 1e-9) | (asked < least - 1e-9), axis=2).sum(axis=0)
-    bar = convergence_time(traces.time, traces.error, position_tolerance=0.02, heading_tolerance=0.02)
-    return bar, outside
-
-
 @pytest.mark.slow
 def test_the_turtlebot_reaches_its_circle_from_the_papers_starts_and_not_with_the_measured_back_emf(monkeypatch):
     """From 2.2 m away the analytic TurtleBot (50 Hz, 20 ms late, EKF, DC motor, its cylinders) holds
     its reference within 20 s, its command within the motor's envelope at every step; with the
     back-EMF compensated at the 20 ms old measured speed the wheels lag their references (the
     motor's 0.23 N m s/rad damping acting on the measurement's error) and it does not."""
-    bar, outside = _analytic_run(monkeypatch)
+    bar, outside, _ = turtlebot_lab_run(monkeypatch, "analytic")
     assert np.all(bar < 19.0) and np.all(outside == 0), (bar, outside)
-    bar, _ = _analytic_run(monkeypatch, **{"realism.back_emf": "measured"})
+    bar, _, _ = turtlebot_lab_run(monkeypatch, "analytic", **{"realism.back_emf": "measured"})
     assert np.all(bar == math.inf)

@@ -2,18 +2,17 @@
 the measured wheel speed (docs/as-built.md, "The TurtleBot's tyres as built")."""
 
 import dataclasses
-import functools
 import json
 import math
 import shutil
 
 import numpy as np
 import pytest
+from lab_robots import TURTLEBOT_LAB, turtlebot_lab_run
 
-from ddmr_mj.core.config import ExperimentConfig, ValidationConfig
+from ddmr_mj.core.config import ValidationConfig
 from ddmr_mj.core.digital import DigitalDrive
 from ddmr_mj.core.errors import DdmrError
-from ddmr_mj.core.metrics import convergence_time
 from ddmr_mj.core.realism import RealismConfig, drive_of
 from ddmr_mj.core.schema import with_overrides
 from ddmr_mj.core.sensing import SensorSpec
@@ -22,8 +21,6 @@ from ddmr_mj.mj.analysis import settled
 from ddmr_mj.mj.as_built import load_as_built, settings_for_drive
 from ddmr_mj.mj.loading import load_robot, resolve_model
 from ddmr_mj.mj.settings import ModelSettings
-from ddmr_mj.studies import circle, feasible
-from tests.lab_robots import TURTLEBOT_LAB
 
 TURTLEBOT = ("wheel_right_joint", "wheel_left_joint")
 
@@ -147,41 +144,15 @@ def test_the_tyres_as_built_reach_the_floor_contact_and_keep_a_scrubbing_tyre_do
     assert gliding.lift_speed(built, data) > 1.3 * scrub > 20 * gliding.lift_speed(rigid)
 
 
-def _mujoco_run(monkeypatch, **overrides):
-    """The feasible GFTSMC on the MuJoCo TurtleBot in its lab loop from the paper's starts: (the
-    first times after which it stays within 2 cm and 0.02 rad of its reference on the true pose,
-    the steps at which its command was outside what the motor gives at the true wheel speed)."""
-    monkeypatch.setattr(circle, "run_feasible", functools.partial(feasible.run_feasible, plants=("mujoco",)))
-    got = {}
-
-    class Captured(Exception):
-        pass
-
-    def stop(result, *_):
-        got["result"] = result
-        raise Captured
-
-    lab = {**TURTLEBOT_LAB, "start_on_reference": "false", **overrides}
-    with pytest.raises(Captured):
-        circle.run_circle(with_overrides(ExperimentConfig(), lab), after_feasible=stop)
-    result = got["result"]
-    traces = result.run(plant="mujoco", law="gftsmc").traces
-    least, most = result.drive.motor.envelope(traces.wheel_speeds)
-    asked = np.clip(traces.torque_command, -result.limits.motor_torque, result.limits.motor_torque)
-    outside = np.any((asked > most + 1e-9) | (asked < least - 1e-9), axis=2).sum(axis=0)
-    bar = convergence_time(traces.time, traces.error, position_tolerance=0.02, heading_tolerance=0.02)
-    return bar, outside, result
-
-
 @pytest.mark.slow
 def test_the_mujoco_turtlebot_holds_its_circle_on_its_tyres_as_built_and_not_on_the_rigid_file(monkeypatch):
     """On its 18 mm cylinders with the profile's contact, the MuJoCo TurtleBot holds its reference
     within 20 s from both of the paper's starts, its command within the motor's envelope at every
     step; on the file's rigid contact its scrubbing tyres glide and its heading stays off."""
-    bar, outside, result = _mujoco_run(monkeypatch)
+    bar, outside, result = turtlebot_lab_run(monkeypatch, "mujoco")
     assert result.limits.wheel_speed_margin == pytest.approx(2 * math.pi / 4096 / 0.02)
     assert np.all(bar < 19.5) and np.all(outside == 0), (bar, outside)
-    bar, _, _ = _mujoco_run(monkeypatch, **{"realism.tyre_contact": "file"})
+    bar, _, _ = turtlebot_lab_run(monkeypatch, "mujoco", **{"realism.tyre_contact": "file"})
     assert np.all(bar == math.inf), bar
 
 
