@@ -126,10 +126,10 @@ class TractionLimits:
 
     @property
     def envelope_margin(self) -> float:
-        """The margin [rad/s] the bounded inner laws take on the measured speed: the measurement's
-        resolution (:attr:`wheel_speed_margin`), at most half the envelope's fall from the corner
-        to no-load, so that at the planned top speed the law keeps at least half its limit. A
-        coarser measurement (the TurtleBot at 256 counts and 50 Hz: 1.23 rad/s against a fall of
+        """The margin [rad/s] the bounded inner laws take on the measured speed and the reference:
+        the measurement's resolution (:attr:`wheel_speed_margin`), at most half the envelope's
+        fall from the corner to no-load, so that at the planned top speed the law keeps at least
+        half its limit. A coarser measurement (the TurtleBot at 256 counts and 50 Hz: 1.23 rad/s against a fall of
         0.50) would leave its wheels short of the speeds the governor plans; there the margin no
         longer covers the whole resolution (0 for a torque source)."""
         if math.isinf(self.no_load_wheel_speed):
